@@ -1,0 +1,1 @@
+"""Offline stimulus rendering: pose sequences to side-by-side avatar clips. Never imports Django."""

@@ -1,0 +1,28 @@
+"""Speech audio: reading a WAV file's length, and the window of it a clip plays."""
+import wave
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import InputError
+
+
+@dataclass(frozen=True)
+class AudioInfo:
+    path: str
+    duration_s: float
+    sample_rate: int
+    channels: int
+
+
+def read_audio_info(path):
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "audio file not found")
+    try:
+        with wave.open(str(path), "rb") as wav:
+            frames, rate, channels = wav.getnframes(), wav.getframerate(), wav.getnchannels()
+    except (wave.Error, EOFError, OSError) as error:
+        raise InputError(path, f"not a readable PCM WAV file ({error})") from None
+    if rate <= 0 or frames == 0:
+        raise InputError(path, "audio has no samples")
+    return AudioInfo(str(path), frames / rate, rate, channels)

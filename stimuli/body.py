@@ -1,0 +1,91 @@
+"""The avatar's own proportions and joint limits: a gender-neutral adult of about 1.70 m.
+
+Avatar frame: the world frame of ``skeleton.py`` with the feet at the origin. Every
+part has its own frame, origin at its joint and +y along the bone; a hand's frame
+has +y from the wrist to the middle knuckle and +x towards the thumb side (radial),
+so +z is the palm for the right hand and the back of the hand for the left.
+"""
+import numpy as np
+
+LUMBAR = np.array([0.0, 1.08, 0.0])
+NECK = np.array([0.0, 1.42, 0.0])
+HEAD_CENTRE = np.array([0.0, 1.622, 0.012])
+HEAD_RADII = np.array([0.078, 0.106, 0.095])
+CHIN_HEIGHT = HEAD_CENTRE[1] - HEAD_RADII[1]
+
+CLAVICLE = 0.19
+UPPER_ARM = 0.285
+FOREARM = 0.255
+HAND = 0.088
+
+# Rest direction of the right clavicle (the left one mirrors x): from the neck keypoint
+# down to the shoulder joint, about 6 cm lower, as in pose-estimation skeletons.
+CLAVICLE_REST = np.array([-1.0, -0.34, -0.05]) / np.linalg.norm([-1.0, -0.34, -0.05])
+
+# Right-hand frame; the left hand mirrors z.
+KNUCKLES = {
+    "thumb": np.array([0.021, 0.022, 0.012]),
+    "index": np.array([0.031, 0.086, 0.0]),
+    "middle": np.array([0.010, 0.089, 0.0]),
+    "ring": np.array([-0.010, 0.084, 0.0]),
+    "little": np.array([-0.028, 0.076, 0.0]),
+}
+FINGER_SEGMENTS = {
+    "thumb": (0.040, 0.031, 0.026),
+    "index": (0.042, 0.025, 0.020),
+    "middle": (0.046, 0.028, 0.021),
+    "ring": (0.043, 0.027, 0.020),
+    "little": (0.034, 0.020, 0.018),
+}
+FINGER_RADII = {"thumb": 0.0100, "index": 0.0085, "middle": 0.0088, "ring": 0.0082, "little": 0.0072}
+# Sideways angle of each finger at rest, towards the thumb side, degrees.
+FINGER_SPLAY = {"index": 6.0, "middle": 0.0, "ring": -6.0, "little": -13.0}
+THUMB_DIRECTION = np.array([0.72, 0.55, 0.42])
+THUMB_FLEXES_TOWARDS = np.array([-1.0, 0.0, 0.9])
+
+# Joint limits in degrees: (most backwards, most forwards) flexion; sideways for 2-DOF joints.
+FINGER_LIMITS = {"mcp": (-10.0, 90.0), "pip": (-5.0, 110.0), "dip": (-5.0, 80.0)}
+FINGER_SIDEWAYS = 15.0
+THUMB_LIMITS = {"cmc": (-15.0, 50.0), "mcp": (-5.0, 60.0), "ip": (-5.0, 80.0)}
+THUMB_SIDEWAYS = 30.0
+# Relaxed flexion for a hand the source lacks, per joint from the base.
+RELAXED_FLEXION = (15.0, 30.0, 15.0)
+RELAXED_THUMB = (10.0, 15.0, 10.0)
+
+WRIST_MAX_BEND = 80.0
+CHEST_MAX_YAW = 30.0
+CHEST_MAX_ROLL = 5.0
+CLAVICLE_MAX_SWING = 15.0
+
+MIRROR_X = np.diag([-1.0, 1.0, 1.0])
+MIRROR_Z = np.diag([1.0, 1.0, -1.0])
+
+
+def side_sign(side):
+    """+1 for the right side, -1 for the left: the sign of the palm along a hand's +z."""
+    return 1.0 if side == "right" else -1.0
+
+
+def finger_base_frame(side, finger):
+    """(3, 3) columns x, y, z of a finger's base frame in its hand's frame; it flexes towards +z.
+
+    For the right hand +z is the palm, so x is the thumb side; for the left, both flip.
+    """
+    if finger == "thumb":
+        y = THUMB_DIRECTION / np.linalg.norm(THUMB_DIRECTION)
+        z = THUMB_FLEXES_TOWARDS - THUMB_FLEXES_TOWARDS @ y * y
+        z /= np.linalg.norm(z)
+    else:
+        splay = np.radians(FINGER_SPLAY[finger])
+        y = np.array([np.sin(splay), np.cos(splay), 0.0])
+        z = np.array([0.0, 0.0, 1.0])
+    frame = np.column_stack([np.cross(y, z), y, z])
+    if side == "left":
+        frame = MIRROR_Z @ frame
+        frame[:, 0] *= -1.0
+    return frame
+
+
+def knuckle(side, finger):
+    position = KNUCKLES[finger]
+    return position if side == "right" else MIRROR_Z @ position

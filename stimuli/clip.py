@@ -1,0 +1,155 @@
+"""One side-by-side clip: two motions (or a still avatar), the speech, MP4 + WebM + poster.
+
+Files are written under temporary names and moved into place only when all of them
+are complete, so a failure leaves nothing behind.
+"""
+import os
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from . import motion
+from .audio import read_audio_info
+from .contact import sample_frames
+from .encode import ClipEncoder, EncodeSettings
+from .errors import InputError
+from .overlay import attention_overlay, blend
+from .readers import read_poses
+from .retarget import retarget, standing_still
+from .scene import FrameCheck, Framing, top_down_rgb
+
+AUDIO_TOLERANCE_S = 0.5
+
+
+@dataclass(frozen=True)
+class Motion:
+    """One side's motion: a pose file and where in it the clip starts."""
+
+    poses: str
+    start_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class ClipSpec:
+    left: Motion | None
+    right: Motion | None
+    audio: Motion | None
+    attention_side: str | None = None
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    width: int = 1000
+    height: int = 360
+    fps: int = 30
+    seconds: float = 12.0
+    webm: bool = True
+    encode: EncodeSettings = EncodeSettings()
+
+    @property
+    def frame_count(self):
+        return int(round(self.seconds * self.fps))
+
+    @property
+    def framing(self):
+        return Framing(width=self.width, height=self.height)
+
+
+@dataclass(frozen=True)
+class ClipResult:
+    mp4: Path
+    webm: Path | None
+    poster: Path
+    frame_count: int
+    hand_outside_frames: int
+    contact_frames: tuple = field(repr=False)
+    pose_s: float = 0.0
+    render_s: float = 0.0
+    encode_s: float = 0.0
+
+
+@lru_cache(maxsize=32)
+def _load(path, mtime_ns):
+    return read_poses(path)
+
+
+def load_motion(path):
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "pose file not found")
+    return _load(str(path), path.stat().st_mtime_ns)
+
+
+def check_motion_covers(sequence, start_s, seconds):
+    if start_s + seconds > sequence.duration_s + 1e-6:
+        raise InputError(sequence.source, f"has {sequence.duration_s:.2f} s of motion ({sequence.frame_count} frames "
+                         f"at {sequence.fps:g} fps); the clip needs {start_s + seconds:.2f} s")
+
+
+def pose_for(side_motion, settings):
+    """AvatarPose for one side at the video rate, or the still stance for None."""
+    if side_motion is None:
+        return standing_still()
+    sequence = load_motion(side_motion.poses)
+    check_motion_covers(sequence, side_motion.start_s, settings.seconds)
+    keypoints = motion.prepare(sequence.keypoints, sequence.fps, side_motion.start_s, settings.seconds,
+                               settings.fps)
+    return retarget(keypoints)
+
+
+def render_clip(stage, spec, settings, mp4, webm=None, poster=None):
+    """Renders spec into the given paths (webm and poster optional); returns a ClipResult."""
+    mp4 = Path(mp4)
+    poster = Path(poster) if poster else mp4.with_suffix(".jpg")
+    webm = Path(webm) if webm else None
+    started = time.perf_counter()
+    poses = (pose_for(spec.left, settings), pose_for(spec.right, settings))
+    audio = None
+    if spec.audio is not None:
+        read_audio_info(spec.audio.poses)
+        audio = (spec.audio.poses, spec.audio.start_s)
+    pose_s = time.perf_counter() - started
+
+    finals = [p for p in (mp4, webm, poster) if p is not None]
+    temps = [p.with_name(f".partial-{os.getpid()}-{p.name}") for p in finals]
+    for path in finals:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    overlay = (attention_overlay(settings.width, settings.height, spec.attention_side)
+               if spec.attention_side else None)
+    check = FrameCheck()
+    samples = set(sample_frames(settings.frame_count))
+    contact, render_s, encode_s = [], 0.0, 0.0
+    encoder = ClipEncoder(settings.width, settings.height, settings.fps, settings.seconds, temps[0],
+                          temps[1] if webm else None, audio, settings.encode)
+    try:
+        for frame in range(settings.frame_count):
+            t0 = time.perf_counter()
+            pixels = stage.render(poses, frame, check)
+            if overlay is not None:
+                blend(pixels, overlay)
+            if frame in samples:
+                contact.append(top_down_rgb(pixels))
+            t1 = time.perf_counter()
+            encoder.write(pixels)
+            render_s += t1 - t0
+            encode_s += time.perf_counter() - t1
+        t1 = time.perf_counter()
+        encoder.close()
+        encode_s += time.perf_counter() - t1
+        if check.head_visible:
+            raise AssertionError(f"the head entered the picture in frames {check.head_visible[:5]}")
+        Image.fromarray(contact[0]).save(temps[-1], format="JPEG", quality=88)
+        for temp, final in zip(temps, finals):
+            os.replace(temp, final)
+    except BaseException:
+        encoder.abort()
+        for temp in temps:
+            temp.unlink(missing_ok=True)
+        raise
+    return ClipResult(mp4=mp4, webm=webm, poster=poster, frame_count=settings.frame_count,
+                      hand_outside_frames=len(check.hand_outside), contact_frames=tuple(contact),
+                      pose_s=pose_s, render_s=render_s, encode_s=encode_s)

@@ -1,0 +1,94 @@
+"""Encoding: raw frames piped into one ffmpeg that writes the H.264/AAC MP4 and the VP9/Opus WebM.
+
+ffmpeg is imageio-ffmpeg's bundled binary, so nothing else needs installing. Both
+files come from the same decoded frames in one process. Container metadata is
+stripped (``-map_metadata -1``, bit-exact muxing), so a file says nothing about what
+it shows.
+"""
+import subprocess
+from dataclasses import dataclass
+
+import imageio_ffmpeg
+
+
+@dataclass(frozen=True)
+class EncodeSettings:
+    """One thread per encoder: the renderer needs the other core, and a set runs a worker per core."""
+
+    h264_crf: int = 23
+    h264_preset: str = "veryfast"
+    vp9_crf: int = 34
+    vp9_speed: int = 8
+    h264_threads: int = 1
+    vp9_threads: int = 1
+    aac_bitrate: str = "128k"
+    opus_bitrate: str = "96k"
+
+
+class EncodeError(RuntimeError):
+    pass
+
+
+class ClipEncoder:
+    """Feed bottom-up RGBA frames with ``write``; ``close`` waits for ffmpeg and checks it."""
+
+    def __init__(self, width, height, fps, seconds, mp4, webm=None, audio=None, settings=EncodeSettings()):
+        """audio : (path, start_s) or None for a clip without sound."""
+        command = [imageio_ffmpeg.get_ffmpeg_exe(), "-nostdin", "-y", "-hide_banner", "-loglevel", "error",
+                   "-f", "rawvideo", "-pix_fmt", "rgba", "-s", f"{width}x{height}", "-r", str(fps), "-i", "pipe:0"]
+        if audio is not None:
+            path, start = audio
+            command += ["-ss", f"{start:.6f}", "-i", str(path)]
+        outputs = 2 if webm is not None else 1
+        # One filter graph flips and converts each frame once, then feeds both encoders.
+        graph = "[0:v]vflip,format=yuv420p" + (",split=2[v0][v1]" if outputs == 2 else "[v0]")
+        command += ["-filter_complex", graph]
+        common = ["-map_metadata", "-1", "-map_chapters", "-1", "-fflags", "+bitexact",
+                  "-flags:v", "+bitexact", "-flags:a", "+bitexact", "-t", f"{seconds:.6f}"]
+        sound = ["-map", "1:a", "-af", "apad"] if audio else []
+        command += ["-map", "[v0]"] + sound + common + [
+            "-c:v", "libx264", "-preset", settings.h264_preset, "-crf", str(settings.h264_crf),
+            "-threads", str(settings.h264_threads),
+            "-movflags", "+faststart"]
+        command += ["-c:a", "aac", "-b:a", settings.aac_bitrate] if audio else []
+        command += ["-f", "mp4", str(mp4)]
+        if webm is not None:
+            command += ["-map", "[v1]"] + sound + common + [
+                "-c:v", "libvpx-vp9", "-crf", str(settings.vp9_crf), "-b:v", "0",
+                "-deadline", "realtime", "-cpu-used", str(settings.vp9_speed), "-row-mt", "1",
+                "-threads", str(settings.vp9_threads)]
+            command += ["-c:a", "libopus", "-b:a", settings.opus_bitrate] if audio else []
+            command += ["-f", "webm", str(webm)]
+        self.command = command
+        self._process = subprocess.Popen(command, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
+        self.frames_written = 0
+
+    def write(self, bottom_up_rgba):
+        try:
+            self._process.stdin.write(bottom_up_rgba.data if bottom_up_rgba.flags.c_contiguous
+                                      else bottom_up_rgba.tobytes())
+        except BrokenPipeError:
+            self._fail()
+        self.frames_written += 1
+
+    def close(self):
+        self._process.stdin.close()
+        error = self._process.stderr.read()
+        if self._process.wait() != 0:
+            self._fail(error)
+
+    def abort(self):
+        if self._process.poll() is None:
+            self._process.kill()
+        self._process.wait()
+
+    def _fail(self, error=None):
+        self.abort()
+        if error is None:
+            error = self._process.stderr.read()
+        raise EncodeError(f"ffmpeg failed: {error.decode(errors='replace').strip()[-2000:]}")
+
+
+def probe(path):
+    """(frame count, duration s) of a video file, decoded by ffmpeg."""
+    return imageio_ffmpeg.count_frames_and_secs(str(path))

@@ -1,0 +1,176 @@
+"""The mannequin: a smooth, textureless, gender-neutral figure built from trimesh primitives.
+
+Each part is a rigid mesh in its own frame (``body.py``); the whole avatar is one
+vertex array posed on the CPU each frame, because on llvmpipe every extra draw call
+costs more than moving a few thousand vertices in numpy.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+
+from . import body
+from .skeleton import FINGERS, SIDES
+
+Z_TO_Y = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, -1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+
+
+def limb(length, r0, r1, sections=12, cap_rings=3):
+    """A tapered capsule along +y from the origin: rounded joint of radius r0, end of radius r1."""
+    profile = []
+    for a in np.linspace(-np.pi / 2, 0.0, cap_rings + 1):
+        profile.append((r0 * np.cos(a), r0 * np.sin(a)))
+    for a in np.linspace(0.0, np.pi / 2, cap_rings + 1):
+        profile.append((r1 * np.cos(a), length + r1 * np.sin(a)))
+    profile = np.array(profile)
+    profile[[0, -1], 0] = 0.0
+    mesh = trimesh.creation.revolve(profile, sections=sections)
+    mesh.apply_transform(Z_TO_Y)
+    return mesh
+
+
+def ellipsoid(centre, radii, subdivisions=2):
+    mesh = trimesh.creation.icosphere(subdivisions=subdivisions)
+    mesh.apply_scale(radii)
+    mesh.apply_translation(centre)
+    return mesh
+
+
+def loft(rings, sections=28):
+    """A closed body through horizontal elliptic rings [(height, half-width, half-depth), ...]."""
+    angles = np.linspace(0.0, 2 * np.pi, sections, endpoint=False)
+    vertices = [[0.0, rings[0][0], 0.0]]
+    for y, a, b in rings:
+        vertices += [[a * np.cos(t), y, b * np.sin(t)] for t in angles]
+    vertices.append([0.0, rings[-1][0], 0.0])
+    faces = []
+    last = len(vertices) - 1
+    for k in range(sections):
+        nxt = (k + 1) % sections
+        faces.append([0, 1 + nxt, 1 + k])
+        top = 1 + (len(rings) - 1) * sections
+        faces.append([last, top + k, top + nxt])
+    for r in range(len(rings) - 1):
+        lo, hi = 1 + r * sections, 1 + (r + 1) * sections
+        for k in range(sections):
+            nxt = (k + 1) % sections
+            faces += [[lo + k, lo + nxt, hi + nxt], [lo + k, hi + nxt, hi + k]]
+    mesh = trimesh.Trimesh(np.array(vertices), np.array(faces), process=True)
+    mesh.fix_normals()
+    return mesh
+
+
+def _relative(mesh, origin):
+    mesh = mesh.copy()
+    mesh.apply_translation(-np.asarray(origin))
+    return mesh
+
+
+def _mirror(mesh, matrix):
+    mesh = mesh.copy()
+    mesh.vertices = mesh.vertices @ matrix.T
+    mesh.faces = mesh.faces[:, ::-1]
+    return mesh
+
+
+def part_meshes():
+    """{part name: trimesh in the part's own frame}."""
+    parts = {}
+    pelvis = [loft([
+        (0.86, 0.085, 0.070), (0.885, 0.140, 0.098), (0.93, 0.166, 0.110), (0.98, 0.163, 0.108),
+        (1.03, 0.145, 0.100), (1.08, 0.130, 0.094), (1.13, 0.122, 0.091), (1.17, 0.116, 0.088),
+        (1.19, 0.09, 0.07),
+    ], sections=28)]
+    for x in (-0.088, 0.088):
+        thigh = limb(0.43, 0.078, 0.055, sections=12)
+        thigh.apply_transform(trimesh.transformations.rotation_matrix(np.pi, [0, 0, 1]))
+        thigh.apply_translation([x, 0.93, 0.0])
+        shin = limb(0.42, 0.048, 0.040, sections=10, cap_rings=2)
+        shin.apply_transform(trimesh.transformations.rotation_matrix(np.pi, [0, 0, 1]))
+        shin.apply_translation([x * 1.05, 0.50, 0.0])
+        foot = ellipsoid([x * 1.1, 0.045, 0.06], [0.045, 0.035, 0.12], subdivisions=1)
+        pelvis += [thigh, shin, foot]
+    parts["pelvis"] = trimesh.util.concatenate(pelvis)
+    chest = loft([
+        (1.085, 0.10, 0.075), (1.11, 0.140, 0.100), (1.18, 0.152, 0.107), (1.25, 0.163, 0.112), (1.32, 0.170, 0.111),
+        (1.375, 0.166, 0.102), (1.41, 0.140, 0.088), (1.432, 0.085, 0.062), (1.44, 0.05, 0.045),
+    ])
+    neck = limb(0.19, 0.055, 0.05, sections=16)
+    neck.apply_translation(body.NECK - [0.0, 0.05, 0.0])
+    head = ellipsoid(body.HEAD_CENTRE, body.HEAD_RADII, subdivisions=2)
+    parts["chest"] = _relative(trimesh.util.concatenate([chest, neck, head]), body.LUMBAR)
+
+    right = {
+        "clavicle": limb(body.CLAVICLE, 0.05, 0.053),
+        "upper_arm": limb(body.UPPER_ARM, 0.05, 0.041),
+        "forearm": limb(body.FOREARM, 0.042, 0.029),
+        "hand": trimesh.util.concatenate([
+            ellipsoid([0.0, 0.0, 0.0], [0.027, 0.027, 0.022], subdivisions=1),
+            ellipsoid([0.002, 0.05, 0.0], [0.043, 0.05, 0.0165], subdivisions=2),
+        ]),
+    }
+    right["forearm"].apply_scale([1.0, 1.0, 0.78])
+    for finger in FINGERS:
+        radius = body.FINGER_RADII[finger]
+        for k, length in enumerate(body.FINGER_SEGMENTS[finger]):
+            r0 = radius * (1.3 if finger == "thumb" and k == 0 else 1.0) * (0.93 ** k)
+            right[f"{finger}_{k + 1}"] = limb(length, r0, r0 * 0.9, sections=8, cap_rings=2)
+    for side in SIDES:
+        for name, mesh in right.items():
+            if side == "left":
+                # Arms mirror across the body's midplane; a hand's frame has its own handedness.
+                is_hand = name == "hand" or name.split("_")[0] in FINGERS
+                mesh = _mirror(mesh, body.MIRROR_Z) if is_hand else mesh
+            parts[f"{side}_{name}"] = mesh
+    return parts
+
+
+HEAD_PART = "chest"
+
+
+@dataclass(frozen=True)
+class Mannequin:
+    """All parts in one array: vertices and normals in part frames, faces, and each part's rows."""
+
+    vertices: np.ndarray
+    normals: np.ndarray
+    faces: np.ndarray
+    parts: tuple
+    head_rows: slice
+
+    @classmethod
+    def build(cls):
+        meshes = part_meshes()
+        vertices, normals, faces, parts, start = [], [], [], [], 0
+        head_rows = None
+        for name, mesh in meshes.items():
+            faces.append(mesh.faces + start)
+            vertices.append(np.asarray(mesh.vertices))
+            normals.append(np.asarray(mesh.vertex_normals))
+            parts.append((name, start, start + len(mesh.vertices)))
+            if name == HEAD_PART:
+                head_rows = _head_rows(mesh, start)
+            start += len(mesh.vertices)
+        return cls(np.concatenate(vertices).astype(np.float32), np.concatenate(normals).astype(np.float32),
+                   np.concatenate(faces), tuple(parts), head_rows)
+
+    @property
+    def triangle_count(self):
+        return len(self.faces)
+
+    def pose(self, pose, frame, offset):
+        """Vertices and normals (V, 3) in the world for one frame, the avatar moved by offset."""
+        positions = np.empty_like(self.vertices)
+        normals = np.empty_like(self.normals)
+        for name, lo, hi in self.parts:
+            rotation = pose.rotations[name][frame].astype(np.float32)
+            positions[lo:hi] = self.vertices[lo:hi] @ rotation.T + (pose.origins[name][frame] + offset)
+            normals[lo:hi] = self.normals[lo:hi] @ rotation.T
+        return positions, normals
+
+
+def _head_rows(chest_mesh, start):
+    """The head is the last mesh concatenated into the chest; its vertices are the chest's last ones."""
+    count = len(trimesh.creation.icosphere(subdivisions=2).vertices)
+    end = start + len(chest_mesh.vertices)
+    return slice(end - count, end)

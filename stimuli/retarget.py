@@ -1,0 +1,222 @@
+"""Retargeting: keypoint motion onto the fixed avatar, by directions between joints only.
+
+The source's bone lengths are noisy (the forearm's varies by ~8 cm in the real data),
+so only the direction of each bone is taken; the avatar keeps its own lengths. Each
+part's rotation is built from that direction plus a roll the positions alone don't
+give: the forearm's twist comes from the plane of wrist, index and little knuckle
+(the hand's radial axis), and the upper arm follows it. Fingers are reduced to joint
+angles in the hand's frame (a 2-DOF base joint, then hinges with no sideways bend)
+and clamped to the limits in ``body.py``.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import body
+from .skeleton import FINGERS, JOINT_INDEX, SIDES, finger_joint_names
+from .motion import shoulder_yaw
+
+
+@dataclass(frozen=True)
+class AvatarPose:
+    """Per part: rotation (N, 3, 3) and origin (N, 3) in the avatar frame; plus finger angles (degrees)."""
+
+    rotations: dict
+    origins: dict
+    finger_angles: dict
+
+    @property
+    def frame_count(self):
+        return len(next(iter(self.origins.values())))
+
+
+def _unit(v, fallback=None):
+    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    out = v / np.where(norm > 1e-9, norm, 1.0)
+    if fallback is not None:
+        out = np.where(norm > 1e-9, out, fallback)
+    return out
+
+
+def _frame(y_axis, x_hint):
+    """(N, 3, 3) right-handed frames with columns x, y, z: y exact, x as close to the hint as allowed."""
+    y = _unit(y_axis, fallback=np.array([0.0, -1.0, 0.0]))
+    x = x_hint - np.sum(x_hint * y, axis=-1, keepdims=True) * y
+    spare = np.cross(y, [0.0, 0.0, 1.0]) + np.cross(y, [0.0, 1.0, 0.0])
+    x = _unit(np.where(np.linalg.norm(x, axis=-1, keepdims=True) > 1e-6, x, spare))
+    z = np.cross(x, y)
+    return np.stack([x, y, z], axis=-1)
+
+
+def _rot_x(angle):
+    c, s = np.cos(angle), np.sin(angle)
+    o, i = np.zeros_like(angle), np.ones_like(angle)
+    return np.stack([np.stack([i, o, o], -1), np.stack([o, c, -s], -1), np.stack([o, s, c], -1)], -2)
+
+
+def _rot_y(angle):
+    c, s = np.cos(angle), np.sin(angle)
+    o, i = np.zeros_like(angle), np.ones_like(angle)
+    return np.stack([np.stack([c, o, s], -1), np.stack([o, i, o], -1), np.stack([-s, o, c], -1)], -2)
+
+
+def _rot_z(angle):
+    c, s = np.cos(angle), np.sin(angle)
+    o, i = np.zeros_like(angle), np.ones_like(angle)
+    return np.stack([np.stack([c, -s, o], -1), np.stack([s, c, o], -1), np.stack([o, o, i], -1)], -2)
+
+
+def _swing(a, b):
+    """(N, 3, 3) shortest rotations carrying unit vectors a onto b."""
+    axis = np.cross(a, b)
+    sin = np.linalg.norm(axis, axis=-1)
+    cos = np.sum(a * b, axis=-1)
+    angle = np.arctan2(sin, cos)
+    axis = _unit(axis, fallback=np.array([1.0, 0.0, 0.0]))
+    return _axis_angle(axis, angle)
+
+
+def _axis_angle(axis, angle):
+    k = np.zeros(axis.shape[:-1] + (3, 3))
+    k[..., 0, 1], k[..., 0, 2], k[..., 1, 2] = -axis[..., 2], axis[..., 1], -axis[..., 0]
+    k[..., 1, 0], k[..., 2, 0], k[..., 2, 1] = axis[..., 2], -axis[..., 1], axis[..., 0]
+    s, c = np.sin(angle)[..., None, None], np.cos(angle)[..., None, None]
+    return np.eye(3) + s * k + (1 - c) * (k @ k)
+
+
+def _limit_swing(a, b, max_deg):
+    """Unit vectors b, turned back towards a where they lie more than max_deg away from it."""
+    angle = np.arccos(np.clip(np.sum(a * b, axis=-1), -1.0, 1.0))
+    limit = np.radians(max_deg)
+    over = angle > limit
+    if not over.any():
+        return b
+    axis = _unit(np.cross(a, b), fallback=np.array([1.0, 0.0, 0.0]))
+    limited = np.einsum("nij,nj->ni", _axis_angle(axis, np.full(len(a), limit)), a)
+    return np.where(over[:, None], limited, b)
+
+
+def _joint(keypoints, name):
+    return keypoints[:, JOINT_INDEX[name]]
+
+
+def retarget(keypoints):
+    """keypoints : (N, 49, 3) metres, faced and smoothed (``motion.prepare``) -> AvatarPose."""
+    n = len(keypoints)
+    rotations, origins, angles = {}, {}, {}
+    eye = np.broadcast_to(np.eye(3), (n, 3, 3))
+
+    rotations["pelvis"], origins["pelvis"] = eye, np.zeros((n, 3))
+    line = _joint(keypoints, "left_shoulder") - _joint(keypoints, "right_shoulder")
+    yaw = np.clip(shoulder_yaw(keypoints), *np.radians([-body.CHEST_MAX_YAW, body.CHEST_MAX_YAW]))
+    tilt = np.arctan2(line[:, 1], np.linalg.norm(line[:, [0, 2]], axis=1))
+    roll = np.clip(0.5 * tilt, *np.radians([-body.CHEST_MAX_ROLL, body.CHEST_MAX_ROLL]))
+    chest = _rot_y(yaw) @ _rot_z(roll)
+    rotations["chest"], origins["chest"] = chest, np.broadcast_to(body.LUMBAR, (n, 3))
+    neck = body.LUMBAR + np.einsum("nij,j->ni", chest, body.NECK - body.LUMBAR)
+
+    for side in SIDES:
+        _arm(keypoints, side, chest, neck, rotations, origins, angles)
+    return AvatarPose(rotations=rotations, origins=origins, finger_angles=angles)
+
+
+def _arm(keypoints, side, chest, neck, rotations, origins, angles):
+    sign = body.side_sign(side)
+    rest = body.CLAVICLE_REST if side == "right" else body.MIRROR_X @ body.CLAVICLE_REST
+
+    # Clavicle: the source's shrug and reach as a turn away from its own mean, in the chest's frame.
+    clavicle = _unit(_joint(keypoints, f"{side}_shoulder") - _joint(keypoints, "neck"))
+    local = np.einsum("nji,nj->ni", chest, clavicle)
+    mean = _unit(local.mean(axis=0))
+    turned = np.einsum("nij,j->ni", _swing(np.broadcast_to(mean, local.shape), local), rest)
+    turned = _limit_swing(np.broadcast_to(rest, turned.shape), turned, body.CLAVICLE_MAX_SWING)
+    clavicle_world = np.einsum("nij,nj->ni", chest, turned)
+    rotations[f"{side}_clavicle"] = _frame(clavicle_world, np.einsum("nij,j->ni", chest, [0.0, 0.0, 1.0]))
+    origins[f"{side}_clavicle"] = neck
+    shoulder = neck + body.CLAVICLE * clavicle_world
+
+    upper = _unit(_joint(keypoints, f"{side}_elbow") - _joint(keypoints, f"{side}_shoulder"))
+    fore = _unit(_joint(keypoints, f"{side}_wrist") - _joint(keypoints, f"{side}_elbow"))
+
+    source_hand = _hand_frame(keypoints, side)
+    forward = np.broadcast_to([0.0, 0.0, 1.0], fore.shape)
+    if source_hand is None:
+        radial, hand = forward, None
+    else:
+        bend_limited = _limit_swing(fore, source_hand[:, :, 1], body.WRIST_MAX_BEND)
+        hand = _frame(bend_limited, source_hand[:, :, 0])
+        radial = hand[:, :, 0]
+    forearm = _frame(fore, np.where(np.abs(np.sum(radial * fore, -1, keepdims=True)) > 0.98, forward, radial))
+    if hand is None:
+        hand = forearm
+    upper_arm = _frame(upper, forearm[:, :, 0])
+
+    elbow = shoulder + body.UPPER_ARM * upper
+    wrist = elbow + body.FOREARM * fore
+    rotations[f"{side}_upper_arm"], origins[f"{side}_upper_arm"] = upper_arm, shoulder
+    rotations[f"{side}_forearm"], origins[f"{side}_forearm"] = forearm, elbow
+    rotations[f"{side}_hand"], origins[f"{side}_hand"] = hand, wrist
+
+    for finger in FINGERS:
+        base_frame = body.finger_base_frame(side, finger)
+        if source_hand is None:
+            flex = body.RELAXED_THUMB if finger == "thumb" else body.RELAXED_FLEXION
+            finger_angles = [np.full(len(keypoints), np.radians(a)) for a in flex]
+            sideways = np.zeros(len(keypoints))
+        else:
+            sideways, finger_angles = _finger_angles(keypoints, side, finger, source_hand, base_frame)
+        angles[f"{side}_{finger}"] = np.degrees(np.stack([sideways] + finger_angles, axis=1))
+        segment = _rot_z(-sideways) @ _rot_x(finger_angles[0])
+        position = wrist + np.einsum("nij,j->ni", hand, body.knuckle(side, finger))
+        for k, length in enumerate(body.FINGER_SEGMENTS[finger]):
+            if k:
+                segment = segment @ _rot_x(finger_angles[k])
+            world = hand @ base_frame @ segment
+            name = f"{side}_{finger}_{k + 1}"
+            rotations[name], origins[name] = world, position
+            position = position + length * world[:, :, 1]
+
+
+def _hand_frame(keypoints, side):
+    """(N, 3, 3) the source hand's frame (y to the middle knuckle, x to the thumb side), or None."""
+    wrist = _joint(keypoints, f"{side}_wrist")
+    index, middle, little = (_joint(keypoints, f"{side}_{f}_mcp") for f in ("index", "middle", "little"))
+    if not np.isfinite(middle).all():
+        return None
+    return _frame(middle - wrist, index - little)
+
+
+def _finger_angles(keypoints, side, finger, hand, base_frame):
+    """Sideways angle of the base joint and flexion of each joint, radians, clamped to the limits."""
+    names = finger_joint_names(side, finger)
+    points = [_joint(keypoints, name) for name in names]
+    to_base = np.einsum("ij,nkj->nik", base_frame.T, hand)
+    directions = [np.einsum("nij,nj->ni", to_base, _unit(b - a)) for a, b in zip(points, points[1:])]
+    if finger == "thumb":
+        limits, sideways_limit = list(body.THUMB_LIMITS.values()), body.THUMB_SIDEWAYS
+    else:
+        limits, sideways_limit = list(body.FINGER_LIMITS.values()), body.FINGER_SIDEWAYS
+    d = directions[0]
+    flex = np.arcsin(np.clip(d[:, 2], -1.0, 1.0))
+    sideways = np.arctan2(d[:, 0], np.where(np.abs(d[:, 1]) > 1e-6, np.abs(d[:, 1]), 1e-6))
+    # Sideways angle means little when the finger points into the palm; fade it out there.
+    sideways = np.clip(sideways * np.cos(flex) ** 2, *np.radians([-sideways_limit, sideways_limit]))
+    flexions = [np.clip(flex, *np.radians(limits[0]))]
+    frame = _rot_z(-sideways) @ _rot_x(flexions[0])
+    for d, limit in zip(directions[1:], limits[1:]):
+        local = np.einsum("nji,nj->ni", frame, d)
+        angle = np.clip(np.arctan2(local[:, 2], local[:, 1]), *np.radians(limit))
+        flexions.append(angle)
+        frame = frame @ _rot_x(angle)
+    return sideways, flexions
+
+
+def standing_still():
+    """A one-frame AvatarPose: upright, arms hanging relaxed, thumbs forward."""
+    keypoints = np.full((1, len(JOINT_INDEX), 3), np.nan)
+    for side, x in (("right", -1.0), ("left", 1.0)):
+        for joint, point in (("shoulder", (0.17, -0.02, 0.0)), ("elbow", (0.20, -0.30, -0.03)),
+                             ("wrist", (0.205, -0.55, 0.02))):
+            keypoints[0, JOINT_INDEX[f"{side}_{joint}"]] = (x * point[0], point[1], point[2])
+    keypoints[0, JOINT_INDEX["neck"]] = 0.0
+    return retarget(keypoints)

@@ -1,0 +1,67 @@
+import csv
+import os
+import wave
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+SHARED = ROOT.parent / "shared" / "data" / "gestures-from-speech"
+DATA = Path(os.environ.get("GESTURE_DATA", SHARED if SHARED.is_dir() else ROOT / "demo" / "gestures-from-speech"))
+FRAGMENTS = ("1845", "3821", "3838")
+
+
+def gt(fragment="1845"):
+    return DATA / "gruber" / f"gt_interval_{fragment}.txt"
+
+
+def prediction(fragment="1845"):
+    return DATA / "gruber" / f"prediction_interval_{fragment}.txt"
+
+
+def speech(fragment="1845"):
+    return DATA / "gruber" / f"{fragment}.wav"
+
+
+def all_sequences():
+    return [gt(f) for f in FRAGMENTS] + [prediction(f) for f in FRAGMENTS]
+
+
+def write_source(path, rows):
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["speaker", "fragment", "condition", "poses", "audio"])
+        writer.writerows(rows)
+    return path
+
+
+def source_rows(fragments=FRAGMENTS):
+    rows = []
+    for fragment in fragments:
+        rows.append(["gruber", fragment, "ground_truth", gt(fragment), speech(fragment)])
+        rows.append(["gruber", fragment, "gan", prediction(fragment), speech(fragment)])
+    return rows
+
+
+def write_wav(path, seconds, rate=16000):
+    with wave.open(str(path), "wb") as wav:
+        wav.setnchannels(1)
+        wav.setsampwidth(2)
+        wav.setframerate(rate)
+        wav.writeframes(np.zeros(int(seconds * rate), np.int16).tobytes())
+    return path
+
+
+def truncated_text(path, source, lines):
+    path.write_text("".join(open(source).readlines()[:lines]))
+    return path
+
+
+@pytest.fixture(scope="session")
+def stage():
+    from stimuli.scene import Stage
+
+    stage = Stage()
+    yield stage
+    stage.close()

@@ -1,0 +1,63 @@
+import pytest
+
+from stimuli.design import STILL, plan, windows
+from stimuli.source import GROUND_TRUTH, read_source
+from tests.conftest import source_rows, write_source
+
+
+@pytest.fixture(scope="module")
+def source(tmp_path_factory):
+    path = write_source(tmp_path_factory.mktemp("source") / "source.csv", source_rows())
+    return read_source(path, seconds=12.0)
+
+
+def test_windows_overlap_with_a_stride_and_fit_in_the_fragment():
+    assert windows(16.93, 12.0, 2.0) == [0.0, 2.0, 4.0]
+    assert windows(16.93, 12.0, 12.0) == [0.0]
+    assert windows(11.0, 12.0, 2.0) == []
+
+
+def test_task_1_pairs_ground_truth_with_each_system_in_the_same_window(source):
+    pairs = [p for p in plan(source, 12.0, 2.0, seed=1) if p.task == "turing"]
+    assert len(pairs) == 10  # 3 + 3 + 4 windows, one system
+    for pair in pairs:
+        assert pair.target == pair.target.__class__(GROUND_TRUTH, pair.window.fragment, pair.window.start_s)
+        assert (pair.other.condition, pair.other.fragment, pair.other.start_s) == (
+            "gan", pair.window.fragment, pair.window.start_s)
+
+
+def test_task_2_pairs_the_same_system_for_another_fragment_of_the_speaker(source):
+    pairs = [p for p in plan(source, 12.0, 2.0, seed=1) if p.task == "match"]
+    assert len(pairs) == 10
+    for pair in pairs:
+        assert pair.target.condition == pair.other.condition == "gan"
+        assert pair.target.fragment == pair.window.fragment != pair.other.fragment
+    assert len({p.other.fragment for p in pairs}) == 3
+
+
+def test_training_pairs_come_from_windows_no_test_pair_uses(source):
+    pairs = plan(source, 12.0, 2.0, seed=1, training_windows=3)
+    training = {p.window for p in pairs if p.training}
+    test = {p.window for p in pairs if not p.training and p.task != "attention"}
+    assert len(training) == 3 and not training & test
+    assert {p.task for p in pairs if p.training} == {"turing", "match"}
+
+
+def test_attention_checks_show_a_still_avatar_on_the_target_side(source):
+    pairs = [p for p in plan(source, 12.0, 2.0, seed=1, attention_pairs=2) if p.task == "attention"]
+    assert len(pairs) == 2 and not any(p.training for p in pairs)
+    for stimulus in (s for p in pairs for s in p.stimuli()):
+        target = stimulus.left if stimulus.target_side == "left" else stimulus.right
+        assert target.condition == STILL
+
+
+def test_every_pair_comes_in_both_orders(source):
+    for pair in plan(source, 12.0, 2.0, seed=1):
+        first, second = pair.stimuli()
+        assert (first.target_side, second.target_side) == ("left", "right")
+        assert (first.left, first.right) == (second.right, second.left)
+
+
+def test_the_seed_makes_it_reproducible(source):
+    assert plan(source, 12.0, 2.0, seed=7) == plan(source, 12.0, 2.0, seed=7)
+    assert plan(source, 12.0, 2.0, seed=7) != plan(source, 12.0, 2.0, seed=8)

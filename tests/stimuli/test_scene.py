@@ -1,0 +1,97 @@
+import numpy as np
+import pytest
+
+from stimuli import scene
+from stimuli.motion import prepare
+from stimuli.readers import read_poses
+from stimuli.retarget import retarget, standing_still
+from stimuli.scene import FrameCheck, Framing, top_down_rgb
+from stimuli.skeleton import JOINT_INDEX
+from tests.conftest import all_sequences, gt
+
+BACKGROUND = np.array(scene.BACKGROUND) * 255
+
+
+def pose_of(path, seconds=None):
+    sequence = read_poses(path)
+    seconds = seconds or sequence.duration_s - 0.1
+    return retarget(prepare(sequence.keypoints, sequence.fps, 0.0, seconds, 30))
+
+
+def foreground(rgb):
+    return np.abs(rgb.astype(float) - BACKGROUND).sum(axis=2) > 30
+
+
+@pytest.mark.parametrize("path", all_sequences(), ids=lambda p: p.stem)
+def test_the_head_never_enters_the_picture(stage, path):
+    pose = pose_of(path)
+    framing, mannequin = stage.framing, stage.mannequin
+    for frame in range(pose.frame_count):
+        for offset in framing.offsets:
+            vertices, _ = mannequin.pose(pose, frame, offset)
+            rows = framing.project(vertices[mannequin.head_rows])[:, 1]
+            assert rows.max() < 0, f"head visible in frame {frame}"
+
+
+def test_the_picture_shows_the_body_from_below_the_hips_to_the_neck(stage):
+    rgb = top_down_rgb(stage.render((standing_still(), standing_still()), 0))
+    mask = foreground(rgb)
+    left = mask[:, : stage.framing.width // 2]
+    rows = np.flatnonzero(left.any(axis=1))
+    assert rows[0] == 0 and rows[-1] == stage.framing.height - 1  # the neck leaves at the top, legs at the bottom
+    hips_row = stage.framing.project(np.array([[-0.75, 0.90, 0.0]]))[0, 1]
+    assert 0 < hips_row < stage.framing.height * 0.75
+
+
+def raise_right_arm(keypoints):
+    """The right arm swung up and out about the shoulder, so the hand ends up above the shoulder."""
+    raised = keypoints.copy()
+    shoulder = keypoints[:, JOINT_INDEX["right_shoulder"]]
+    angle = np.radians(-110)  # about +z: the arm, hanging along -y, swings out to -x and up
+    rotation = np.array([[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]])
+    for name, j in JOINT_INDEX.items():
+        if name.startswith("right_") and name != "right_shoulder":
+            raised[:, j] = shoulder + (keypoints[:, j] - shoulder) @ rotation.T
+    return raised
+
+
+def test_a_hand_raised_in_the_input_appears_higher_and_on_the_speakers_right(stage):
+    sequence = read_poses(gt())
+    keypoints = prepare(sequence.keypoints, sequence.fps, 0.0, 1.0, 30)
+    keypoints[:, JOINT_INDEX["right_elbow"]] = keypoints[:, JOINT_INDEX["right_shoulder"]] + [0.0, -0.3, 0.0]
+    keypoints[:, JOINT_INDEX["right_wrist"]] = keypoints[:, JOINT_INDEX["right_shoulder"]] + [0.0, -0.55, 0.05]
+    down, up = retarget(keypoints), retarget(raise_right_arm(keypoints))
+    still = standing_still()
+    before = foreground(top_down_rgb(stage.render((down, still), 0)))
+    after = foreground(top_down_rgb(stage.render((up, still), 0)))
+    appeared, vanished = after & ~before, before & ~after
+    rows, cols = np.nonzero(appeared)
+    centre = stage.framing.project(np.array([[-0.75, 1.2, 0.0]]))[0, 0]
+    assert appeared.sum() > 500 and vanished.sum() > 500
+    assert rows.mean() < np.nonzero(vanished)[0].mean() - 50  # higher in the image
+    # Facing the camera, the speaker's right hand is on the viewer's left of the left avatar.
+    assert np.mean(cols < centre) > 0.95
+    assert not (appeared[:, stage.framing.width // 2:]).any()  # and nothing changed on the right avatar
+
+
+def test_memory_stays_flat_over_hundreds_of_frames(stage):
+    pose = pose_of(gt(), seconds=10.0)
+
+    def rss_mb():
+        with open("/proc/self/status") as status:
+            return next(int(line.split()[1]) for line in status if line.startswith("VmRSS")) / 1024
+
+    for frame in range(50):
+        stage.render((pose, pose), frame, FrameCheck())
+    start = rss_mb()
+    for frame in range(50, 300):
+        stage.render((pose, pose), frame, FrameCheck())
+    assert rss_mb() - start < 15
+    assert stage.renderer.shaders.program_count == 1
+
+
+def test_the_framing_fits_both_avatars_reach_and_keeps_square_pixels():
+    framing = Framing()
+    left, right = framing.project(np.array([[-1.5, 1.2, 0.0], [1.5, 1.2, 0.0]]))[:, 0]
+    assert left == pytest.approx(0.0) and right == pytest.approx(framing.width)
+    assert framing.project(np.array([[0.0, framing.top, -5.0]]))[0, 1] == pytest.approx(0.0)
