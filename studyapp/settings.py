@@ -29,6 +29,7 @@ INSTALLED_APPS = [
 
 MIDDLEWARE = [
     "django.middleware.security.SecurityMiddleware",
+    "whitenoise.middleware.WhiteNoiseMiddleware",
     "django.contrib.sessions.middleware.SessionMiddleware",
     "django.middleware.common.CommonMiddleware",
     "django.middleware.csrf.CsrfViewMiddleware",
@@ -54,6 +55,9 @@ TEMPLATES = [{
 DATABASES = {"default": {
     "ENGINE": "django.db.backends.sqlite3",
     "NAME": os.getenv("SQLITE_PATH", str(BASE_DIR / "var" / "db.sqlite3")),
+    # IMMEDIATE takes the write lock when a transaction begins, so two requests
+    # allocating stimuli at once are serialised instead of both reading stale counts.
+    "OPTIONS": {"transaction_mode": "IMMEDIATE", "timeout": 20},
 }}
 
 LANGUAGE_CODE = "en-us"
@@ -62,8 +66,37 @@ USE_I18N = True
 USE_TZ = True
 
 STATIC_URL = "static/"
+STORAGES = {
+    "default": {"BACKEND": "django.core.files.storage.FileSystemStorage"},
+    "staticfiles": {"BACKEND": "whitenoise.storage.CompressedStaticFilesStorage"},
+}
 STATIC_ROOT = Path(os.getenv("STATIC_ROOT", BASE_DIR / "var" / "static"))
+WHITENOISE_USE_FINDERS = envbool("WHITENOISE_USE_FINDERS", DEBUG)  # production: collectstatic
 MEDIA_ROOT = Path(os.getenv("MEDIA_ROOT", BASE_DIR / "var" / "media"))
 DEFAULT_AUTO_FIELD = "django.db.models.BigAutoField"
+LOGIN_URL = "/admin/login/"
 
-Path(DATABASES["default"]["NAME"]).parent.mkdir(parents=True, exist_ok=True)
+# The study's own settings.
+SITE_URL = os.getenv("SITE_URL", "http://127.0.0.1:8000").rstrip("/")
+PARTICIPANT_TOKEN_MAX_AGE = int(os.getenv("PARTICIPANT_TOKEN_MAX_AGE", str(14 * 24 * 3600)))
+EXPORT_KEY = os.getenv("EXPORT_KEY", SECRET_KEY)
+ABANDON_AFTER_MINUTES = int(os.getenv("ABANDON_AFTER_MINUTES", "60"))
+ANSWER_TOLERANCE_S = float(os.getenv("ANSWER_TOLERANCE_S", "0.25"))
+MTURK_FRAME_ANCESTORS = "https://worker.mturk.com https://workersandbox.mturk.com https://www.mturk.com"
+
+# Behind an HTTPS proxy (e.g. nginx setting X-Forwarded-Proto), for real deployments.
+if envbool("BEHIND_HTTPS_PROXY", False):
+    SECURE_PROXY_SSL_HEADER = ("HTTP_X_FORWARDED_PROTO", "https")
+    USE_X_FORWARDED_HOST = True
+if not DEBUG:
+    SECURE_SSL_REDIRECT = envbool("SECURE_SSL_REDIRECT", True)
+    SESSION_COOKIE_SECURE = CSRF_COOKIE_SECURE = True
+    SECURE_HSTS_SECONDS = int(os.getenv("SECURE_HSTS_SECONDS", "31536000"))
+    SECURE_HSTS_INCLUDE_SUBDOMAINS = True
+    SECURE_HSTS_PRELOAD = True
+CSRF_TRUSTED_ORIGINS = envlist("CSRF_TRUSTED_ORIGINS", "")
+SECURE_CONTENT_TYPE_NOSNIFF = True
+SECURE_REFERRER_POLICY = "same-origin"
+
+for folder in (Path(DATABASES["default"]["NAME"]).parent, STATIC_ROOT):
+    folder.mkdir(parents=True, exist_ok=True)

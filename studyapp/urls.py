@@ -1,6 +1,21 @@
 from django.contrib import admin
 from django.urls import path
 
+from . import dashboard, views
+
 urlpatterns = [
+    path("s/<slug:slug>/", views.entry, name="entry"),
+    path("p/<str:token>/", views.participant, name="participant"),
+    path("p/<str:token>/instructions", views.instructions_done, name="instructions_done"),
+    path("p/<str:token>/trial/<int:index>/start", views.trial_start, name="trial_start"),
+    path("p/<str:token>/trial/<int:index>/events", views.trial_events, name="trial_events"),
+    path("p/<str:token>/trial/<int:index>/answer", views.trial_answer, name="trial_answer"),
+    path("p/<str:token>/submitted", views.submitted, name="submitted"),
+    path("m/<str:media_token>/<str:name>", views.trial_media, name="trial_media"),
+    path("dashboard/", dashboard.index, name="dashboard"),
+    path("dashboard/<slug:slug>/", dashboard.study, name="dashboard_study"),
+    path("dashboard/<slug:slug>/gallery/", dashboard.gallery, name="gallery"),
+    path("dashboard/<slug:slug>/stimulus/<int:pk>/<str:name>", dashboard.stimulus_media, name="stimulus_media"),
+    path("dashboard/<slug:slug>/<str:kind>.csv", dashboard.download, name="download"),
     path("admin/", admin.site.urls),
 ]

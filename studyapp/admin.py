@@ -1,0 +1,38 @@
+from django.contrib import admin
+
+from .models import Participant, Stimulus, Study, Trial
+
+
+@admin.register(Study)
+class StudyAdmin(admin.ModelAdmin):
+    list_display = ("slug", "platform", "is_open", "created_at")
+    fieldsets = [
+        (None, {"fields": ("slug", "title", "description", "platform", "is_open")}),
+        ("Texts", {"fields": ("consent_text", "instructions_text", "question_turing", "question_match")}),
+        ("Design", {"fields": ("training_turing", "training_match", "turing", "match", "attention",
+                               "max_attention_failures")}),
+        ("Completion", {"fields": ("completion_code", "prolific_completion_url")}),
+    ]
+
+
+@admin.register(Stimulus)
+class StimulusAdmin(admin.ModelAdmin):
+    list_display = ("study", "pair", "task", "training", "speaker", "fragment", "left", "right", "target_side")
+    list_filter = ("study", "task", "training")
+
+
+class TrialInline(admin.TabularInline):
+    model = Trial
+    extra = 0
+    fields = ("index", "block", "stimulus", "served_at", "started_at", "ended_at", "answered_at", "chosen_side",
+              "interrupted")
+    readonly_fields = fields
+    can_delete = False
+
+
+@admin.register(Participant)
+class ParticipantAdmin(admin.ModelAdmin):
+    list_display = ("study", "platform", "worker_id", "status", "created_at", "completed_at", "attention_failures")
+    list_filter = ("study", "status", "platform")
+    search_fields = ("worker_id", "assignment_id", "public_id")
+    inlines = [TrialInline]

@@ -1,0 +1,87 @@
+"""Each participant's design: which stimuli, in which order, on which side. Pure functions.
+
+- blocks in the paper's order: training task 1, training task 2, task 1, task 2;
+- each block split evenly across speakers, the remainder given to speakers at random;
+- within a speaker, the least-shown pairs first (counts over participants still active),
+  ties broken at random, so across participants every pair is shown about equally often;
+- the target on the left in half of each block's trials (±1), then the order shuffled;
+- attention checks at random positions in the two test blocks.
+"""
+import random
+from dataclasses import dataclass
+
+BLOCKS = (("training_turing", "turing", True), ("training_match", "match", True),
+          ("turing", "turing", False), ("match", "match", False))
+
+
+@dataclass(frozen=True)
+class Choice:
+    pair: str
+    task: str
+    training: bool
+    speaker: str
+    target_side: str
+    stimulus: object
+
+
+def _pick_pairs(pairs, count, shown, rng):
+    """count pairs split evenly across speakers, least shown first."""
+    by_speaker = {}
+    for pair in pairs:
+        by_speaker.setdefault(pair[1], []).append(pair[0])
+    speakers = sorted(by_speaker)
+    if not speakers or count <= 0:
+        return []
+    quotas = {s: count // len(speakers) for s in speakers}
+    for speaker in rng.sample(speakers, count % len(speakers)):
+        quotas[speaker] += 1
+    ranked = {s: sorted(names, key=lambda n: (shown.get(n, 0), rng.random())) for s, names in by_speaker.items()}
+    chosen = []
+    for speaker in speakers:
+        chosen += ranked[speaker][:quotas[speaker]]
+    if len(chosen) < count:  # a speaker with too few pairs: fill from the others, least shown first
+        rest = sorted((n for s in speakers for n in ranked[s] if n not in chosen),
+                      key=lambda n: (shown.get(n, 0), rng.random()))
+        chosen += rest[:count - len(chosen)]
+    return chosen
+
+
+def _balanced_sides(count, rng):
+    sides = ["left"] * (count // 2) + ["right"] * (count // 2)
+    if count % 2:
+        sides.append(rng.choice(["left", "right"]))
+    rng.shuffle(sides)
+    return sides
+
+
+def design(stimuli, counts, shown, seed):
+    """[(block, stimulus)] for one participant.
+
+    stimuli : [Choice] every stimulus of the study (both orders of every pair)
+    counts  : {"training_turing": n, "training_match": n, "turing": n, "match": n, "attention": n}
+    shown   : {pair: how many active participants were given it}
+    """
+    rng = random.Random(seed)
+    by_pair = {}
+    for choice in stimuli:
+        by_pair.setdefault((choice.task, choice.training, choice.pair), {})[choice.target_side] = choice
+
+    def pairs_of(task, training, count):
+        pairs = sorted({(p, next(iter(sides.values())).speaker) for (t, tr, p), sides in by_pair.items()
+                        if t == task and tr == training})
+        return _pick_pairs(pairs, count, shown, rng)
+
+    blocks = {}
+    for name, task, training in BLOCKS:
+        picked = pairs_of(task, training, counts[name])
+        blocks[name] = [by_pair[(task, training, p)][side] for p, side in zip(picked, _balanced_sides(len(picked), rng))]
+        rng.shuffle(blocks[name])
+    test_blocks = ["turing", "match"]
+    rng.shuffle(test_blocks)
+    for k, pair in enumerate(pairs_of("attention", False, counts["attention"])):
+        block = blocks[test_blocks[k % 2]]
+        lefts = sum(c.target_side == "left" for c in block)
+        rights = len(block) - lefts
+        side = "left" if lefts < rights else "right" if rights < lefts else rng.choice(["left", "right"])
+        block.insert(rng.randint(0, len(block)), by_pair[("attention", False, pair)][side])
+    return [(name, choice.stimulus) for name, _, _ in BLOCKS for choice in blocks[name]]

@@ -1,0 +1,60 @@
+"""The export: one row per answered trial, and one per participant. Worker ids appear only as keyed hashes."""
+import csv
+
+from .models import Participant, Trial
+
+RESPONSE_COLUMNS = ["study", "participant", "platform", "trial_index", "training", "task", "speaker", "fragment",
+                    "stimulus", "pair", "left", "right", "target_side", "chosen_side", "chose_target", "served_at",
+                    "started_at", "ended_at", "answered_at", "response_ms", "interrupted", "attention_failed"]
+PARTICIPANT_COLUMNS = ["study", "participant", "platform", "status", "created_at", "started_at", "completed_at",
+                       "submitted_at", "duration_s", "trials", "answered", "attention_failures", "user_agent"]
+
+
+def _time(value):
+    return value.isoformat() if value else ""
+
+
+def _flag(value):
+    return "" if value is None else str(bool(value)).lower()
+
+
+def response_rows(study):
+    trials = (Trial.objects.filter(participant__study=study, answered_at__isnull=False)
+              .select_related("participant", "stimulus").order_by("participant_id", "index"))
+    for trial in trials:
+        s, p = trial.stimulus, trial.participant
+        reference = trial.ended_at or trial.started_at
+        response_ms = int((trial.answered_at - reference).total_seconds() * 1000) if reference else ""
+        yield {
+            "study": study.slug, "participant": p.pseudonym, "platform": p.platform, "trial_index": trial.index,
+            "training": _flag(trial.training), "task": s.task, "speaker": s.speaker, "fragment": s.fragment,
+            "stimulus": s.key, "pair": s.pair, "left": s.left, "right": s.right, "target_side": s.target_side,
+            "chosen_side": trial.chosen_side, "chose_target": _flag(trial.chose_target),
+            "served_at": _time(trial.served_at), "started_at": _time(trial.started_at),
+            "ended_at": _time(trial.ended_at), "answered_at": _time(trial.answered_at), "response_ms": response_ms,
+            "interrupted": _flag(trial.interrupted), "attention_failed": _flag(p.attention_failures > 0),
+        }
+
+
+def participant_rows(study):
+    for p in Participant.objects.filter(study=study).order_by("created_at"):
+        trials = p.trials.all()
+        end = p.completed_at
+        yield {
+            "study": study.slug, "participant": p.pseudonym, "platform": p.platform, "status": p.status,
+            "created_at": _time(p.created_at), "started_at": _time(p.started_at),
+            "completed_at": _time(p.completed_at), "submitted_at": _time(p.submitted_at),
+            "duration_s": round((end - p.created_at).total_seconds(), 1) if end else "",
+            "trials": trials.count(), "answered": trials.filter(answered_at__isnull=False).count(),
+            "attention_failures": p.attention_failures, "user_agent": p.user_agent,
+        }
+
+
+def write_csv(handle, columns, rows):
+    writer = csv.DictWriter(handle, fieldnames=columns, lineterminator="\n")
+    writer.writeheader()
+    count = 0
+    for row in rows:
+        writer.writerow(row)
+        count += 1
+    return count

@@ -1,0 +1,93 @@
+"""Importing a rendered stimulus set (manifest.json) as a study, media copied or linked into storage."""
+import json
+import os
+import shutil
+from collections import Counter
+from pathlib import Path
+
+from django.conf import settings
+from django.db import transaction
+
+from .models import Stimulus, Study
+
+FIELDS = ("id", "pair", "task", "training", "speaker", "fragment", "start_s", "duration_s", "left", "right",
+          "target_side", "files")
+
+
+class ImportError_(ValueError):
+    pass
+
+
+def read_manifest(path):
+    path = Path(path)
+    try:
+        manifest = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ImportError_(f"{path}: manifest not found") from None
+    except (ValueError, UnicodeDecodeError) as error:
+        raise ImportError_(f"{path}: not a readable manifest ({error})") from None
+    stimuli = manifest.get("stimuli") if isinstance(manifest, dict) else None
+    if not stimuli:
+        raise ImportError_(f"{path}: lists no stimuli")
+    for number, entry in enumerate(stimuli):
+        missing = [f for f in FIELDS if f not in entry]
+        if missing:
+            raise ImportError_(f"{path}: stimulus {number} lacks {', '.join(missing)}")
+        for kind in ("mp4", "poster"):
+            if not (path.parent / entry["files"][kind]).is_file():
+                raise ImportError_(f"{path}: stimulus {entry['id']}: {entry['files'][kind]} not found")
+    return manifest
+
+
+def check_counts(stimuli, counts):
+    """Each block needs that many pairs, each in both orders."""
+    orders = Counter((s["task"], s["training"], s["pair"]) for s in stimuli)
+    pairs = Counter((task, training) for (task, training, _), n in orders.items() if n == 2)
+    needs = {"training_turing": ("turing", True), "training_match": ("match", True), "turing": ("turing", False),
+             "match": ("match", False), "attention": ("attention", False)}
+    for name, key in needs.items():
+        if counts[name] > pairs[key]:
+            raise ImportError_(f"--{name.replace('_', '-')} {counts[name]} needs {counts[name]} pairs, but the "
+                               f"manifest has {pairs[key]} {key[0]}{' training' if key[1] else ''} pairs")
+
+
+def import_study(slug, manifest_path, counts, platform="pilot", link=False):
+    manifest_path = Path(manifest_path)
+    manifest = read_manifest(manifest_path)
+    if Study.objects.filter(slug=slug).exists():
+        raise ImportError_(f"a study named {slug!r} exists already")
+    check_counts(manifest["stimuli"], counts)
+    storage = Path(settings.MEDIA_ROOT) / "studies" / slug
+    if storage.exists():
+        shutil.rmtree(storage)
+    storage.mkdir(parents=True)
+    try:
+        with transaction.atomic():
+            study = Study.objects.create(slug=slug, platform=platform, manifest={
+                k: v for k, v in manifest.items() if k != "stimuli"}, **counts)
+            for entry in manifest["stimuli"]:
+                files = {kind: _store(manifest_path.parent / rel, storage, link) if rel else ""
+                         for kind, rel in entry["files"].items() if kind in ("mp4", "webm", "poster")}
+                Stimulus.objects.create(
+                    study=study, key=entry["id"], pair=entry["pair"], task=entry["task"],
+                    training=bool(entry["training"]), speaker=entry["speaker"], fragment=entry["fragment"],
+                    start_s=entry["start_s"], duration_s=entry["duration_s"], left=entry["left"],
+                    right=entry["right"], target_side=entry["target_side"],
+                    mismatch_fragment=entry.get("mismatch_fragment") or "", **files)
+    except BaseException:
+        shutil.rmtree(storage, ignore_errors=True)
+        raise
+    return study
+
+
+def _store(source, storage, link):
+    target = storage / source.name
+    if not target.exists():
+        if link:
+            try:
+                os.link(source, target)
+            except OSError:
+                target.symlink_to(source.resolve())
+        else:
+            shutil.copyfile(source, target)
+    return str(target.relative_to(Path(settings.MEDIA_ROOT)))

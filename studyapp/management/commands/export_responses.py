@@ -1,0 +1,32 @@
+from pathlib import Path
+
+from django.core.management.base import BaseCommand, CommandError
+
+from studyapp import export
+from studyapp.models import Study
+
+
+class Command(BaseCommand):
+    help = ("Writes one row per answered trial (responses.csv) and one per participant (participants.csv "
+            "beside it); worker ids appear only as keyed hashes.")
+
+    def add_arguments(self, parser):
+        parser.add_argument("study")
+        parser.add_argument("--out", required=True, help="responses CSV path")
+        parser.add_argument("--participants", help="participants CSV path (default: participants.csv beside --out)")
+
+    def handle(self, *args, **options):
+        study = Study.objects.filter(slug=options["study"]).first()
+        if study is None:
+            raise CommandError(f"no study named {options['study']!r}")
+        out = Path(options["out"])
+        people = Path(options["participants"]) if options["participants"] else out.with_name("participants.csv")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        written = {}
+        for path, columns, rows in ((out, export.RESPONSE_COLUMNS, export.response_rows(study)),
+                                    (people, export.PARTICIPANT_COLUMNS, export.participant_rows(study))):
+            partial = path.with_name(f".partial-{path.name}")
+            with open(partial, "w", newline="") as handle:
+                written[path] = export.write_csv(handle, columns, rows)
+            partial.replace(path)
+        self.stdout.write(f"{written[out]} responses to {out}, {written[people]} participants to {people}")

@@ -1,0 +1,23 @@
+from django.core.management.base import BaseCommand
+
+from studyapp import mturk
+
+from ._mturk import add_common, study_and_client
+
+
+class Command(BaseCommand):
+    help = ("Lists the study's assignments at MTurk, marks submitted participants, grants the 'took this study' "
+            "qualification to everyone who finished, and reports what disagrees.")
+
+    def add_arguments(self, parser):
+        add_common(parser)
+
+    def handle(self, *args, **options):
+        study, client = study_and_client(options)
+        result = mturk.reconcile(client, study, live=options["live"])
+        self.stdout.write(f"{result.assignments} assignments at MTurk; {result.marked_submitted} marked submitted; "
+                          f"{result.qualified} workers qualified as having taken the study")
+        for assignment in result.unknown_assignments:
+            self.stdout.write(self.style.WARNING(f"assignment {assignment} was submitted but never started here"))
+        for assignment in result.not_submitted:
+            self.stdout.write(self.style.WARNING(f"assignment {assignment} completed here but is not submitted at MTurk"))

@@ -1,0 +1,148 @@
+"""Amazon Mechanical Turk: HITs with an ExternalQuestion, reconciling assignments, approving, rejecting, bonuses.
+
+Every function takes a boto3 ``mturk`` client, so tests pass one wrapped in botocore's
+Stubber and nothing reaches the network. The sandbox is the default everywhere.
+"""
+import hashlib
+from dataclasses import dataclass
+from xml.sax.saxutils import escape
+
+from botocore.exceptions import ClientError
+from django.utils import timezone
+
+from .models import Hit, Participant
+
+SANDBOX_ENDPOINT = "https://mturk-requester-sandbox.us-east-1.amazonaws.com"
+APPROVAL_RATE = "000000000000000000L0"
+LOCALE = "00000000000000000071"
+QUESTION_SCHEMA = ("http://mechanicalturk.amazonaws.com/AWSMechanicalTurkDataSchemas/2006-07-14/"
+                   "ExternalQuestion.xsd")
+
+
+def client(live=False):
+    import boto3
+
+    return boto3.client("mturk", region_name="us-east-1", endpoint_url=None if live else SANDBOX_ENDPOINT)
+
+
+def external_question(url, frame_height=900):
+    if not url.startswith("https://"):
+        raise ValueError(f"MTurk needs an HTTPS ExternalURL, not {url!r}")
+    return (f'<ExternalQuestion xmlns="{QUESTION_SCHEMA}"><ExternalURL>{escape(url)}</ExternalURL>'
+            f"<FrameHeight>{frame_height}</FrameHeight></ExternalQuestion>")
+
+
+def took_study_qualification(mturk, study):
+    """The qualification granted to everyone who completed this study (created once, then reused)."""
+    existing = Hit.objects.filter(study=study).exclude(qualification_type_id="").first()
+    if existing:
+        return existing.qualification_type_id
+    response = mturk.create_qualification_type(
+        Name=f"Took study {study.slug}", Keywords="gesture study", QualificationTypeStatus="Active",
+        Description=f"Completed the study '{study.title}' ({study.slug}); it cannot be taken twice.")
+    return response["QualificationType"]["QualificationTypeId"]
+
+
+def create_hit(mturk, study, url, reward, assignments, live=False, locales=("US",), duration_s=3600,
+               lifetime_s=7 * 24 * 3600, approval_rate=95, frame_height=900):
+    qualification = took_study_qualification(mturk, study)
+    requirements = [
+        {"QualificationTypeId": LOCALE, "Comparator": "In", "LocaleValues": [{"Country": c} for c in locales],
+         "ActionsGuarded": "DiscoverPreviewAndAccept"},
+        {"QualificationTypeId": APPROVAL_RATE, "Comparator": "GreaterThanOrEqualTo",
+         "IntegerValues": [approval_rate], "ActionsGuarded": "DiscoverPreviewAndAccept"},
+        {"QualificationTypeId": qualification, "Comparator": "DoesNotExist",
+         "ActionsGuarded": "DiscoverPreviewAndAccept"},
+    ]
+    count = Hit.objects.filter(study=study, live=live).count()
+    response = mturk.create_hit(
+        Title=study.title, Description=study.description, Keywords="video, gestures, perception, research",
+        Reward=reward, MaxAssignments=assignments, AssignmentDurationInSeconds=duration_s,
+        LifetimeInSeconds=lifetime_s, AutoApprovalDelayInSeconds=3 * 24 * 3600,
+        Question=external_question(url, frame_height), QualificationRequirements=requirements,
+        UniqueRequestToken=f"{study.slug}-{'live' if live else 'sandbox'}-{count + 1}")
+    hit = response["HIT"]
+    return Hit.objects.create(study=study, hit_id=hit["HITId"], hit_type_id=hit.get("HITTypeId", ""), live=live,
+                              url=url, reward=reward, assignments=assignments, qualification_type_id=qualification)
+
+
+@dataclass(frozen=True)
+class Reconciliation:
+    assignments: int
+    marked_submitted: int
+    qualified: int
+    unknown_assignments: tuple  # submitted at MTurk, never seen here
+    not_submitted: tuple  # completed here, not (yet) submitted at MTurk
+
+
+def assignments(mturk, hit_id):
+    token = None
+    while True:
+        kwargs = {"HITId": hit_id, "MaxResults": 100,
+                  "AssignmentStatuses": ["Submitted", "Approved", "Rejected"]}
+        if token:
+            kwargs["NextToken"] = token
+        page = mturk.list_assignments_for_hit(**kwargs)
+        yield from page.get("Assignments", [])
+        token = page.get("NextToken")
+        if not token:
+            return
+
+
+def reconcile(mturk, study, live=False):
+    """Brings the database in line with MTurk, and grants the 'took this study' qualification."""
+    now, seen, marked, unknown = timezone.now(), 0, 0, []
+    remote = set()
+    for hit in Hit.objects.filter(study=study, live=live):
+        for assignment in assignments(mturk, hit.hit_id):
+            seen += 1
+            remote.add(assignment["AssignmentId"])
+            participant = Participant.objects.filter(study=study, worker_id=assignment["WorkerId"]).first()
+            if participant is None:
+                unknown.append(assignment["AssignmentId"])
+                continue
+            if participant.status == Participant.COMPLETED:
+                participant.status, participant.submitted_at = Participant.SUBMITTED, now
+                participant.save(update_fields=["status", "submitted_at"])
+                marked += 1
+    qualified = 0
+    qualification = Hit.objects.filter(study=study, live=live).exclude(qualification_type_id="").first()
+    finished = Participant.objects.filter(study=study, platform="mturk", status__in=Participant.FINISHED)
+    if qualification:
+        for participant in finished.exclude(worker_id=""):
+            mturk.associate_qualification_with_worker(QualificationTypeId=qualification.qualification_type_id,
+                                                      WorkerId=participant.worker_id, IntegerValue=1,
+                                                      SendNotification=False)
+            qualified += 1
+    missing = tuple(p.assignment_id for p in finished.filter(status=Participant.COMPLETED)
+                    if p.assignment_id and p.assignment_id not in remote)
+    return Reconciliation(seen, marked, qualified, tuple(unknown), missing)
+
+
+def _already(error, words):
+    message = error.response.get("Error", {}).get("Message", "")
+    return any(w in message for w in words)
+
+
+def approve(mturk, participant, feedback="Thank you for taking part."):
+    """True if approved now, False if MTurk says it already was."""
+    try:
+        mturk.approve_assignment(AssignmentId=participant.assignment_id, RequesterFeedback=feedback)
+    except ClientError as error:
+        if _already(error, ("only status Submitted", "already been approved", "status of: Approved")):
+            return False
+        raise
+    return True
+
+
+def reject(mturk, participant, reason):
+    mturk.reject_assignment(AssignmentId=participant.assignment_id, RequesterFeedback=reason)
+
+
+def bonus(mturk, participant, amount, reason):
+    """Sends a bonus; retrying the same bonus is safe (the request token is derived from it)."""
+    token = hashlib.sha256(f"{participant.study.slug}:{participant.worker_id}:{participant.assignment_id}:"
+                           f"{amount}:{reason}".encode()).hexdigest()[:64]
+    mturk.send_bonus(WorkerId=participant.worker_id, BonusAmount=amount, AssignmentId=participant.assignment_id,
+                     Reason=reason, UniqueRequestToken=token)
+    return token

@@ -1,0 +1,123 @@
+import re
+from datetime import timedelta
+
+import pytest
+from django.test import Client
+
+from stimuli.build import build_stimulus_set
+from stimuli.clip import RenderSettings
+from studyapp.importing import import_study
+from studyapp.models import Participant, Trial
+from tests.conftest import source_rows, write_source
+
+COUNTS = {"training_turing": 1, "training_match": 1, "turing": 2, "match": 2, "attention": 1}
+
+
+@pytest.fixture(scope="session")
+def tiny_manifest(tmp_path_factory):
+    """A real rendered set: 1-s clips of two fragments, 26 stimuli."""
+    root = tmp_path_factory.mktemp("tiny-set")
+    source = write_source(root / "source.csv", source_rows(["1845", "3821"]))
+    build_stimulus_set(source, root / "out", RenderSettings(seconds=1.0, width=320, height=116), stride=7.0,
+                       training_windows=2, attention_pairs=1, workers=2)
+    return root / "out" / "manifest.json"
+
+
+@pytest.fixture
+def study(db, tiny_manifest, settings, tmp_path):
+    settings.MEDIA_ROOT = tmp_path / "media"
+    return import_study("demo", tiny_manifest, COUNTS, platform="mturk")
+
+
+class Walker:
+    """Drives one participant through the real views with Django's test client, keeping every byte received."""
+
+    def __init__(self, study, worker="W1", assignment="A1", platform="mturk"):
+        self.client, self.study, self.received = Client(), study, []
+        self.params = {"mturk": {"workerId": worker, "assignmentId": assignment, "hitId": "H1",
+                                 "turkSubmitTo": "https://workersandbox.mturk.com"},
+                       "prolific": {"PROLIFIC_PID": worker, "STUDY_ID": "S1", "SESSION_ID": "X1"},
+                       "pilot": {}}[platform]
+        self.token = None
+
+    def keep(self, response):
+        self.received.append(str(response.headers).encode())
+        content = getattr(response, "content", None)
+        if content is None:
+            content = b"".join(response.streaming_content)
+        self.received.append(content)
+        return response
+
+    def get(self, url, **kwargs):
+        return self.keep(self.client.get(url, **kwargs))
+
+    def post(self, url, data=None, **kwargs):
+        return self.keep(self.client.post(url, data or {}, **kwargs))
+
+    def post_json(self, url, body):
+        return self.keep(self.client.post(url, body, content_type="application/json"))
+
+    def enter(self):
+        return self.get(f"/s/{self.study.slug}/", data=self.params)
+
+    def consent(self, agree=True):
+        response = self.post(f"/s/{self.study.slug}/", {**self.params, "consent": "yes" if agree else "no"})
+        self.token = response.url.strip("/").split("/")[-1]
+        return response
+
+    def start(self):
+        return self.post(f"/p/{self.token}/instructions")
+
+    @property
+    def participant(self):
+        return Participant.from_token(self.token)
+
+    def page(self):
+        return self.get(f"/p/{self.token}/")
+
+    def media_urls(self, html):
+        return re.findall(r'(?:src|poster)="(/m/[^"]+)"', html)
+
+    def watch(self, index):
+        """Loads the trial page, fetches its media, starts it, and lets the clip's duration pass."""
+        html = self.page().content.decode()
+        for url in self.media_urls(html):
+            self.get(url)
+        self.post_json(f"/p/{self.token}/trial/{index}/start", {"token": self.token})
+        trial = Trial.objects.get(participant=self.participant, index=index)
+        Trial.objects.filter(pk=trial.pk).update(started_at=trial.started_at - timedelta(
+            seconds=trial.stimulus.duration_s))
+        return trial
+
+    def answer(self, index, choice):
+        return self.post_json(f"/p/{self.token}/trial/{index}/answer", {"token": self.token, "choice": choice})
+
+    def run(self, choose=lambda trial: "A"):
+        self.enter()
+        self.consent()
+        self.start()
+        for trial in self.participant.trials.order_by("index"):
+            self.watch(trial.index)
+            response = self.answer(trial.index, choose(trial))
+            if response.status_code != 200 or self.participant.status == Participant.FLAGGED:
+                break
+        return self.page()
+
+
+@pytest.fixture
+def walker(study):
+    return Walker(study)
+
+
+def attentive(trial):
+    """Chooses the target in attention checks, A otherwise."""
+    if trial.stimulus.task == "attention":
+        return "A" if trial.stimulus.target_side == "left" else "B"
+    return "A"
+
+
+def inattentive(trial):
+    """Always the livelier avatar: fails every attention check."""
+    if trial.stimulus.task == "attention":
+        return "B" if trial.stimulus.target_side == "left" else "A"
+    return "B"

@@ -1,0 +1,38 @@
+import pytest
+from django.contrib.auth.models import User
+
+from tests.studyapp.conftest import Walker, attentive
+
+
+@pytest.fixture
+def experimenter(db, client):
+    User.objects.create_user("experimenter", password="pw", is_staff=True)
+    client.login(username="experimenter", password="pw")
+    return client
+
+
+def test_staff_pages_need_a_login(study, client):
+    for url in ("/dashboard/", "/dashboard/demo/", "/dashboard/demo/gallery/", "/dashboard/demo/responses.csv"):
+        response = client.get(url)
+        assert response.status_code == 302 and "/admin/login/" in response.url
+
+
+def test_the_dashboard_shows_progress(study, experimenter):
+    Walker(study).run(attentive)
+    page = experimenter.get("/dashboard/demo/").content.decode()
+    assert "completed" in page and "Median completion time" in page and "Side balance" in page
+    assert "ground_truth" in page  # experimenters see the labels
+
+
+def test_the_gallery_previews_every_stimulus_with_its_labels(study, experimenter):
+    page = experimenter.get("/dashboard/demo/gallery/").content.decode()
+    assert page.count("<video") == study.stimuli.count()
+    stimulus = study.stimuli.first()
+    assert experimenter.get(f"/dashboard/demo/stimulus/{stimulus.pk}/clip.mp4").status_code == 200
+
+
+def test_exports_download_from_the_dashboard(study, experimenter):
+    Walker(study).run(attentive)
+    response = experimenter.get("/dashboard/demo/responses.csv")
+    assert response["Content-Type"] == "text/csv" and response.content.count(b"\n") == 8
+    assert experimenter.get("/dashboard/demo/other.csv").status_code == 404

@@ -1,0 +1,194 @@
+import json
+from datetime import timedelta
+
+import pytest
+from django.utils import timezone
+
+from studyapp.models import Participant, Trial
+from tests.studyapp.conftest import Walker, attentive, inattentive
+
+
+def test_mturk_preview_shows_the_description_and_creates_nothing(study, client):
+    response = client.get("/s/demo/", {"assignmentId": "ASSIGNMENT_ID_NOT_AVAILABLE", "hitId": "H1"})
+    assert response.status_code == 200
+    assert study.description in response.content.decode()
+    assert b"<video" not in response.content and b"consent" not in response.content.lower()
+    assert Participant.objects.count() == 0
+
+
+def test_it_asks_for_consent_before_anything_is_stored(walker):
+    response = walker.enter()
+    assert b"I agree to take part" in response.content
+    assert Participant.objects.count() == 0
+
+
+def test_declining_ends_politely_and_allocates_nothing(walker):
+    walker.enter()
+    walker.consent(agree=False)
+    response = walker.page()
+    assert b"You chose not to take part" in response.content
+    assert walker.participant.status == "declined" and not walker.participant.trials.exists()
+
+
+def test_an_attentive_participant_goes_from_consent_to_thank_you(walker):
+    walker.enter()
+    walker.consent()
+    assert b"Instructions" in walker.page().content
+    walker.start()
+    participant = walker.participant
+    blocks = list(participant.trials.order_by("index").values_list("block", flat=True))
+    assert blocks == sorted(blocks, key=["training_turing", "training_match", "turing", "match"].index)
+    assert len(blocks) == 7
+    page = walker.run(attentive)
+    assert b"Thank you!" in page.content and b"mturk/externalSubmit" in page.content
+    participant.refresh_from_db()
+    assert participant.status == "completed" and participant.attention_failures == 0
+    assert participant.trials.filter(answered_at__isnull=True).count() == 0
+
+
+def test_training_trials_are_marked_as_practice(walker):
+    walker.enter()
+    walker.consent()
+    walker.start()
+    assert b"Practice" in walker.page().content
+
+
+def test_an_inattentive_participant_is_flagged_and_stopped(study):
+    study.max_attention_failures = 1
+    study.save()
+    page = Walker(study, worker="W2").run(inattentive)
+    participant = Participant.objects.get(worker_id="W2")
+    assert participant.status == "flagged"
+    assert b"The study has ended" in page.content
+    assert participant.trials.filter(answered_at__isnull=True).exists()
+
+
+def started_trial(walker):
+    walker.enter()
+    walker.consent()
+    walker.start()
+    trial = walker.participant.current_trial()
+    walker.page()
+    walker.post_json(f"/p/{walker.token}/trial/{trial.index}/start", {})
+    return trial
+
+
+def test_an_answer_before_the_clip_has_played_is_refused(walker):
+    walker.enter()
+    walker.consent()
+    walker.start()
+    walker.page()
+    unstarted = walker.answer(0, "A")
+    assert unstarted.status_code == 409 and "not been started" in unstarted.json()["error"]
+    trial = started_trial(walker)
+    early = walker.answer(trial.index, "A")
+    assert early.status_code == 425
+    assert 0 < early.json()["retry_after_ms"] <= 1000
+    assert Trial.objects.get(pk=trial.pk).answered_at is None
+
+
+def test_a_repeated_answer_is_stored_once(walker):
+    trial = started_trial(walker)
+    Trial.objects.filter(pk=trial.pk).update(started_at=timezone.now() - timedelta(seconds=5))
+    first, again = walker.answer(trial.index, "B"), walker.answer(trial.index, "B")
+    assert first.status_code == again.status_code == 200 and first.json() == again.json()
+    other = walker.answer(trial.index, "A")
+    assert other.status_code == 409
+    stored = Trial.objects.get(pk=trial.pk)
+    assert stored.chosen_side == "right" and Trial.objects.filter(participant=stored.participant).count() == 7
+
+
+@pytest.mark.parametrize("body, status, message", [
+    ({"choice": "C"}, 400, "choice must be A or B"),
+    ({"choice": "A", "token": "forged"}, 403, "does not match"),
+])
+def test_bad_answers_get_a_clear_4xx(walker, body, status, message):
+    trial = started_trial(walker)
+    Trial.objects.filter(pk=trial.pk).update(started_at=timezone.now() - timedelta(seconds=5))
+    body = {"token": walker.token, **body}
+    response = walker.post_json(f"/p/{walker.token}/trial/{trial.index}/answer", body)
+    assert response.status_code == status and message in response.json()["error"]
+
+
+def test_a_forged_token_is_refused(study, client):
+    response = client.post("/p/not-a-token/trial/0/answer", "{}", content_type="application/json")
+    assert response.status_code == 403
+    assert client.get("/p/not-a-token/").status_code == 404
+
+
+def test_a_reload_after_playback_began_shows_the_same_trial_without_the_video(walker):
+    trial = started_trial(walker)
+    media = walker.media_urls(walker.page().content.decode())
+    assert media == []  # the reloaded page has no video any more
+    assert b"already been played" in walker.page().content
+    stored = Trial.objects.get(pk=trial.pk)
+    assert stored.media_closed and stored.interrupted
+    assert walker.get(f"/m/{stored.media_token}/clip.mp4").status_code == 410
+    Trial.objects.filter(pk=trial.pk).update(started_at=timezone.now() - timedelta(seconds=5))
+    assert walker.answer(trial.index, "A").status_code == 200
+    assert Trial.objects.get(pk=trial.pk).interrupted
+
+
+def test_a_reload_after_the_clip_finished_answers_from_memory_without_interruption(walker):
+    trial = started_trial(walker)
+    Trial.objects.filter(pk=trial.pk).update(started_at=timezone.now() - timedelta(seconds=5))
+    walker.page()
+    stored = Trial.objects.get(pk=trial.pk)
+    assert stored.media_closed and not stored.interrupted
+
+
+def test_a_returning_worker_resumes_their_own_session(walker, study):
+    walker.enter()
+    walker.consent()
+    token = walker.token
+    again = Walker(study, worker="W1", assignment="A-other")
+    response = again.enter()
+    assert response.status_code == 302 and response.url == f"/p/{token}/"
+    assert Participant.objects.count() == 1
+    assert again.post(f"/s/demo/", {**again.params, "consent": "yes"}).url == f"/p/{token}/"
+    assert Participant.objects.count() == 1
+
+
+def test_prolific_participants_are_sent_back_after_the_last_save(study):
+    study.platform = "prolific"
+    study.prolific_completion_url = "https://app.prolific.com/submissions/complete?cc=C0DE"
+    study.save()
+    page = Walker(study, worker="P1", platform="prolific").run(attentive)
+    assert b"https://app.prolific.com/submissions/complete?cc=C0DE" in page.content
+    participant = Participant.objects.get(worker_id="P1")
+    assert participant.status == "completed" and participant.session_id == "X1"
+
+
+def test_a_pilot_link_gets_a_completion_code(study):
+    study.platform = "pilot"
+    study.save()
+    page = Walker(study, platform="pilot").run(attentive)
+    assert study.completion_code.encode() in page.content
+
+
+def test_participant_pages_may_be_framed_by_mturk_only(walker):
+    response = walker.enter()
+    assert "frame-ancestors https://worker.mturk.com https://workersandbox.mturk.com https://www.mturk.com" in \
+        response["Content-Security-Policy"]
+    assert "X-Frame-Options" not in response
+    assert "Set-Cookie" not in response
+    assert walker.client.get("/admin/login/")["X-Frame-Options"] == "DENY"
+
+
+def test_events_are_stored_with_the_trial(walker):
+    trial = started_trial(walker)
+    events = [{"type": "seek-attempt", "t": 1}, {"type": "visibility", "state": "hidden"}]
+    walker.post_json(f"/p/{walker.token}/trial/{trial.index}/events", {"events": events, "ended": True})
+    stored = Trial.objects.get(pk=trial.pk)
+    assert stored.client_events == events and stored.ended_at is not None
+
+
+def test_nothing_a_participant_receives_names_a_condition(study):
+    walker = Walker(study, worker="W9")
+    walker.run(attentive)
+    received = b"".join(walker.received).lower()
+    assert received.count(b"<video") >= 7
+    forbidden = [b"ground_truth", b"gan", b"gruber", b"1845", b"3821", b"target", b"mismatch", b"pair-"]
+    forbidden += [s.key.encode() for s in study.stimuli.all()]
+    for word in forbidden:
+        assert word not in received, word
