@@ -183,6 +183,8 @@ def trial_api(view):
 def trial_start(request, trial, body):
     if trial.participant.current_trial() != trial:
         raise TrialError("this is not the current trial", status=409)
+    if trial.started_at is not None or not trial.may_stream():
+        raise TrialError("this video has already been started", status=409)
     trial.record_start(timezone.now())
     return JsonResponse({"ok": True})
 

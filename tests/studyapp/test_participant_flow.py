@@ -116,6 +116,12 @@ def test_a_forged_token_is_refused(study, client):
     assert client.get("/p/not-a-token/").status_code == 404
 
 
+def test_a_clip_cannot_be_started_twice(walker):
+    trial = started_trial(walker)
+    again = walker.post_json(f"/p/{walker.token}/trial/{trial.index}/start", {})
+    assert again.status_code == 409 and "already been started" in again.json()["error"]
+
+
 def test_a_reload_after_playback_began_shows_the_same_trial_without_the_video(walker):
     trial = started_trial(walker)
     media = walker.media_urls(walker.page().content.decode())

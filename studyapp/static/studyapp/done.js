@@ -8,4 +8,7 @@
       fetch(target.dataset.submitted, {method: "POST", keepalive: true, credentials: "omit"});
   };
   target.addEventListener(target.tagName === "FORM" ? "submit" : "click", mark);
+  if (target.tagName === "A") {  // Prolific: this page exists only once the last answer is stored
+    setTimeout(function () { mark(); window.location.href = target.href; }, 2000);
+  }
 })();
