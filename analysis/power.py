@@ -1,0 +1,101 @@
+"""Design planning: power of the headline test and of the task-1 equivalence test, by formula and by simulation.
+
+On the logit scale the headline estimate's variance is about
+    SE² = σs²/S + σp²/P + 1 / (P·S·p(1−p))
+(every participant sees all S stimuli); the headline test is a t test with
+min(P, S) − 1 degrees of freedom, so its power comes from the noncentral t, and the
+equivalence test's from the normal approximation of both one-sided tests.
+
+    python -m analysis.power --participants 100 --stimuli 20 --sd-participant 0.4 --sd-stimulus 0.4 \
+        --rate 0.525 [--margin 0.05] [--simulations 200]
+"""
+import argparse
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+from scipy.special import logit
+
+from .data import apply_exclusions, parse
+from .simulate import simulate
+from .stats import clustered_logit, equivalence
+
+
+@dataclass(frozen=True)
+class Power:
+    headline: float
+    equivalence: float
+    se: float
+    df: int
+
+
+def formula(participants, stimuli, sd_participant, sd_stimulus, rate, margin=0.05, alpha=0.05):
+    theta = logit(rate)
+    se = np.sqrt(sd_stimulus ** 2 / stimuli + sd_participant ** 2 / participants
+                 + 1 / (participants * stimuli * rate * (1 - rate)))
+    df = max(1, min(participants, stimuli) - 1)
+    critical = stats.t.ppf(1 - alpha / 2, df)
+    headline = stats.nct.sf(critical, df, theta / se) + stats.nct.cdf(-critical, df, theta / se)
+    bound, one_sided = logit(0.5 + margin), stats.t.ppf(1 - alpha, df)
+    tost = stats.norm.cdf((bound - theta) / se - one_sided) - stats.norm.cdf((-bound - theta) / se + one_sided)
+    return Power(float(headline), float(max(0.0, tost)), float(se), int(df))
+
+
+def simulated(participants, stimuli, sd_participant, sd_stimulus, rate, margin=0.05, alpha=0.05, simulations=200,
+              seed=0):
+    """The same two powers, counted over simulated studies analysed like real ones."""
+    rejected = equivalent = 0
+    for k in range(simulations):
+        frame = simulate(participants, stimuli, rate, 0.5, sd_participant, sd_stimulus, seed=seed + k,
+                         match_stimuli=2, training=0, attention=0)
+        kept, _ = apply_exclusions(parse(frame))
+        headline = clustered_logit(kept[kept.task == "turing"])
+        rejected += headline.pvalue < alpha
+        equivalent += equivalence(headline, margin, alpha).equivalent
+    return Power(rejected / simulations, equivalent / simulations, float("nan"), min(participants, stimuli) - 1)
+
+
+def stimuli_needed(participants, sd_participant, sd_stimulus, rate, margin=0.05, alpha=0.05, target=0.8,
+                   which="headline", most=2000):
+    """The fewest stimuli giving the target power (by formula), or None if even ``most`` don't."""
+    for stimuli in range(3, most + 1):
+        power = formula(participants, stimuli, sd_participant, sd_stimulus, rate, margin, alpha)
+        if getattr(power, which) >= target:
+            return stimuli
+    return None
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="python -m analysis.power", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--participants", type=int, required=True)
+    parser.add_argument("--stimuli", type=int, required=True, help="stimuli (pairs) per task, each seen by everyone")
+    parser.add_argument("--sd-participant", type=float, required=True, help="SD of participant effects (logit)")
+    parser.add_argument("--sd-stimulus", type=float, required=True, help="SD of stimulus effects (logit)")
+    parser.add_argument("--rate", type=float, required=True, help="the true rate (0.5 = no difference)")
+    parser.add_argument("--margin", type=float, default=0.05)
+    parser.add_argument("--alpha", type=float, default=0.05)
+    parser.add_argument("--simulations", type=int, default=200, help="simulated studies for the check (0: none)")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    if not 0 < args.rate < 1 or args.participants < 3 or args.stimuli < 3:
+        parser.error("--rate must lie in (0, 1); --participants and --stimuli must be at least 3")
+    design = (args.participants, args.stimuli, args.sd_participant, args.sd_stimulus, args.rate, args.margin,
+              args.alpha)
+    power = formula(*design)
+    print(f"{args.participants} participants × {args.stimuli} stimuli, σp = {args.sd_participant}, "
+          f"σs = {args.sd_stimulus}, true rate {args.rate}, α = {args.alpha}")
+    print(f"headline test (rate ≠ 0.5):           power {power.headline:.3f} by formula "
+          f"(SE {power.se:.3f} on the logit scale, t with {power.df} df)")
+    print(f"equivalence test (within 0.5 ± {args.margin}):  power {power.equivalence:.3f} by formula")
+    if args.simulations:
+        check = simulated(*design, simulations=args.simulations, seed=args.seed)
+        print(f"checked by {args.simulations} simulated studies:  headline {check.headline:.3f}, "
+              f"equivalence {check.equivalence:.3f}")
+    for which, label in (("headline", "headline test"), ("equivalence", "equivalence test")):
+        needed = stimuli_needed(args.participants, args.sd_participant, args.sd_stimulus, args.rate, args.margin,
+                                args.alpha, which=which)
+        print(f"stimuli needed for 80% power, {label}: {needed if needed else 'more than 2000'}")
+
+
+if __name__ == "__main__":
+    main()

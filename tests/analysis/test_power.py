@@ -1,0 +1,22 @@
+from analysis.power import formula, main, simulated, stimuli_needed
+
+
+def test_the_formula_agrees_with_simulation_for_the_headline_test():
+    for rate in (0.5, 0.6):
+        by_formula = formula(100, 20, 0.4, 0.4, rate)
+        by_simulation = simulated(100, 20, 0.4, 0.4, rate, simulations=120)
+        assert abs(by_formula.headline - by_simulation.headline) < 0.1
+
+
+def test_more_stimuli_give_more_power_and_the_notes_counts_come_out():
+    assert formula(100, 40, 0.4, 0.4, 0.6).headline > formula(100, 10, 0.4, 0.4, 0.6).headline
+    # The notes: about 13 stimuli for 80% TOST power at a margin of 0.10 (100 participants, σs = 0.4).
+    assert 10 <= stimuli_needed(100, 0.4, 0.4, 0.5, margin=0.10, which="equivalence") <= 16
+
+
+def test_the_command_prints_both_powers_and_the_stimuli_needed(capsys):
+    main(["--participants", "100", "--stimuli", "10", "--sd-participant", "0.4", "--sd-stimulus", "0.4",
+          "--rate", "0.65", "--simulations", "20"])
+    out = capsys.readouterr().out
+    assert "headline test" in out and "equivalence test" in out and "checked by 20 simulated studies" in out
+    assert "stimuli needed for 80% power" in out

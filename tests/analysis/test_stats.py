@@ -1,0 +1,106 @@
+import numpy as np
+import pytest
+
+from analysis import stats
+from analysis.simulate import simulate
+from tests.analysis.conftest import kept
+
+
+def test_pooled_binomial_matches_r():
+    # R: binom.test(682, 925, p = 0.75) (the example in R's help): p-value = 0.3825,
+    # 95 percent confidence interval 0.7076683 0.7654066. Here against 0.5, so only the interval is R's.
+    result = stats.BinomialTest(682, 925, 0.0)
+    low, high = result.confidence_interval()
+    assert (low, high) == pytest.approx((0.7076683, 0.7654066), abs=1e-7)
+    from scipy.stats import binomtest
+    assert binomtest(682, 925, 0.75).pvalue == pytest.approx(0.3825, abs=5e-5)
+
+
+@pytest.mark.parametrize("k, n, wilson, exact", [
+    # Newcombe (1998), Statistics in Medicine 17:857-872, Table II: methods 3 (Wilson) and 5 (Clopper-Pearson).
+    (81, 263, (0.2553, 0.3662), (0.2527, 0.3676)),
+    (15, 148, (0.0624, 0.1605), (0.0578, 0.1617)),
+    (1, 29, (0.0061, 0.1718), (0.0009, 0.1776)),
+])
+def test_intervals_match_newcombe_1998(k, n, wilson, exact):
+    result = stats.BinomialTest(k, n, 0.0)
+    assert result.confidence_interval(method="wilson") == pytest.approx(wilson, abs=6e-5)
+    assert result.confidence_interval(method="exact") == pytest.approx(exact, abs=6e-5)
+
+
+def test_holm_matches_statsmodels_documented_behaviour():
+    # Holm (1979): sorted p (0.01, 0.03, 0.04) times (3, 2, 1), made monotone: 0.03, 0.06, 0.06.
+    assert stats.holm([0.01, 0.04, 0.03]) == pytest.approx([0.03, 0.06, 0.06])
+
+
+def test_the_headline_model_uses_t_with_fewest_clusters_minus_one_df():
+    data = kept(simulate(60, 12, 0.6, 0.5, 0.3, 0.3, seed=3))
+    result = stats.clustered_logit(data[data.task == "turing"])
+    assert result.df == 11
+    low, high = result.confidence_interval()
+    assert low < result.estimate < high and result.side_effect is not None
+
+
+def marginal(rate, *sds):
+    """The population-average rate of a logit-normal model: what a marginal model estimates."""
+    from scipy.special import expit, logit
+
+    draws = np.random.default_rng(0).normal(0, np.hypot(*sds), 1_000_000)
+    return float(expit(logit(rate) + draws).mean())
+
+
+def test_the_headline_estimate_recovers_the_true_rate():
+    data = kept(simulate(300, 40, 0.6, 0.7, 0.3, 0.2, seed=5))
+    for task, rate in (("turing", 0.6), ("match", 0.7)):
+        truth = marginal(rate, 0.3, 0.2)
+        result = stats.clustered_logit(data[data.task == task])
+        assert abs(result.estimate - truth) < 0.03
+
+
+def test_the_headline_interval_covers_the_true_rate_about_95_percent_of_the_time():
+    truth, covered, studies = marginal(0.6, 0.4, 0.4), 0, 200
+    for seed in range(studies):
+        data = kept(simulate(80, 20, 0.6, 0.5, 0.4, 0.4, seed=500 + seed, match_stimuli=2, training=0, attention=0))
+        low, high = stats.clustered_logit(data[data.task == "turing"]).confidence_interval()
+        covered += low < truth < high
+    assert 0.90 <= covered / studies <= 0.99
+
+
+def test_variance_components_agree_with_the_headline_and_find_the_spread():
+    data = kept(simulate(150, 30, 0.62, 0.5, 0.6, 0.6, seed=8))
+    turing = data[data.task == "turing"]
+    headline, components = stats.clustered_logit(turing), stats.variance_components(turing)
+    assert abs(headline.estimate - components.estimate) < 0.02
+    assert (headline.pvalue < 0.05) == (components.pvalue < 0.05)
+    assert components.sd_stimulus > 0.05 and components.sd_participant > 0.05
+
+
+def test_equivalence_holds_only_when_the_interval_lies_inside_the_margin():
+    close = kept(simulate(200, 60, 0.5, 0.5, 0.1, 0.1, seed=9))
+    result = stats.equivalence(stats.clustered_logit(close[close.task == "turing"]), margin=0.1)
+    low, high = result.confidence_interval()
+    assert result.equivalent and 0.4 < low < high < 0.6
+    small = kept(simulate(20, 6, 0.5, 0.5, 0.4, 0.4, seed=9))
+    assert not stats.equivalence(stats.clustered_logit(small[small.task == "turing"]), margin=0.05).equivalent
+
+
+def test_per_stimulus_rates_carry_intervals_and_holm():
+    data = kept(simulate(40, 8, 0.5, 0.5, 0.2, 1.0, seed=1))
+    table = stats.per_stimulus(data[data.task == "turing"])
+    assert len(table) == 8 and (table.n == 40).all()
+    assert (table.wilson_low <= table.rate).all() and (table.rate <= table.wilson_high).all()
+    assert (table.pvalue_holm >= table.pvalue).all()
+
+
+def test_too_few_stimuli_are_reported_not_tested():
+    data = kept(simulate(10, 2, 0.5, 0.5, seed=1))
+    with pytest.raises(stats.TooFewClusters):
+        stats.clustered_logit(data[data.task == "turing"])
+
+
+def test_answers_the_side_alone_predicts_still_give_a_rate():
+    data = kept(simulate(40, 10, 0.5, 0.5, inattentive=1.0, seed=2))
+    left_only = data[data.participant.isin(data[data.chose_left].participant.unique())]
+    always_left = left_only.groupby("participant").chose_left.transform("all")
+    result = stats.clustered_logit(left_only[always_left])
+    assert result.side_effect is None and 0.3 < result.estimate < 0.7
