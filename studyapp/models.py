@@ -252,7 +252,7 @@ class Trial(models.Model):
 
     def answer(self, choice, now, events=(), user_agent=""):
         """Stores the answer once; an identical repeat returns the stored trial, a different one is refused."""
-        if choice not in CHOICES:
+        if not isinstance(choice, str) or choice not in CHOICES:
             raise TrialError("choice must be A or B")
         side = CHOICES[choice]
         if self.answered_at is not None:

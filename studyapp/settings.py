@@ -14,7 +14,12 @@ def envlist(name, default):
 
 
 DEBUG = envbool("DEBUG", True)
-SECRET_KEY = os.getenv("SECRET_KEY", "dev-only-insecure-key-change-me")
+DEV_SECRET_KEY = "dev-only-insecure-key-change-me"
+SECRET_KEY = os.getenv("SECRET_KEY", DEV_SECRET_KEY)
+if not DEBUG and SECRET_KEY == DEV_SECRET_KEY:
+    from django.core.exceptions import ImproperlyConfigured
+
+    raise ImproperlyConfigured("DEBUG is off but SECRET_KEY is the development default: set SECRET_KEY")
 ALLOWED_HOSTS = envlist("ALLOWED_HOSTS", "localhost,127.0.0.1,[::1]")
 
 INSTALLED_APPS = [
@@ -57,7 +62,10 @@ DATABASES = {"default": {
     "NAME": os.getenv("SQLITE_PATH", str(BASE_DIR / "var" / "db.sqlite3")),
     # IMMEDIATE takes the write lock when a transaction begins, so two requests
     # allocating stimuli at once are serialised instead of both reading stale counts.
-    "OPTIONS": {"transaction_mode": "IMMEDIATE", "timeout": 20},
+    "OPTIONS": {"transaction_mode": "IMMEDIATE", "timeout": 20,
+                "init_command": "PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL;"},
+    # A file, as in production, so that tests with concurrent connections see real locking.
+    "TEST": {"NAME": os.getenv("SQLITE_TEST_PATH", str(BASE_DIR / "var" / "test.sqlite3"))},
 }}
 
 LANGUAGE_CODE = "en-us"

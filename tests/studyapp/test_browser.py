@@ -1,5 +1,4 @@
 """A whole participant run in a real browser: Debian's Chromium, driven by Playwright, on the live server."""
-import os
 import shutil
 import time
 
@@ -15,8 +14,8 @@ ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-net
 
 
 @pytest.fixture
-def browser_page():
-    os.environ["DJANGO_ALLOW_ASYNC_UNSAFE"] = "true"  # the test reads the database while Playwright's loop runs
+def browser_page(monkeypatch):
+    monkeypatch.setenv("DJANGO_ALLOW_ASYNC_UNSAFE", "true")  # the test reads the database while Playwright's loop runs
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as playwright:

@@ -1,0 +1,31 @@
+"""Production settings: refused without a real secret key, clean under `check --deploy`."""
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+PRODUCTION = {"DEBUG": "0", "SECRET_KEY": "k3y-" + "x9Qz!7vLm#2Rt$8Wp@4Yn%6Bc^1Hd&5Jf*0Ks" * 2,
+              "ALLOWED_HOSTS": "study.example.org", "SITE_URL": "https://study.example.org"}
+
+
+def manage(*args, **env):
+    return subprocess.run([sys.executable, "manage.py", *args], cwd=ROOT, capture_output=True, text=True,
+                          env={**os.environ, "SQLITE_PATH": "/tmp/settings-test.sqlite3", **env})
+
+
+def test_it_refuses_to_start_with_debug_off_and_the_default_secret_key():
+    result = manage("check", DEBUG="0", SECRET_KEY="dev-only-insecure-key-change-me")
+    assert result.returncode != 0 and "SECRET_KEY is the development default" in result.stderr
+
+
+def test_check_deploy_passes_with_production_settings():
+    result = manage("check", "--deploy", "--fail-level", "WARNING", **PRODUCTION)
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_sqlite_runs_in_wal_mode(tmp_path):
+    code = "from django.db import connection; c = connection.cursor(); c.execute('PRAGMA journal_mode'); " \
+           "print(c.fetchone()[0])"
+    result = manage("shell", "-c", code, SQLITE_PATH=str(tmp_path / "db.sqlite3"))
+    assert result.stdout.strip().splitlines()[-1] == "wal", result.stderr
