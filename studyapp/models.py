@@ -120,7 +120,7 @@ class Participant(models.Model):
     FINISHED = (COMPLETED, SUBMITTED, FLAGGED)
 
     study = models.ForeignKey(Study, on_delete=models.CASCADE, related_name="participants")
-    public_id = models.CharField(max_length=32, unique=True, default=secrets.token_hex)
+    public_id = models.CharField(max_length=64, unique=True, default=secrets.token_hex)
     platform = models.CharField(max_length=10, choices=Study.PLATFORMS)
     worker_id = models.CharField(max_length=100, blank=True, default="",
                                  help_text="MTurk WorkerId or Prolific PID; exports show only a keyed hash.")

@@ -68,6 +68,12 @@ DATABASES = {"default": {
     "TEST": {"NAME": os.getenv("SQLITE_TEST_PATH", str(BASE_DIR / "var" / "test.sqlite3"))},
 }}
 
+if os.getenv("DATABASE_URL"):  # e.g. postgres://user:password@host:5432/name for real deployments
+    import dj_database_url
+
+    DATABASES = {"default": dj_database_url.parse(os.environ["DATABASE_URL"],
+                                                  conn_max_age=int(os.getenv("DB_CONN_MAX_AGE", "60")))}
+
 LANGUAGE_CODE = "en-us"
 TIME_ZONE = "UTC"
 USE_I18N = True
@@ -106,5 +112,7 @@ CSRF_TRUSTED_ORIGINS = envlist("CSRF_TRUSTED_ORIGINS", "")
 SECURE_CONTENT_TYPE_NOSNIFF = True
 SECURE_REFERRER_POLICY = "same-origin"
 
-for folder in (Path(DATABASES["default"]["NAME"]).parent, STATIC_ROOT):
+for folder in (BASE_DIR / "var", STATIC_ROOT):
     folder.mkdir(parents=True, exist_ok=True)
+if DATABASES["default"]["ENGINE"].endswith("sqlite3"):
+    Path(DATABASES["default"]["NAME"]).parent.mkdir(parents=True, exist_ok=True)

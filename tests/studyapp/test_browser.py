@@ -28,7 +28,15 @@ def browser_page(monkeypatch):
 @pytest.fixture
 def live_study(transactional_db, tiny_manifest, settings, tmp_path):
     settings.MEDIA_ROOT = tmp_path / "media"
-    return import_study("demo", tiny_manifest, COUNTS, platform="mturk")
+    yield import_study("demo", tiny_manifest, COUNTS, platform="mturk")
+    # A media request cut off by the page reload leaves the live server's request thread holding its
+    # connection; on PostgreSQL that session would block dropping the test database.
+    from django.db import connection
+
+    if connection.vendor == "postgresql":
+        with connection.cursor() as cursor:
+            cursor.execute("SELECT pg_terminate_backend(pid) FROM pg_stat_activity "
+                           "WHERE datname = current_database() AND pid <> pg_backend_pid()")
 
 
 def wait_until(page, expression, timeout=10.0):

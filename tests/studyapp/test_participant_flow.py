@@ -60,7 +60,8 @@ def test_an_inattentive_participant_is_flagged_and_stopped(study):
     participant = Participant.objects.get(worker_id="W2")
     assert participant.status == "flagged"
     assert b"The study has ended" in page.content
-    assert participant.trials.filter(answered_at__isnull=True).exists()
+    failed = participant.trials.get(stimulus__task="attention")
+    assert not participant.trials.filter(index__gt=failed.index, answered_at__isnull=False).exists()
 
 
 def started_trial(walker):

@@ -10,8 +10,9 @@ PRODUCTION = {"DEBUG": "0", "SECRET_KEY": "k3y-" + "x9Qz!7vLm#2Rt$8Wp@4Yn%6Bc^1H
 
 
 def manage(*args, **env):
+    base = {k: v for k, v in os.environ.items() if k != "DATABASE_URL"}  # these checks are about SQLite's settings
     return subprocess.run([sys.executable, "manage.py", *args], cwd=ROOT, capture_output=True, text=True,
-                          env={**os.environ, "SQLITE_PATH": "/tmp/settings-test.sqlite3", **env})
+                          env={**base, "SQLITE_PATH": "/tmp/settings-test.sqlite3", **env})
 
 
 def test_it_refuses_to_start_with_debug_off_and_the_default_secret_key():
