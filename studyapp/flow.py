@@ -6,7 +6,7 @@ from django.db import IntegrityError, transaction
 from django.db.models import Count
 
 from . import design
-from .models import Participant, Stimulus, Study, Trial
+from .models import Participant, Stimulus, Study, Trial, TrialError
 
 
 @dataclass(frozen=True)
@@ -73,7 +73,11 @@ def allocate(participant, now):
 def record_answer(trial, choice, now, events=(), user_agent=""):
     """Stores the answer and moves the participant on: flagged after too many failed checks, completed at the end."""
     with transaction.atomic():
+        # Every answer of one participant passes this lock, so the checks below see the last committed answer.
         participant = Participant.objects.select_for_update().get(pk=trial.participant_id)
+        trial.refresh_from_db()
+        if trial.answered_at is None and participant.current_trial() != trial:
+            raise TrialError("this is not the current trial", status=409)
         already = trial.answered_at is not None
         trial.answer(choice, now, events, user_agent)
         if already:

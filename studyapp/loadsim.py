@@ -25,6 +25,7 @@ class Tally:
     statuses: Counter = field(default_factory=Counter)
     latencies: dict = field(default_factory=lambda: defaultdict(list))
     completed: int = 0
+    acknowledged: list = field(default_factory=list)
     failures: list = field(default_factory=list)
     lock: threading.Lock = field(default_factory=threading.Lock)
 
@@ -47,7 +48,20 @@ class Browser:
         parts = urlsplit(base_url)
         self.host, self.port, self.tally, self.timeout = parts.hostname, parts.port or 80, tally, timeout
 
-    def request(self, method, path, body=None, kind="other", headers=None):
+    def request(self, method, path, body=None, kind="other", headers=None, patience_s=60.0):
+        """One request; while the server is unreachable (restarting), tries again, as a participant reloads."""
+        deadline = time.monotonic() + patience_s
+        while True:
+            try:
+                return self._request(method, path, body, kind, headers)
+            except (ConnectionError, http.client.HTTPException, TimeoutError):
+                with self.tally.lock:
+                    self.tally.statuses["unreachable"] += 1
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.5)
+
+    def _request(self, method, path, body, kind, headers):
         connection = http.client.HTTPConnection(self.host, self.port, timeout=self.timeout)
         data = json.dumps(body).encode() if isinstance(body, dict) else body
         headers = dict(headers or {})
@@ -74,6 +88,8 @@ class Browser:
             connection.putheader("Content-Type", "application/json")
             connection.putheader("Content-Length", str(len(data)))
             connection.endheaders(data)
+        except OSError:
+            pass
         finally:
             connection.close()
 
@@ -142,6 +158,8 @@ class SimulatedParticipant:
                 continue
             if status != 200:
                 raise RuntimeError(f"answer answered {status}: {content[:200]!r}")
+            with self.tally.lock:
+                self.tally.acknowledged.append((self.token, index, body["choice"]))
             break
         if self.fault(0.1):  # a double click: the same answer again
             repeat, _, content = self.browser.request("POST", path, body, kind="answer")
@@ -157,9 +175,13 @@ def oracle(turing_rate, match_rate, seed=0):
     rng, lock = random.Random(seed), threading.Lock()
 
     def choose(token, index):
-        trial = Participant.from_token(token).trials.select_related("stimulus").get(index=index)
-        stimulus = trial.stimulus
-        with lock:
+        from django.db import connection
+
+        with lock:  # one short read at a time, and no idle connection per client thread
+            try:
+                stimulus = Participant.from_token(token).trials.select_related("stimulus").get(index=index).stimulus
+            finally:
+                connection.close()
             draw = rng.random()
         if stimulus.task == "attention":
             target = True

@@ -173,7 +173,9 @@ class Participant(models.Model):
         return self.trials.filter(answered_at__isnull=True).order_by("index").select_related("stimulus").first()
 
     def seen(self, now):
-        Participant.objects.filter(pk=self.pk).update(last_seen_at=now)
+        """Keeps the allocation counted; written at most every 15 s, since every write takes SQLite's lock."""
+        if now - self.last_seen_at >= timedelta(seconds=15):
+            Participant.objects.filter(pk=self.pk).update(last_seen_at=now)
 
     def start(self, now):
         if self.status == self.CONSENTED:

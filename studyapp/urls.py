@@ -12,6 +12,7 @@ urlpatterns = [
     path("p/<str:token>/trial/<int:index>/answer", views.trial_answer, name="trial_answer"),
     path("p/<str:token>/submitted", views.submitted, name="submitted"),
     path("m/<str:media_token>/<str:name>", views.trial_media, name="trial_media"),
+    path("healthz", views.healthz, name="healthz"),
     path("dashboard/", dashboard.index, name="dashboard"),
     path("dashboard/<slug:slug>/", dashboard.study, name="dashboard_study"),
     path("dashboard/<slug:slug>/gallery/", dashboard.gallery, name="gallery"),

@@ -8,7 +8,7 @@ import json
 from functools import wraps
 
 from django.conf import settings
-from django.http import Http404, JsonResponse
+from django.http import Http404, HttpResponse, JsonResponse
 from django.shortcuts import get_object_or_404, redirect, render
 from django.utils import timezone
 from django.views.decorators.cache import never_cache
@@ -197,14 +197,18 @@ def trial_events(request, trial, body):
 
 @trial_api
 def trial_answer(request, trial, body):
-    if body.get("token") != request.resolver_match.kwargs["token"]:
+    token = request.resolver_match.kwargs["token"]
+    if body.get("token") != token:
         raise TrialError("the participant token in the body does not match", status=403)
-    participant = trial.participant
-    if trial.answered_at is None and participant.current_trial() != trial:
-        raise TrialError("this is not the current trial", status=409)
     flow.record_answer(trial, body.get("choice"), timezone.now(), body.get("events", []),
                        request.headers.get("User-Agent", ""))
-    return JsonResponse({"ok": True, "next": f"/p/{participant.token}/"})
+    return JsonResponse({"ok": True, "next": f"/p/{token}/"})
+
+
+@require_GET
+def healthz(request):
+    """A trivial view: the baseline the load benchmark compares the study's pages with."""
+    return HttpResponse("ok", content_type="text/plain")
 
 
 @participant_page

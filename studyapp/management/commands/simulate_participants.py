@@ -52,11 +52,17 @@ class Command(BaseCommand):
                           f"{len(complete)} completed in the database ({people.count()} rows)")
         self.stdout.write(f"answers stored: {trials.filter(answered_at__isnull=False).count()} of {trials.count()} "
                           f"trials; completed participants with exactly one answer per trial: {exact}")
-        self.stdout.write("requests by status: " + ", ".join(f"{s}: {n}" for s, n in sorted(tally.statuses.items())))
+        lost = 0
+        for token, index, choice in tally.acknowledged:
+            participant = Participant.from_token(token)
+            stored = participant and participant.trials.filter(index=index).values_list("chosen_side", flat=True).first()
+            lost += stored != ("left" if choice == "A" else "right")
+        self.stdout.write(f"acknowledged answers: {len(tally.acknowledged)}, lost: {lost}")
+        self.stdout.write("requests by status: " + ", ".join(f"{s}: {n}" for s, n in sorted(tally.statuses.items(), key=lambda item: str(item[0]))))
         for kind in ("page", "answer", "media"):
             self.stdout.write(f"latency {kind:6s} p50 {1000 * tally.percentile(kind, 50):.0f} ms, "
                               f"p99 {1000 * tally.percentile(kind, 99):.0f} ms ({len(tally.latencies[kind])} requests)")
         for failure in tally.failures[:10]:
             self.stdout.write(self.style.ERROR(f"failed: {failure}"))
-        if tally.failures:
-            raise CommandError(f"{len(tally.failures)} simulated participants failed")
+        if tally.failures or lost:
+            raise CommandError(f"{len(tally.failures)} simulated participants failed, {lost} acknowledged answers lost")
