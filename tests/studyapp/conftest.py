@@ -89,6 +89,16 @@ class Walker:
             seconds=trial.stimulus.duration_s))
         return trial
 
+    def start_first_trial(self):
+        """Enters, consents, reads the instructions, and starts the first trial's clip: its Trial."""
+        self.enter()
+        self.consent()
+        self.start()
+        trial = self.participant.current_trial()
+        self.page()
+        self.post_json(f"/p/{self.token}/trial/{trial.index}/start", {})
+        return trial
+
     def answer(self, index, choice):
         return self.post_json(f"/p/{self.token}/trial/{index}/answer", {"token": self.token, "choice": choice})
 

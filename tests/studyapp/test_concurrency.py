@@ -41,12 +41,7 @@ def together(*jobs):
 
 def test_two_tabs_answering_the_same_trial_store_one_answer(race_study):
     walker = Walker(race_study, worker="TABS")
-    walker.enter()
-    walker.consent()
-    walker.start()
-    trial = walker.participant.current_trial()
-    walker.page()
-    walker.post_json(f"/p/{walker.token}/trial/{trial.index}/start", {})
+    trial = walker.start_first_trial()
     Trial.objects.filter(pk=trial.pk).update(started_at=timezone.now() - timedelta(seconds=5))
     url = f"/p/{walker.token}/trial/{trial.index}/answer"
 

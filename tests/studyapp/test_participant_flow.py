@@ -65,13 +65,7 @@ def test_an_inattentive_participant_is_flagged_and_stopped(study):
 
 
 def started_trial(walker):
-    walker.enter()
-    walker.consent()
-    walker.start()
-    trial = walker.participant.current_trial()
-    walker.page()
-    walker.post_json(f"/p/{walker.token}/trial/{trial.index}/start", {})
-    return trial
+    return walker.start_first_trial()
 
 
 def test_an_answer_before_the_clip_has_played_is_refused(walker):
