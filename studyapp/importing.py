@@ -14,7 +14,7 @@ FIELDS = ("id", "pair", "task", "training", "speaker", "fragment", "start_s", "d
           "target_side", "files")
 
 
-class ImportError_(ValueError):
+class ManifestError(ValueError):
     pass
 
 
@@ -23,19 +23,19 @@ def read_manifest(path):
     try:
         manifest = json.loads(path.read_text())
     except FileNotFoundError:
-        raise ImportError_(f"{path}: manifest not found") from None
+        raise ManifestError(f"{path}: manifest not found") from None
     except (ValueError, UnicodeDecodeError) as error:
-        raise ImportError_(f"{path}: not a readable manifest ({error})") from None
+        raise ManifestError(f"{path}: not a readable manifest ({error})") from None
     stimuli = manifest.get("stimuli") if isinstance(manifest, dict) else None
     if not stimuli:
-        raise ImportError_(f"{path}: lists no stimuli")
+        raise ManifestError(f"{path}: lists no stimuli")
     for number, entry in enumerate(stimuli):
         missing = [f for f in FIELDS if f not in entry]
         if missing:
-            raise ImportError_(f"{path}: stimulus {number} lacks {', '.join(missing)}")
+            raise ManifestError(f"{path}: stimulus {number} lacks {', '.join(missing)}")
         for kind in ("mp4", "poster"):
             if not (path.parent / entry["files"][kind]).is_file():
-                raise ImportError_(f"{path}: stimulus {entry['id']}: {entry['files'][kind]} not found")
+                raise ManifestError(f"{path}: stimulus {entry['id']}: {entry['files'][kind]} not found")
     return manifest
 
 
@@ -47,7 +47,7 @@ def check_counts(stimuli, counts):
              "match": ("match", False), "attention": ("attention", False)}
     for name, key in needs.items():
         if counts[name] > pairs[key]:
-            raise ImportError_(f"--{name.replace('_', '-')} {counts[name]} needs {counts[name]} pairs, but the "
+            raise ManifestError(f"--{name.replace('_', '-')} {counts[name]} needs {counts[name]} pairs, but the "
                                f"manifest has {pairs[key]} {key[0]}{' training' if key[1] else ''} pairs")
 
 
@@ -55,7 +55,7 @@ def import_study(slug, manifest_path, counts, platform="pilot", link=False):
     manifest_path = Path(manifest_path)
     manifest = read_manifest(manifest_path)
     if Study.objects.filter(slug=slug).exists():
-        raise ImportError_(f"a study named {slug!r} exists already")
+        raise ManifestError(f"a study named {slug!r} exists already")
     check_counts(manifest["stimuli"], counts)
     storage = Path(settings.MEDIA_ROOT) / "studies" / slug
     if storage.exists():

@@ -1,6 +1,6 @@
 from django.core.management.base import BaseCommand, CommandError
 
-from studyapp.importing import ImportError_, import_study
+from studyapp.importing import ManifestError, import_study
 
 
 class Command(BaseCommand):
@@ -27,7 +27,7 @@ class Command(BaseCommand):
             raise CommandError("counts must not be negative")
         try:
             study = import_study(options["name"], options["manifest"], counts, options["platform"], options["link"])
-        except ImportError_ as error:
+        except ManifestError as error:
             raise CommandError(str(error)) from None
         self.stdout.write(f"study {study.slug}: {study.stimuli.count()} stimuli, {study.platform}; "
                           f"each participant gets {sum(counts.values())} trials")

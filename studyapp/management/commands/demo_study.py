@@ -3,7 +3,7 @@ import secrets
 from django.contrib.auth.models import User
 from django.core.management.base import BaseCommand, CommandError
 
-from studyapp.importing import ImportError_, import_study, read_manifest
+from studyapp.importing import ManifestError, import_study, read_manifest
 from studyapp.models import Study
 
 
@@ -18,7 +18,7 @@ class Command(BaseCommand):
     def handle(self, *args, **options):
         try:
             manifest = read_manifest(options["manifest"])
-        except ImportError_ as error:
+        except ManifestError as error:
             raise CommandError(str(error)) from None
         keys = {s["id"] for s in manifest["stimuli"]}
         study = Study.objects.filter(slug="demo").first()
