@@ -1,16 +1,21 @@
 """Soak and restart runs against gunicorn on loopback, with simulated participants over HTTP.
 
-1. Soak: N (default 500) concurrent simulated participants with faults, on a study of 2-s clips.
-   Afterwards every completed participant must have exactly one answer per trial, nothing lost,
-   no server error. A probe measures a trivial view (/healthz) on the same server during the
-   same run; page and answer latencies are printed as ratios to it. Goal: p99 < 250 ms.
-2. Restart: the server is killed with SIGKILL mid-study and restarted; participants carry on,
-   and every answer the server acknowledged must be stored.
-Run: .venv/bin/python bench/soak.py [--n 500] [--workers 3] [--threads 8]   (DATABASE_URL picks PostgreSQL)
+Each soak run: N (default 500) simulated participants with faults. Afterwards every completed
+participant must have exactly one answer per trial, nothing lost, no server error. A probe
+requests a trivial view (/healthz) on the same server during the same run; page and answer
+latencies are printed as ratios to it. Goal: p99 < 250 ms.
+- burst: 2-s clips, everyone arriving in the same second (the load is ~7x a real study's per
+  participant, and all consents land at once).
+- paced: 12-s clips as in the paper, arrivals spread over --arrival-seconds (an MTurk batch
+  fills "within minutes"), so that all N are in the study at the same time.
+- restart: the server is killed with SIGKILL mid-study and restarted; participants carry on,
+  and every answer the server acknowledged must be stored.
+Run: .venv/bin/python bench/soak.py [--n 500] [--runs burst,paced,restart]   (DATABASE_URL picks PostgreSQL)
 """
 import argparse
 import os
 import signal
+import socket
 import statistics
 import subprocess
 import sys
@@ -24,9 +29,11 @@ ROOT = Path(__file__).resolve().parent.parent
 PYTHON = sys.executable
 
 
-def manage(env, *args, **kwargs):
-    return subprocess.run([PYTHON, "manage.py", *args], cwd=ROOT, env=env, check=True, text=True,
-                          capture_output=True, **kwargs)
+def manage(env, *args):
+    done = subprocess.run([PYTHON, "manage.py", *args], cwd=ROOT, env=env, text=True, capture_output=True)
+    if done.returncode:
+        sys.exit(f"manage.py {args[0]} failed:\n{done.stderr.strip()[-2000:]}")
+    return done
 
 
 def start_server(env, port, workers, threads):
@@ -35,12 +42,27 @@ def start_server(env, port, workers, threads):
                                "--timeout", "60"], cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
                               stderr=subprocess.PIPE, start_new_session=True)
     for _ in range(100):
+        if server.poll() is not None:
+            raise RuntimeError(f"gunicorn exited: {server.stderr.read().decode()[-2000:]}")
         try:
             urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=1).read()
             return server
         except OSError:
             time.sleep(0.1)
     raise RuntimeError("gunicorn did not start: " + server.stderr.read().decode()[-2000:])
+
+
+def group_cpu_seconds(pgid):
+    """User + system CPU seconds of every live process in a process group (gunicorn's master and workers)."""
+    total, tick = 0.0, os.sysconf("SC_CLK_TCK")
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == pgid:
+            total += (int(fields[11]) + int(fields[12])) / tick
+    return total
 
 
 def kill(server):
@@ -71,13 +93,77 @@ def percentile(values, q):
     return values[min(len(values) - 1, int(round(q / 100 * (len(values) - 1))))] if values else float("nan")
 
 
+def simulate(env, port, study, n, *extra):
+    return [PYTHON, "manage.py", "simulate_participants", study, "--n", str(n), "--concurrency", str(n),
+            "--url", f"http://127.0.0.1:{port}", "--turing-rate", "0.5", "--match-rate", "0.65", *extra]
+
+
+def soak(env, args, study, label, arrival_s):
+    """One run of simulated participants with faults against a fresh gunicorn, with the trivial view probed."""
+    server = start_server(env, args.port, args.workers, args.threads)
+    probe = Probe(args.port)
+    probe.start()
+    started, before = time.perf_counter(), os.times()
+    run = subprocess.run(simulate(env, args.port, study, args.n, "--faults", "--arrival-seconds", str(arrival_s),
+                                  "--prefix", study.upper()), cwd=ROOT, env=env, text=True, capture_output=True)
+    wall = time.perf_counter() - started
+    after = os.times()
+    client_cpu = after.children_user + after.children_system - before.children_user - before.children_system
+    server_cpu = group_cpu_seconds(server.pid)
+    probe.running = False
+    kill(server)
+    print(f"\n{study}: {args.n} participants with faults, {label}, gunicorn {args.workers} workers × "
+          f"{args.threads} threads, {wall:.0f} s")
+    print(run.stdout.strip())
+    print(f"CPU: server {server_cpu:.0f} s, simulated participants {client_cpu:.0f} s, "
+          f"of {2 * wall:.0f} core-seconds on 2 cores")
+    if run.returncode:
+        print(run.stderr.strip()[-2000:])
+    base50, base99 = percentile(probe.latencies, 50), percentile(probe.latencies, 99)
+    print(f"trivial view during the run: p50 {1000 * base50:.0f} ms, p99 {1000 * base99:.0f} ms "
+          f"({len(probe.latencies)} requests)")
+    for line in run.stdout.splitlines():
+        if line.startswith("latency page") or line.startswith("latency answer"):
+            kind = line.split()[1]
+            p50 = float(line.split("p50 ")[1].split(" ms")[0]) / 1000
+            p99 = float(line.split("p99 ")[1].split(" ms")[0]) / 1000
+            print(f"{kind}: p50 {p50 / base50:.1f}× and p99 {p99 / base99:.1f}× the trivial view's "
+                  f"(p99 {'meets' if p99 < 0.25 else 'misses'} the 250-ms goal)")
+    return run.returncode
+
+
+def restart(env, args):
+    """SIGKILL of the whole server mid-study; the participants carry on once it is back."""
+    server = start_server(env, args.port, args.workers, args.threads)
+    run = subprocess.Popen(simulate(env, args.port, "restart", 40, "--prefix", "RESTART"), cwd=ROOT, env=env,
+                           text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    time.sleep(6)
+    kill(server)
+    time.sleep(1.5)
+    server = start_server(env, args.port, args.workers, args.threads)
+    out, err = run.communicate()
+    kill(server)
+    print("\nrestart: gunicorn killed with SIGKILL 6 s into a 40-participant run, restarted 1.5 s later")
+    print(out.strip())
+    if run.returncode:
+        print(err.strip()[-2000:])
+    return run.returncode
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--n", type=int, default=500)
     parser.add_argument("--workers", type=int, default=3)
     parser.add_argument("--threads", type=int, default=8)
-    parser.add_argument("--port", type=int, default=8765)
+    parser.add_argument("--port", type=int, default=0, help="default: a free one")
+    parser.add_argument("--arrival-seconds", type=float, default=60.0, help="the paced run's arrival spread")
+    parser.add_argument("--runs", default="burst,paced,restart", help="which of burst, paced, restart")
     args = parser.parse_args()
+    runs = set(args.runs.split(","))
+    if not args.port:
+        with socket.socket() as probe:
+            probe.bind(("127.0.0.1", 0))
+            args.port = probe.getsockname()[1]
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         env = {**os.environ, "DEBUG": "0", "SECRET_KEY": "soak-" + "k" * 60, "ALLOWED_HOSTS": "127.0.0.1",
@@ -89,56 +175,25 @@ def main():
         source.write_text("speaker,fragment,condition,poses,audio\n" + "".join(
             f"gruber,{f},{c},{data}/{p}_interval_{f}.txt,{data}/{f}.wav\n"
             for f in ("1845", "3821") for c, p in (("ground_truth", "gt"), ("gan", "prediction"))))
-        manage(env, "render_stimuli", str(source), str(tmp / "set"), "--seconds", "2", "--stride", "7", "--width",
-               "320", "--height", "116", "--training", "2", "--attention", "1", "--no-webm")
-        for name in ("soak", "restart"):
-            manage(env, "create_study", name, str(tmp / "set" / "manifest.json"), "--training-turing", "1",
-                   "--training-match", "1", "--turing", "2", "--match", "2", "--attention", "1", "--platform",
-                   "mturk", "--link")
-
-        server = start_server(env, args.port, args.workers, args.threads)
-        probe = Probe(args.port)
-        probe.start()
-        started = time.perf_counter()
-        soak = subprocess.run([PYTHON, "manage.py", "simulate_participants", "soak", "--n", str(args.n),
-                               "--concurrency", str(args.n), "--faults", "--url", f"http://127.0.0.1:{args.port}",
-                               "--turing-rate", "0.5", "--match-rate", "0.65"], cwd=ROOT, env=env, text=True,
-                              capture_output=True)
-        wall = time.perf_counter() - started
-        probe.running = False
-        kill(server)
-        print(f"soak: {args.n} concurrent participants with faults, 7 trials of 2-s clips each, "
-              f"gunicorn {args.workers} workers × {args.threads} threads, {wall:.0f} s")
-        print(soak.stdout.strip())
-        if soak.returncode:
-            print(soak.stderr.strip()[-2000:])
-        base50, base99 = percentile(probe.latencies, 50), percentile(probe.latencies, 99)
-        print(f"trivial view during the run: p50 {1000 * base50:.0f} ms, p99 {1000 * base99:.0f} ms "
-              f"({len(probe.latencies)} requests)")
-        for line in soak.stdout.splitlines():
-            if line.startswith("latency page") or line.startswith("latency answer"):
-                kind = line.split()[1]
-                p50 = float(line.split("p50 ")[1].split(" ms")[0]) / 1000
-                p99 = float(line.split("p99 ")[1].split(" ms")[0]) / 1000
-                print(f"{kind}: p50 {p50 / base50:.1f}× and p99 {p99 / base99:.1f}× the trivial view's "
-                      f"(p99 {'meets' if p99 < 0.25 else 'misses'} the 250-ms goal)")
-
-        server = start_server(env, args.port, args.workers, args.threads)
-        restart = subprocess.Popen([PYTHON, "manage.py", "simulate_participants", "restart", "--n", "40",
-                                    "--concurrency", "40", "--url", f"http://127.0.0.1:{args.port}",
-                                    "--prefix", "RESTART"], cwd=ROOT, env=env, text=True, stdout=subprocess.PIPE,
-                                   stderr=subprocess.PIPE)
-        time.sleep(6)
-        kill(server)
-        time.sleep(1.5)
-        server = start_server(env, args.port, args.workers, args.threads)
-        out, err = restart.communicate()
-        kill(server)
-        print("restart: gunicorn killed with SIGKILL 6 s into a 40-participant run, restarted 1.5 s later")
-        print(out.strip())
-        if restart.returncode:
-            print(err.strip()[-2000:])
-        sys.exit(soak.returncode or restart.returncode)
+        for seconds, stride, studies in ((2, 7, ("burst", "restart")), (12, 2, ("paced",))):
+            if not runs & set(studies):
+                continue
+            manage(env, "render_stimuli", str(source), str(tmp / f"set{seconds}"), "--seconds", str(seconds),
+                   "--stride", str(stride), "--width", "320", "--height", "116", "--training", "2", "--attention", "1",
+                   "--no-webm")
+            for name in studies:
+                manage(env, "create_study", name, str(tmp / f"set{seconds}" / "manifest.json"), "--training-turing",
+                       "1", "--training-match", "1", "--turing", "2", "--match", "2", "--attention", "1",
+                       "--platform", "mturk", "--link")
+        failed = 0
+        if "burst" in runs:
+            failed |= soak(env, args, "burst", "7 trials of 2-s clips each, all arriving at once", 0)
+        if "paced" in runs:
+            failed |= soak(env, args, "paced", f"7 trials of 12-s clips each, arriving over {args.arrival_seconds:.0f} s",
+                           args.arrival_seconds)
+        if "restart" in runs:
+            failed |= restart(env, args)
+        sys.exit(failed)
 
 
 if __name__ == "__main__":

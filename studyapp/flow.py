@@ -68,30 +68,42 @@ def allocate(participant, now):
     plan = design.design(stimuli, counts, shown, participant.seed)
     Trial.objects.bulk_create([Trial(participant=participant, index=i, block=block, stimulus=stimulus)
                                for i, (block, stimulus) in enumerate(plan)])
+    participant.trials_total = len(plan)
+    participant.save(update_fields=["trials_total"])
 
 
 def record_answer(trial, choice, now, events=(), user_agent=""):
-    """Stores the answer and moves the participant on: flagged after too many failed checks, completed at the end."""
+    """Stores the answer once and moves the participant on: flagged after too many failed checks, completed
+    at the end. An identical repeat is accepted; anything else for an answered trial is refused."""
+    side = trial.side_for(choice, now)
+    if trial.answered_at is not None:  # an identical repeat of a stored answer
+        return
     with transaction.atomic():
-        # Every answer of one participant passes this lock, so the checks below see the last committed answer.
-        participant = Participant.objects.select_for_update().get(pk=trial.participant_id)
-        trial.refresh_from_db()
-        if trial.answered_at is None and participant.current_trial() != trial:
+        # Every answer of one participant passes this lock, so what is read below is the last committed state.
+        participant = Participant.objects.select_for_update().only(
+            "status", "trials_answered", "trials_total", "attention_failures").get(pk=trial.participant_id)
+        stored = Trial.objects.filter(pk=trial.pk).values("chosen_side", "client_events", "ended_at",
+                                                          "media_closed").get()
+        if trial.index < participant.trials_answered:
+            if stored["chosen_side"] != side:
+                raise TrialError("this trial has already been answered", status=409)
+            return
+        if trial.index > participant.trials_answered:
             raise TrialError("this is not the current trial", status=409)
-        already = trial.answered_at is not None
-        trial.answer(choice, now, events, user_agent)
-        if already:
-            return participant
-        if trial.stimulus.task == "attention" and not trial.chose_target:
-            participant.attention_failures += 1
-        update = {"last_seen_at": now, "attention_failures": participant.attention_failures}
-        if participant.attention_failures >= participant.study.max_attention_failures:
+        if participant.status in (Participant.FLAGGED, Participant.DECLINED):
+            raise TrialError("this participation has ended", status=409)
+        ended_at = stored["ended_at"] if stored["ended_at"] is not None or stored["media_closed"] else now
+        Trial.objects.filter(pk=trial.pk, answered_at__isnull=True).update(
+            chosen_side=side, answered_at=now, user_agent=user_agent[:500], ended_at=ended_at,
+            client_events=(stored["client_events"] or []) + list(events)[:200])
+        failures = participant.attention_failures + (
+            trial.stimulus.task == "attention" and side != trial.stimulus.target_side)
+        update = {"last_seen_at": now, "attention_failures": failures, "trials_answered": trial.index + 1}
+        if failures >= trial.participant.study.max_attention_failures:
             update.update(status=Participant.FLAGGED, completed_at=now)
-        elif not participant.trials.filter(answered_at__isnull=True).exists():
+        elif trial.index + 1 >= participant.trials_total:
             update.update(status=Participant.COMPLETED, completed_at=now)
         Participant.objects.filter(pk=participant.pk).update(**update)
-        participant.refresh_from_db()
-    return participant
 
 
 def mark_submitted(participant, now):

@@ -1,15 +1,16 @@
 """Simulated participants that use a running server's real HTTP interface, as browsers would.
 
 Every step is an HTTP request: entry, consent, instructions, each trial's page and media,
-start, answer (waiting out the clip through the server's own 425 replies). The database
-is read only to decide an answer at the given rates, the way a participant who can tell
-would. With faults, participants also reload at random points, repeat POSTs, drop
-connections mid-request, return after a pause and open the study twice.
+start, and the answer once the clip has played (its length read from the MP4 header, as a
+player knows when it has ended). The database is read only to decide an answer at the given
+rates, the way a participant who can tell would. With faults, participants also reload at random points, answer before the end, repeat
+POSTs, drop connections mid-request, return after a pause and open the study twice.
 """
 import http.client
 import json
 import random
 import re
+import struct
 import threading
 import time
 from collections import Counter, defaultdict
@@ -20,11 +21,25 @@ START = re.compile(r'"start": "(/p/[^"]+/trial/(\d+)/start)"')
 MEDIA = re.compile(r'src="(/m/[^"]+/clip\.mp4)"')
 
 
+def mp4_duration_s(data):
+    """The movie's duration from its header (the mvhd box), as a player learns it: when 'ended' will fire."""
+    at = data.find(b"mvhd")
+    if at < 4:
+        raise ValueError("the clip has no MP4 movie header")
+    if data[at + 4] == 1:
+        timescale, duration = struct.unpack(">IQ", data[at + 24:at + 36])
+    else:
+        timescale, duration = struct.unpack(">II", data[at + 16:at + 24])
+    return duration / timescale
+
+
 @dataclass
 class Tally:
     statuses: Counter = field(default_factory=Counter)
     latencies: dict = field(default_factory=lambda: defaultdict(list))
     completed: int = 0
+    active: int = 0
+    peak_active: int = 0
     acknowledged: list = field(default_factory=list)
     failures: list = field(default_factory=list)
     lock: threading.Lock = field(default_factory=threading.Lock)
@@ -33,6 +48,11 @@ class Tally:
         with self.lock:
             self.statuses[status] += 1
             self.latencies[kind].append(seconds)
+
+    def arrive(self, change=1):
+        with self.lock:
+            self.active += change
+            self.peak_active = max(self.peak_active, self.active)
 
     def percentile(self, kind, q):
         values = sorted(self.latencies.get(kind, []))
@@ -134,14 +154,17 @@ class SimulatedParticipant:
             if not found:
                 raise RuntimeError("a trial page without a trial")
             index = int(found.group(2))
-            media = MEDIA.search(html)
+            media, playing_s = MEDIA.search(html), 0.0
             if media:
-                self.browser.request("GET", media.group(1), kind="media", headers={"Range": "bytes=0-"})
+                _, _, clip = self.browser.request("GET", media.group(1), kind="media", headers={"Range": "bytes=0-"})
                 self.browser.request("POST", found.group(1), {"token": self.token}, kind="start")
+                playing_s = mp4_duration_s(clip)
             if self.fault(0.1):  # a reload mid-trial: the page comes back without the video
                 self.browser.request("GET", f"/p/{self.token}/", kind="page")
             if self.fault(0.05):
                 time.sleep(self.rng.uniform(0.5, 2.0))  # away for a moment
+            if not self.fault(0.1):  # otherwise an answer before the end, which the server makes wait
+                time.sleep(playing_s)
             self.answer(index)
         with self.tally.lock:
             self.tally.completed += 1
@@ -172,17 +195,19 @@ def oracle(turing_rate, match_rate, seed=0):
     match_rate; attention checks are always followed. Reads the target from the database."""
     from .models import Participant
 
-    rng, lock = random.Random(seed), threading.Lock()
+    rng, lock, known = random.Random(seed), threading.Lock(), {}
 
     def choose(token, index):
         from django.db import connection
 
-        with lock:  # one short read at a time, and no idle connection per client thread
-            try:
-                stimulus = Participant.from_token(token).trials.select_related("stimulus").get(index=index).stimulus
-            finally:
-                connection.close()
-            draw = rng.random()
+        with lock:  # one short read per participant, one at a time, and no idle connection per client thread
+            if token not in known:
+                try:
+                    known[token] = {trial.index: trial.stimulus for trial in
+                                    Participant.from_token(token).trials.select_related("stimulus")}
+                finally:
+                    connection.close()
+            stimulus, draw = known[token][index], rng.random()
         if stimulus.task == "attention":
             target = True
         elif stimulus.task == "turing":

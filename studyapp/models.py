@@ -137,6 +137,9 @@ class Participant(models.Model):
     submitted_at = models.DateTimeField(null=True, blank=True)
     last_seen_at = models.DateTimeField()
     attention_failures = models.PositiveIntegerField(default=0)
+    trials_total = models.PositiveIntegerField(default=0)
+    trials_answered = models.PositiveIntegerField(
+        default=0, help_text="Answers come in order, so this is also the index of the trial to answer next.")
     user_agent = models.TextField(blank=True, default="")
 
     objects = ParticipantQuerySet.as_manager()
@@ -159,18 +162,28 @@ class Participant(models.Model):
     def token(self):
         return signing.dumps(self.public_id, salt="participant")
 
+    @staticmethod
+    def public_id_from_token(token):
+        """The public id a token carries, or None if it is forged or expired."""
+        try:
+            return signing.loads(token, salt="participant", max_age=settings.PARTICIPANT_TOKEN_MAX_AGE)
+        except signing.BadSignature:
+            return None
+
     @classmethod
     def from_token(cls, token):
         """The participant a token names, or None if it is forged, expired or unknown."""
-        try:
-            public_id = signing.loads(token, salt="participant", max_age=settings.PARTICIPANT_TOKEN_MAX_AGE)
-        except signing.BadSignature:
+        public_id = cls.public_id_from_token(token)
+        if public_id is None:
             return None
-        return cls.objects.select_related("study").filter(public_id=public_id).first()
+        # The manifest can be large and no participant page reads it.
+        return cls.objects.select_related("study").defer("study__manifest").filter(public_id=public_id).first()
 
     def current_trial(self):
         """The first trial not yet answered, or None when all are."""
-        return self.trials.filter(answered_at__isnull=True).order_by("index").select_related("stimulus").first()
+        if self.trials_answered >= self.trials_total:
+            return None
+        return self.trials.select_related("stimulus").filter(index=self.trials_answered).first()
 
     def seen(self, now):
         """Keeps the allocation counted; written at most every 15 s, since every write takes SQLite's lock."""
@@ -240,9 +253,9 @@ class Trial(models.Model):
         return self.answered_at is None and not self.media_closed
 
     def record_start(self, now):
-        if self.started_at is None and self.answered_at is None and not self.media_closed:
+        if Trial.objects.filter(pk=self.pk, started_at__isnull=True, answered_at__isnull=True,
+                                media_closed=False).update(started_at=now):
             self.started_at = now
-            self.save(update_fields=["started_at"])
 
     def record_events(self, events, now, ended=False):
         update = ["client_events"]
@@ -252,14 +265,15 @@ class Trial(models.Model):
             update.append("ended_at")
         self.save(update_fields=update)
 
-    def answer(self, choice, now, events=(), user_agent=""):
-        """Stores the answer once; an identical repeat returns the stored trial, a different one is refused."""
+    def side_for(self, choice, now):
+        """The side a choice names, if this trial may take it now; refuses it otherwise, before any lock is taken.
+        An identical repeat of a stored answer is accepted, a different one refused."""
         if not isinstance(choice, str) or choice not in CHOICES:
             raise TrialError("choice must be A or B")
         side = CHOICES[choice]
         if self.answered_at is not None:
             if side == self.chosen_side:
-                return self
+                return side
             raise TrialError("this trial has already been answered", status=409)
         if self.started_at is None:
             raise TrialError("the video has not been started", status=409)
@@ -267,15 +281,7 @@ class Trial(models.Model):
         if now < earliest:
             wait_ms = int((earliest - now).total_seconds() * 1000) + 50
             raise TrialError("the video has not finished yet", status=425, retry_after_ms=wait_ms)
-        events = (self.client_events or []) + list(events)[:200]
-        ended_at = self.ended_at if self.ended_at is not None or self.media_closed else now
-        # A conditional update, so that of two requests racing to answer only one records.
-        stored = Trial.objects.filter(pk=self.pk, answered_at__isnull=True).update(
-            chosen_side=side, answered_at=now, user_agent=user_agent[:500], client_events=events, ended_at=ended_at)
-        self.refresh_from_db()
-        if not stored and self.chosen_side != side:
-            raise TrialError("this trial has already been answered", status=409)
-        return self
+        return side
 
 
 class Hit(models.Model):

@@ -57,8 +57,13 @@ TEMPLATES = [{
     ]},
 }]
 
+# Connections are kept between requests: opening one costs more than the queries of a page
+# (SQLite re-reads its schema and runs the PRAGMAs below on every new connection).
+conn_max_age = int(os.getenv("DB_CONN_MAX_AGE", "60"))
 DATABASES = {"default": {
     "ENGINE": "django.db.backends.sqlite3",
+    "CONN_MAX_AGE": conn_max_age,
+    "CONN_HEALTH_CHECKS": True,
     "NAME": os.getenv("SQLITE_PATH", str(BASE_DIR / "var" / "db.sqlite3")),
     # IMMEDIATE takes the write lock when a transaction begins, so two requests
     # allocating stimuli at once are serialised instead of both reading stale counts.
@@ -71,8 +76,8 @@ DATABASES = {"default": {
 if os.getenv("DATABASE_URL"):  # e.g. postgres://user:password@host:5432/name for real deployments
     import dj_database_url
 
-    DATABASES = {"default": dj_database_url.parse(os.environ["DATABASE_URL"],
-                                                  conn_max_age=int(os.getenv("DB_CONN_MAX_AGE", "60")))}
+    DATABASES = {"default": dj_database_url.parse(os.environ["DATABASE_URL"], conn_max_age=conn_max_age,
+                                                  conn_health_checks=True)}
 
 LANGUAGE_CODE = "en-us"
 TIME_ZONE = "UTC"

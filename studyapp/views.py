@@ -97,7 +97,7 @@ def participant(request, token):
     if trial is None:
         return _finished(request, participant, token)
     trial.serve(now)
-    total = participant.trials.count()
+    total = participant.trials_total
     return render(request, "studyapp/trial.html", {
         "study": study, "token": token, "trial": trial, "number": trial.index + 1, "total": total,
         "question": study.question(trial.block.replace("training_", "")), "training": trial.training,
@@ -137,14 +137,16 @@ def instructions_done(request, token):
 
 
 def _trial_or_error(token, index):
-    participant = Participant.from_token(token)
-    if participant is None:
+    public_id = Participant.public_id_from_token(token)
+    if public_id is None:
         raise TrialError("unknown or expired participant token", status=403)
-    trial = Trial.objects.select_related("stimulus", "participant__study").filter(
-        participant=participant, index=index).first()
+    trial = Trial.objects.select_related("stimulus", "participant__study").defer("participant__study__manifest").filter(
+        participant__public_id=public_id, index=index).first()
     if trial is None:
+        if not Participant.objects.filter(public_id=public_id).exists():
+            raise TrialError("unknown or expired participant token", status=403)
         raise TrialError("no such trial", status=404)
-    if participant.status in (Participant.FLAGGED, Participant.DECLINED):
+    if trial.participant.status in (Participant.FLAGGED, Participant.DECLINED):
         raise TrialError("this participation has ended", status=409)
     return trial
 
@@ -181,7 +183,7 @@ def trial_api(view):
 
 @trial_api
 def trial_start(request, trial, body):
-    if trial.participant.current_trial() != trial:
+    if trial.index != trial.participant.trials_answered:
         raise TrialError("this is not the current trial", status=409)
     if trial.started_at is not None or not trial.may_stream():
         raise TrialError("this video has already been started", status=409)

@@ -1,3 +1,4 @@
+import time
 from concurrent.futures import ThreadPoolExecutor
 
 from django.core.management.base import BaseCommand, CommandError
@@ -22,6 +23,8 @@ class Command(BaseCommand):
         parser.add_argument("--url", default="http://127.0.0.1:8000", help="the running server")
         parser.add_argument("--seed", type=int, default=0)
         parser.add_argument("--prefix", default="SIM", help="worker ids are PREFIX-0, PREFIX-1, ...")
+        parser.add_argument("--arrival-seconds", type=float, default=0.0,
+                            help="spread the participants' arrivals evenly over this time (default: all at once)")
 
     def handle(self, *args, **options):
         study = Study.objects.filter(slug=options["study"]).first()
@@ -29,10 +32,16 @@ class Command(BaseCommand):
             raise CommandError(f"no study named {options['study']!r}")
         if options["n"] < 1 or options["concurrency"] < 1:
             raise CommandError("--n and --concurrency must be at least 1")
+        if options["arrival_seconds"] < 0:
+            raise CommandError("--arrival-seconds must not be negative")
         tally, choose = Tally(), oracle(options["turing_rate"], options["match_rate"], options["seed"])
         workers = [f"{options['prefix']}-{k}" for k in range(options["n"])]
 
+        began = time.monotonic()
+
         def one(k, worker):
+            time.sleep(max(0.0, began + k * options["arrival_seconds"] / len(workers) - time.monotonic()))
+            tally.arrive()
             try:
                 SimulatedParticipant(options["url"], study.slug, worker, choose, tally, options["faults"],
                                      seed=options["seed"] * 100003 + k).run()
@@ -40,6 +49,7 @@ class Command(BaseCommand):
                 with tally.lock:
                     tally.failures.append(f"{worker}: {error}")
             finally:
+                tally.arrive(-1)
                 connection.close()
 
         with ThreadPoolExecutor(options["concurrency"]) as pool:
@@ -49,7 +59,7 @@ class Command(BaseCommand):
         complete = [p for p in people if p.status in ("completed", "submitted")]
         exact = sum(1 for p in complete if p.trials.filter(answered_at__isnull=False).count() == p.trials.count())
         self.stdout.write(f"participants: {len(workers)} simulated, {tally.completed} finished, "
-                          f"{len(complete)} completed in the database ({people.count()} rows)")
+                          f"{len(complete)} completed in the database ({people.count()} rows); at most {tally.peak_active} at once")
         self.stdout.write(f"answers stored: {trials.filter(answered_at__isnull=False).count()} of {trials.count()} "
                           f"trials; completed participants with exactly one answer per trial: {exact}")
         lost = 0
