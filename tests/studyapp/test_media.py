@@ -1,7 +1,15 @@
-import pytest
+import http.client
+import random
+import time
 
-from studyapp.models import Trial
-from tests.studyapp.conftest import Walker
+import pytest
+from django.utils import timezone
+from scipy.stats import mannwhitneyu
+
+from studyapp import flow, media
+from studyapp.importing import import_study
+from studyapp.models import Stimulus, Trial
+from tests.studyapp.conftest import COUNTS, Walker
 
 
 @pytest.fixture
@@ -42,3 +50,62 @@ def test_the_first_media_request_is_recorded(media_url):
 
 def test_unknown_media_is_not_found(study, client):
     assert client.get("/m/nope/clip.mp4").status_code == 404
+
+
+def _time_to_headers(server, urls, rounds, rng):
+    """Seconds from sending each request to its response headers, every URL once per round in a new random order."""
+    host, port = server.url.split("//")[1].split(":")
+    times = {url: [] for url in urls}
+    for _ in range(rounds):
+        for url in rng.sample(urls, len(urls)):
+            connection = http.client.HTTPConnection(host, int(port), timeout=10)
+            started = time.perf_counter()
+            connection.request("GET", url, headers={"Range": "bytes=0-"})
+            response = connection.getresponse()
+            times[url].append(time.perf_counter() - started)
+            assert response.status == 206
+            response.read()
+            connection.close()
+    return times
+
+
+def _by_target_side(times, sides):
+    groups = {"left": [], "right": []}
+    for url, values in times.items():
+        groups[sides[url]].extend(values)
+    return groups
+
+
+@pytest.fixture
+def clip_urls(transactional_db, tiny_manifest, settings, tmp_path):
+    """Every trial's clip URL for ten enrolled participants, with the side its target is on."""
+    settings.MEDIA_ROOT = tmp_path / "media"
+    study = import_study("timing", tiny_manifest, COUNTS, platform="mturk")
+    now = timezone.now()
+    for k in range(10):
+        flow.enroll(study, flow.Identity("mturk", worker_id=f"T{k}", assignment_id=f"A{k}"), now)
+    trials = Trial.objects.filter(participant__study=study).select_related("stimulus")
+    return {f"/m/{trial.media_token}/clip.mp4": trial.stimulus.target_side for trial in trials}
+
+
+def test_clip_response_times_do_not_tell_the_conditions_apart(live_server, clip_urls, monkeypatch):
+    urls, rng = sorted(clip_urls), random.Random(5)
+    _time_to_headers(live_server, urls, 1, rng)  # warm-up: the first request of each trial also records it
+    groups = _by_target_side(_time_to_headers(live_server, urls, 5, rng), clip_urls)
+    assert min(len(groups["left"]), len(groups["right"])) >= 100
+    # A strict threshold, so that chance alone fails this one run in 10,000; a real difference of 1 ms
+    # gives p around 1e-40 here (below).
+    assert mannwhitneyu(groups["left"], groups["right"]).pvalue > 1e-4
+
+    # The same measurement finds a 1-ms difference, had the server one.
+    left_files = {stimulus.mp4 for stimulus in Stimulus.objects.filter(study__slug="timing", target_side="left")}
+    serve = media.serve
+
+    def leaky(request, relative, *args, **kwargs):
+        if relative in left_files:
+            time.sleep(0.001)
+        return serve(request, relative, *args, **kwargs)
+
+    monkeypatch.setattr(media, "serve", leaky)
+    leaked = _by_target_side(_time_to_headers(live_server, urls, 5, rng), clip_urls)
+    assert mannwhitneyu(leaked["left"], leaked["right"]).pvalue < 1e-6

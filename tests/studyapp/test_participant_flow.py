@@ -193,3 +193,27 @@ def test_nothing_a_participant_receives_names_a_condition(study):
     forbidden += [s.key.encode() for s in study.stimuli.all()]
     for word in forbidden:
         assert word not in received, word
+
+
+def test_each_step_of_a_trial_takes_few_queries(walker, django_assert_max_num_queries):
+    """Under an MTurk batch these run hundreds of times a second; the ORM's work per query is most of their cost."""
+    walker.enter()
+    walker.consent()
+    walker.start()
+    with django_assert_max_num_queries(3):  # participant with study, current trial with stimulus, served_at
+        html = walker.page().content.decode()
+    with django_assert_max_num_queries(2):
+        walker.get([url for url in walker.media_urls(html) if url.endswith(".mp4")][0])
+    with django_assert_max_num_queries(2):
+        assert walker.post_json(f"/p/{walker.token}/trial/0/start", {"token": walker.token}).status_code == 200
+    with django_assert_max_num_queries(1):  # too early: refused before any lock is taken
+        assert walker.answer(0, "A").status_code == 425
+    Trial.objects.filter(participant=walker.participant, index=0).update(
+        started_at=timezone.now() - timedelta(seconds=5))
+    # trial; lock; stored state; trial and participant updates; the savepoint and its release
+    with django_assert_max_num_queries(7):
+        assert walker.answer(0, "A").status_code == 200
+    with django_assert_max_num_queries(1):  # an identical repeat
+        assert walker.answer(0, "A").status_code == 200
+    participant = walker.participant
+    assert participant.trials_answered == 1 and participant.current_trial().index == 1

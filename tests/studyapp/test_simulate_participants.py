@@ -1,10 +1,24 @@
-"""Simulated participants over real HTTP against the live server, with faults."""
+"""Simulated participants over real HTTP: against the live server with faults, and against a gunicorn killed mid-study."""
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import urllib.request
+from pathlib import Path
+
 import pytest
 from django.core.management import call_command
+from django.db import connection
 
 from studyapp.importing import import_study
+from studyapp.loadsim import SimulatedParticipant, Tally, oracle
 from studyapp.models import Participant, Trial
 from tests.studyapp.conftest import COUNTS
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture
@@ -23,3 +37,78 @@ def test_participants_with_faults_complete_with_one_answer_per_trial(live_server
     trials = Trial.objects.filter(participant__study=live_study)
     assert trials.count() == 6 * 7 and trials.filter(answered_at__isnull=True).count() == 0
     assert Participant.objects.filter(study=live_study, attention_failures=0).count() == 6
+
+
+def _server_env(settings, media_root):
+    """The environment for a gunicorn serving the test database and media, signing tokens as this process does."""
+    db = connection.settings_dict
+    env = {**os.environ, "DEBUG": "1", "SECRET_KEY": settings.SECRET_KEY, "MEDIA_ROOT": str(media_root),
+           "DB_CONN_MAX_AGE": "0"}
+    env.pop("DATABASE_URL", None)
+    if connection.vendor == "sqlite":
+        env["SQLITE_PATH"] = str(db["NAME"])
+    else:
+        env["DATABASE_URL"] = f"postgres://{db['USER']}:{db['PASSWORD'] or ''}@{db['HOST']}:{db['PORT']}/{db['NAME']}"
+    return env
+
+
+def _start_gunicorn(env, port):
+    server = subprocess.Popen([sys.executable, "-m", "gunicorn", "studyapp.wsgi", "-b", f"127.0.0.1:{port}", "-w", "2",
+                               "-k", "gthread", "--threads", "4"], cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        assert server.poll() is None, server.stderr.read().decode()[-2000:]
+        try:
+            urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=1).read()
+            return server
+        except OSError:
+            time.sleep(0.1)
+    raise AssertionError("gunicorn did not answer within 30 s")
+
+
+def _kill(server):
+    os.killpg(server.pid, signal.SIGKILL)
+    server.wait()
+
+
+def test_a_server_killed_mid_study_loses_no_acknowledged_answer(live_study, settings):
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    env = _server_env(settings, settings.MEDIA_ROOT)
+    server = _start_gunicorn(env, port)
+    tally, choose = Tally(), oracle(0.5, 0.5)
+    people = [SimulatedParticipant(f"http://127.0.0.1:{port}", "load", f"KILL-{k}", choose, tally, seed=k)
+              for k in range(8)]
+
+    def run(person):
+        try:
+            person.run()
+        except Exception as error:  # noqa: BLE001 - reported by the assertion below
+            tally.failures.append(repr(error))
+        finally:
+            connection.close()
+
+    threads = [threading.Thread(target=run, args=(person,)) for person in people]
+    try:
+        for thread in threads:
+            thread.start()
+        while len(tally.acknowledged) < 12:
+            time.sleep(0.05)
+        _kill(server)
+        acknowledged_before = len(tally.acknowledged)
+        time.sleep(1.0)
+        server = _start_gunicorn(env, port)
+        for thread in threads:
+            thread.join(timeout=120)
+    finally:
+        _kill(server)
+    assert not tally.failures
+    assert acknowledged_before < 8 * 7 and tally.statuses["unreachable"] > 0  # killed mid-study, and noticed
+    assert tally.completed == 8 and len(tally.acknowledged) == 8 * 7
+    for token, index, choice in tally.acknowledged:
+        stored = Participant.from_token(token).trials.get(index=index)
+        assert stored.chosen_side == ("left" if choice == "A" else "right")
+    assert Participant.objects.filter(study=live_study, status="completed").count() == 8
+    assert not Trial.objects.filter(participant__study=live_study, answered_at__isnull=True).exists()
