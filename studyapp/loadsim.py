@@ -1,10 +1,11 @@
 """Simulated participants that use a running server's real HTTP interface, as browsers would.
 
-Every step is an HTTP request: entry, consent, instructions, each trial's page and media,
-start, and the answer once the clip has played (its length read from the MP4 header, as a
-player knows when it has ended). The database is read only to decide an answer at the given
-rates, the way a participant who can tell would. With faults, participants also reload at random points, answer before the end, repeat
-POSTs, drop connections mid-request, return after a pause and open the study twice.
+Every step is an HTTP request, as the trial page makes them: entry, consent, instructions,
+each trial's page, poster and clip, start, the 'ended' event once the clip has played (its
+length read from the MP4 header, as a player knows it) and the answer. The database is read
+only to decide an answer at the given rates, the way a participant who can tell would. With
+faults, participants also reload at random points, answer before the end, repeat POSTs, drop
+connections mid-request, return after a pause and open the study twice.
 """
 import http.client
 import json
@@ -19,6 +20,7 @@ from urllib.parse import urlencode, urlsplit
 
 START = re.compile(r'"start": "(/p/[^"]+/trial/(\d+)/start)"')
 MEDIA = re.compile(r'src="(/m/[^"]+/clip\.mp4)"')
+POSTER = re.compile(r'poster="(/m/[^"]+/poster\.jpg)"')
 
 
 def mp4_duration_s(data):
@@ -154,7 +156,9 @@ class SimulatedParticipant:
             if not found:
                 raise RuntimeError("a trial page without a trial")
             index = int(found.group(2))
-            media, playing_s = MEDIA.search(html), 0.0
+            media, poster, playing_s = MEDIA.search(html), POSTER.search(html), None
+            if poster:
+                self.browser.request("GET", poster.group(1), kind="media")
             if media:
                 _, _, clip = self.browser.request("GET", media.group(1), kind="media", headers={"Range": "bytes=0-"})
                 self.browser.request("POST", found.group(1), {"token": self.token}, kind="start")
@@ -163,8 +167,10 @@ class SimulatedParticipant:
                 self.browser.request("GET", f"/p/{self.token}/", kind="page")
             if self.fault(0.05):
                 time.sleep(self.rng.uniform(0.5, 2.0))  # away for a moment
-            if not self.fault(0.1):  # otherwise an answer before the end, which the server makes wait
+            if playing_s is not None and not self.fault(0.1):  # else an answer before the end, which must wait
                 time.sleep(playing_s)
+                self.browser.request("POST", found.group(1).replace("/start", "/events"),
+                                     {"token": self.token, "events": [{"type": "ended"}], "ended": True}, kind="events")
             self.answer(index)
         with self.tally.lock:
             self.tally.completed += 1

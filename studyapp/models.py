@@ -176,14 +176,16 @@ class Participant(models.Model):
         public_id = cls.public_id_from_token(token)
         if public_id is None:
             return None
-        # The manifest can be large and no participant page reads it.
-        return cls.objects.select_related("study").defer("study__manifest").filter(public_id=public_id).first()
+        try:  # the manifest can be large, and no participant page reads it
+            return cls.objects.select_related("study").defer("study__manifest").get(public_id=public_id)
+        except cls.DoesNotExist:
+            return None
 
     def current_trial(self):
         """The first trial not yet answered, or None when all are."""
         if self.trials_answered >= self.trials_total:
             return None
-        return self.trials.select_related("stimulus").filter(index=self.trials_answered).first()
+        return self.trials.select_related("stimulus").get(index=self.trials_answered)
 
     def seen(self, now):
         """Keeps the allocation counted; written at most every 15 s, since every write takes SQLite's lock."""

@@ -136,16 +136,24 @@ def instructions_done(request, token):
     return redirect("participant", token=token)
 
 
+# What the trial API reads, and no more: compiling a four-table query's columns is most of these requests' cost.
+TRIAL_API_FIELDS = (
+    "index", "participant_id", "stimulus_id", "started_at", "ended_at", "answered_at", "chosen_side", "media_closed",
+    "client_events", "stimulus__task", "stimulus__duration_s", "stimulus__target_side", "participant__status",
+    "participant__trials_answered", "participant__study_id", "participant__study__max_attention_failures")
+
+
 def _trial_or_error(token, index):
     public_id = Participant.public_id_from_token(token)
     if public_id is None:
         raise TrialError("unknown or expired participant token", status=403)
-    trial = Trial.objects.select_related("stimulus", "participant__study").defer("participant__study__manifest").filter(
-        participant__public_id=public_id, index=index).first()
-    if trial is None:
+    try:
+        trial = Trial.objects.select_related("stimulus", "participant__study").only(*TRIAL_API_FIELDS).get(
+            participant__public_id=public_id, index=index)
+    except Trial.DoesNotExist:
         if not Participant.objects.filter(public_id=public_id).exists():
-            raise TrialError("unknown or expired participant token", status=403)
-        raise TrialError("no such trial", status=404)
+            raise TrialError("unknown or expired participant token", status=403) from None
+        raise TrialError("no such trial", status=404) from None
     if trial.participant.status in (Participant.FLAGGED, Participant.DECLINED):
         raise TrialError("this participation has ended", status=409)
     return trial
@@ -222,9 +230,12 @@ def submitted(request, token):
 
 @require_GET
 def trial_media(request, media_token, name):
-    trial = Trial.objects.select_related("stimulus").filter(media_token=media_token).first()
-    if trial is None:
-        raise Http404("no such media")
+    try:
+        trial = Trial.objects.select_related("stimulus").only(
+            "answered_at", "media_closed", "media_requested_at", "stimulus__mp4", "stimulus__webm",
+            "stimulus__poster").get(media_token=media_token)
+    except Trial.DoesNotExist:
+        raise Http404("no such media") from None
     stimulus = trial.stimulus
     files = {"clip.mp4": stimulus.mp4, "clip.webm": stimulus.webm, "poster.jpg": stimulus.poster}
     if name not in files or not files[name]:

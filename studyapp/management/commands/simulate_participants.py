@@ -69,7 +69,7 @@ class Command(BaseCommand):
             lost += stored != ("left" if choice == "A" else "right")
         self.stdout.write(f"acknowledged answers: {len(tally.acknowledged)}, lost: {lost}")
         self.stdout.write("requests by status: " + ", ".join(f"{s}: {n}" for s, n in sorted(tally.statuses.items(), key=lambda item: str(item[0]))))
-        for kind in ("page", "answer", "media"):
+        for kind in ("page", "answer", "media", "start", "events"):
             self.stdout.write(f"latency {kind:6s} p50 {1000 * tally.percentile(kind, 50):.0f} ms, "
                               f"p99 {1000 * tally.percentile(kind, 99):.0f} ms ({len(tally.latencies[kind])} requests)")
         for failure in tally.failures[:10]:
