@@ -52,15 +52,17 @@ def start_server(env, port, workers, threads):
     raise RuntimeError("gunicorn did not start: " + server.stderr.read().decode()[-2000:])
 
 
-def group_cpu_seconds(pgid):
-    """User + system CPU seconds of every live process in a process group (gunicorn's master and workers)."""
+def cpu_seconds(pgid=None, name=None):
+    """User + system CPU seconds of the live processes in a process group (gunicorn's master and workers),
+    or of those with a given command name (a PostgreSQL server's backends)."""
     total, tick = 0.0, os.sysconf("SC_CLK_TCK")
     for stat in Path("/proc").glob("[0-9]*/stat"):
         try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
+            command, rest = stat.read_text().rsplit(")", 1)
         except OSError:
             continue
-        if int(fields[2]) == pgid:
+        fields = rest.split()
+        if (pgid is not None and int(fields[2]) == pgid) or (name is not None and command.endswith(f"({name}")):
             total += (int(fields[11]) + int(fields[12])) / tick
     return total
 
@@ -103,20 +105,21 @@ def soak(env, args, study, label, arrival_s):
     server = start_server(env, args.port, args.workers, args.threads)
     probe = Probe(args.port)
     probe.start()
-    started, before = time.perf_counter(), os.times()
+    started, before, database_before = time.perf_counter(), os.times(), cpu_seconds(name="postgres")
     run = subprocess.run(simulate(env, args.port, study, args.n, "--faults", "--arrival-seconds", str(arrival_s),
                                   "--prefix", study.upper()), cwd=ROOT, env=env, text=True, capture_output=True)
     wall = time.perf_counter() - started
     after = os.times()
     client_cpu = after.children_user + after.children_system - before.children_user - before.children_system
-    server_cpu = group_cpu_seconds(server.pid)
+    server_cpu = cpu_seconds(pgid=server.pid)
+    database_cpu = cpu_seconds(name="postgres") - database_before
     probe.running = False
     kill(server)
     print(f"\n{study}: {args.n} participants with faults, {label}, gunicorn {args.workers} workers × "
           f"{args.threads} threads, {wall:.0f} s")
     print(run.stdout.strip())
-    print(f"CPU: server {server_cpu:.0f} s, simulated participants {client_cpu:.0f} s, "
-          f"of {2 * wall:.0f} core-seconds on 2 cores")
+    print(f"CPU: server {server_cpu:.0f} s, PostgreSQL {database_cpu:.0f} s, simulated participants "
+          f"{client_cpu:.0f} s, of {2 * wall:.0f} core-seconds on 2 cores")
     if run.returncode:
         print(run.stderr.strip()[-2000:])
     base50, base99 = percentile(probe.latencies, 50), percentile(probe.latencies, 99)
