@@ -157,7 +157,7 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--n", type=int, default=500)
     parser.add_argument("--workers", type=int, default=3)
-    parser.add_argument("--threads", type=int, default=8)
+    parser.add_argument("--threads", type=int, default=4)
     parser.add_argument("--port", type=int, default=0, help="default: a free one")
     parser.add_argument("--arrival-seconds", type=float, default=60.0, help="the paced run's arrival spread")
     parser.add_argument("--runs", default="burst,paced,restart", help="which of burst, paced, restart")
