@@ -1,5 +1,6 @@
 import pytest
 from django.contrib.auth.models import User
+from django.test import Client
 
 from tests.studyapp.conftest import Walker, attentive
 
@@ -36,3 +37,23 @@ def test_exports_download_from_the_dashboard(study, experimenter):
     response = experimenter.get("/dashboard/demo/responses.csv")
     assert response["Content-Type"] == "text/csv" and response.content.count(b"\n") == 8
     assert experimenter.get("/dashboard/demo/other.csv").status_code == 404
+
+
+def test_the_staff_login_refuses_a_post_without_its_csrf_token(db):
+    User.objects.create_user("experimenter", password="pw", is_staff=True)
+    guarded = Client(enforce_csrf_checks=True)
+    refused = guarded.post("/admin/login/", {"username": "experimenter", "password": "pw"})
+    assert refused.status_code == 403 and "_auth_user_id" not in guarded.session
+    form = guarded.get("/admin/login/")
+    token = form.cookies["csrftoken"].value
+    accepted = guarded.post("/admin/login/?next=/dashboard/", {"username": "experimenter", "password": "pw",
+                                                              "csrfmiddlewaretoken": token})
+    assert accepted.status_code == 302 and accepted.url == "/dashboard/"
+
+
+def test_participant_pages_set_no_cookies(study):
+    """Their answers carry a signed token instead, so there is no cookie for another site to ride on."""
+    walker = Walker(study)
+    walker.run(attentive)
+    assert not walker.client.cookies
+    assert not any(b"Set-Cookie" in received for received in walker.received[::2])
