@@ -14,9 +14,6 @@ Run: .venv/bin/python bench/soak.py [--n 500] [--runs burst,paced,restart]   (DA
 """
 import argparse
 import os
-import signal
-import socket
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -27,6 +24,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 PYTHON = sys.executable
+sys.path.insert(0, str(ROOT))
+
+from studyapp.loadsim import free_port, kill, start_gunicorn  # noqa: E402
 
 
 def manage(env, *args):
@@ -34,22 +34,6 @@ def manage(env, *args):
     if done.returncode:
         sys.exit(f"manage.py {args[0]} failed:\n{done.stderr.strip()[-2000:]}")
     return done
-
-
-def start_server(env, port, workers, threads):
-    server = subprocess.Popen([PYTHON, "-m", "gunicorn", "studyapp.wsgi", "-b", f"127.0.0.1:{port}", "-w",
-                               str(workers), "-k", "gthread", "--threads", str(threads), "--backlog", "2048",
-                               "--timeout", "60"], cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.PIPE, start_new_session=True)
-    for _ in range(100):
-        if server.poll() is not None:
-            raise RuntimeError(f"gunicorn exited: {server.stderr.read().decode()[-2000:]}")
-        try:
-            urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=1).read()
-            return server
-        except OSError:
-            time.sleep(0.1)
-    raise RuntimeError("gunicorn did not start: " + server.stderr.read().decode()[-2000:])
 
 
 def cpu_seconds(pgid=None, name=None):
@@ -65,11 +49,6 @@ def cpu_seconds(pgid=None, name=None):
         if (pgid is not None and int(fields[2]) == pgid) or (name is not None and command.endswith(f"({name}")):
             total += (int(fields[11]) + int(fields[12])) / tick
     return total
-
-
-def kill(server):
-    os.killpg(server.pid, signal.SIGKILL)
-    server.wait()
 
 
 class Probe(threading.Thread):
@@ -102,7 +81,7 @@ def simulate(env, port, study, n, *extra):
 
 def soak(env, args, study, label, arrival_s):
     """One run of simulated participants with faults against a fresh gunicorn, with the trivial view probed."""
-    server = start_server(env, args.port, args.workers, args.threads)
+    server = start_gunicorn(env, args.port, args.workers, args.threads)
     probe = Probe(args.port)
     probe.start()
     started, before, database_before = time.perf_counter(), os.times(), cpu_seconds(name="postgres")
@@ -137,13 +116,13 @@ def soak(env, args, study, label, arrival_s):
 
 def restart(env, args):
     """SIGKILL of the whole server mid-study; the participants carry on once it is back."""
-    server = start_server(env, args.port, args.workers, args.threads)
+    server = start_gunicorn(env, args.port, args.workers, args.threads)
     run = subprocess.Popen(simulate(env, args.port, "restart", 40, "--prefix", "RESTART"), cwd=ROOT, env=env,
                            text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     time.sleep(6)
     kill(server)
     time.sleep(1.5)
-    server = start_server(env, args.port, args.workers, args.threads)
+    server = start_gunicorn(env, args.port, args.workers, args.threads)
     out, err = run.communicate()
     kill(server)
     print("\nrestart: gunicorn killed with SIGKILL 6 s into a 40-participant run, restarted 1.5 s later")
@@ -163,10 +142,7 @@ def main():
     parser.add_argument("--runs", default="burst,paced,restart", help="which of burst, paced, restart")
     args = parser.parse_args()
     runs = set(args.runs.split(","))
-    if not args.port:
-        with socket.socket() as probe:
-            probe.bind(("127.0.0.1", 0))
-            args.port = probe.getsockname()[1]
+    args.port = args.port or free_port()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         env = {**os.environ, "DEBUG": "0", "SECRET_KEY": "soak-" + "k" * 60, "ALLOWED_HOSTS": "127.0.0.1",

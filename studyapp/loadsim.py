@@ -9,14 +9,23 @@ connections mid-request, return after a pause and open the study twice.
 """
 import http.client
 import json
+import os
 import random
 import re
+import signal
+import socket
 import struct
+import subprocess
+import sys
 import threading
 import time
+import urllib.request
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
+from pathlib import Path
 from urllib.parse import urlencode, urlsplit
+
+ROOT = Path(__file__).resolve().parent.parent
 
 START = re.compile(r'"start": "(/p/[^"]+/trial/(\d+)/start)"')
 MEDIA = re.compile(r'src="(/m/[^"]+/clip\.mp4)"')
@@ -224,3 +233,35 @@ def oracle(turing_rate, match_rate, seed=0):
         return "A" if side == "left" else "B"
 
     return choose
+
+
+def free_port():
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def start_gunicorn(env, port, workers=3, threads=4, patience_s=30.0):
+    """gunicorn serving this project on loopback, in a process group of its own, once it answers /healthz."""
+    server = subprocess.Popen([sys.executable, "-m", "gunicorn", "studyapp.wsgi", "-b", f"127.0.0.1:{port}",
+                               "-w", str(workers), "-k", "gthread", "--threads", str(threads), "--backlog", "2048",
+                               "--timeout", "60"], cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.monotonic() + patience_s
+    while server.poll() is None and time.monotonic() < deadline:
+        try:
+            urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=1).read()
+            return server
+        except OSError:
+            time.sleep(0.1)
+    kill(server)
+    raise RuntimeError(f"gunicorn did not start: {server.stderr.read().decode()[-2000:]}")
+
+
+def kill(server):
+    """SIGKILL for the server and all its workers, as a crash would end them."""
+    try:
+        os.killpg(server.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    server.wait()

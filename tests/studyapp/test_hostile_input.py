@@ -51,7 +51,7 @@ def test_forged_tokens_are_refused(victim, token, index, endpoint, body):
 @HYPOTHESIS
 @given(body=JSON, endpoint=st.sampled_from(ENDPOINTS), offset=st.integers(0, 8))
 def test_another_participants_token_cannot_touch_this_participants_trials(study, victim, body, endpoint, offset):
-    other = Walker(study, worker=f"OTHER")
+    other = Walker(study, worker="OTHER")
     other.enter()
     other.consent()
     mine = list(Trial.objects.filter(participant__worker_id="VICTIM").order_by("pk").values_list(

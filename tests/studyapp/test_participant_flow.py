@@ -1,4 +1,3 @@
-import json
 from datetime import timedelta
 
 import pytest
@@ -146,7 +145,7 @@ def test_a_returning_worker_resumes_their_own_session(walker, study):
     response = again.enter()
     assert response.status_code == 302 and response.url == f"/p/{token}/"
     assert Participant.objects.count() == 1
-    assert again.post(f"/s/demo/", {**again.params, "consent": "yes"}).url == f"/p/{token}/"
+    assert again.post("/s/demo/", {**again.params, "consent": "yes"}).url == f"/p/{token}/"
     assert Participant.objects.count() == 1
 
 

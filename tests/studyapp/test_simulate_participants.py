@@ -1,24 +1,16 @@
 """Simulated participants over real HTTP: against the live server with faults, and against a gunicorn killed mid-study."""
 import os
-import signal
-import socket
-import subprocess
-import sys
 import threading
 import time
-import urllib.request
-from pathlib import Path
 
 import pytest
 from django.core.management import call_command
 from django.db import connection
 
 from studyapp.importing import import_study
-from studyapp.loadsim import SimulatedParticipant, Tally, oracle
+from studyapp.loadsim import SimulatedParticipant, Tally, free_port, kill, oracle, start_gunicorn
 from studyapp.models import Participant, Trial
 from tests.studyapp.conftest import COUNTS
-
-ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture
@@ -52,32 +44,9 @@ def _server_env(settings, media_root):
     return env
 
 
-def _start_gunicorn(env, port):
-    server = subprocess.Popen([sys.executable, "-m", "gunicorn", "studyapp.wsgi", "-b", f"127.0.0.1:{port}", "-w", "2",
-                               "-k", "gthread", "--threads", "4"], cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.PIPE, start_new_session=True)
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline:
-        assert server.poll() is None, server.stderr.read().decode()[-2000:]
-        try:
-            urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=1).read()
-            return server
-        except OSError:
-            time.sleep(0.1)
-    raise AssertionError("gunicorn did not answer within 30 s")
-
-
-def _kill(server):
-    os.killpg(server.pid, signal.SIGKILL)
-    server.wait()
-
-
 def test_a_server_killed_mid_study_loses_no_acknowledged_answer(live_study, settings):
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
-    env = _server_env(settings, settings.MEDIA_ROOT)
-    server = _start_gunicorn(env, port)
+    port, env = free_port(), _server_env(settings, settings.MEDIA_ROOT)
+    server = start_gunicorn(env, port, workers=2)
     tally, choose = Tally(), oracle(0.5, 0.5)
     people = [SimulatedParticipant(f"http://127.0.0.1:{port}", "load", f"KILL-{k}", choose, tally, seed=k)
               for k in range(8)]
@@ -96,14 +65,14 @@ def test_a_server_killed_mid_study_loses_no_acknowledged_answer(live_study, sett
             thread.start()
         while len(tally.acknowledged) < 12:
             time.sleep(0.05)
-        _kill(server)
+        kill(server)
         acknowledged_before = len(tally.acknowledged)
         time.sleep(1.0)
-        server = _start_gunicorn(env, port)
+        server = start_gunicorn(env, port, workers=2)
         for thread in threads:
             thread.join(timeout=120)
     finally:
-        _kill(server)
+        kill(server)
     assert not tally.failures
     assert acknowledged_before < 8 * 7 and tally.statuses["unreachable"] > 0  # killed mid-study, and noticed
     assert tally.completed == 8 and len(tally.acknowledged) == 8 * 7
