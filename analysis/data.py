@@ -5,9 +5,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-COLUMNS = ["study", "participant", "platform", "trial_index", "training", "task", "speaker", "fragment",
-           "stimulus", "pair", "left", "right", "target_side", "chosen_side", "chose_target", "served_at",
-           "started_at", "ended_at", "answered_at", "response_ms", "interrupted", "attention_failed"]
+from .columns import RESPONSE_COLUMNS as COLUMNS
+
 TASKS = ("turing", "match", "attention")
 BOOLEANS = ("training", "chose_target", "interrupted", "attention_failed")
 

@@ -11,6 +11,7 @@ ones pass every attention check.
         --match-rate 0.65 --sd-participant 0.4 --sd-stimulus 0.4 --seed 1 --out responses.csv
 """
 import argparse
+
 import numpy as np
 import pandas as pd
 from scipy.special import expit, logit

@@ -11,7 +11,6 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
 from analysis.data import read_responses  # noqa: E402
 from analysis.report import analyse, write_report  # noqa: E402

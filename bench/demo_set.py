@@ -5,13 +5,11 @@ clips one after another in one process and prints its resident memory after each
 Run: .venv/bin/python bench/demo_set.py
 """
 import resource
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
 from stimuli.build import build_stimulus_set  # noqa: E402
 from stimuli.clip import ClipSpec, Motion, RenderSettings, render_clip  # noqa: E402

@@ -12,7 +12,6 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
 from stimuli.clip import ClipSpec, Motion, RenderSettings, render_clip  # noqa: E402
 from stimuli.scene import Stage  # noqa: E402

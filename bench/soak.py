@@ -24,7 +24,6 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 PYTHON = sys.executable
-sys.path.insert(0, str(ROOT))
 
 from studyapp.loadsim import free_port, kill, start_gunicorn  # noqa: E402
 

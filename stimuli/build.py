@@ -15,7 +15,7 @@ import os
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 from .clip import ClipSpec, Motion, RenderSettings
@@ -172,8 +172,9 @@ def build_stimulus_set(source_csv, out_dir, settings=RenderSettings(), seed=1, s
     for entry in entries:
         entry["hand_outside_frames"] = json.loads((out_dir / "contact" / f"{entry['id']}.json").read_text())[
             "hand_outside_frames"]
-    from .contact import write_sheets
     from PIL import Image
+
+    from .contact import write_sheets
     seen, rows = set(), []
     for entry in entries:
         if entry["id"] not in seen:
@@ -185,7 +186,7 @@ def build_stimulus_set(source_csv, out_dir, settings=RenderSettings(), seed=1, s
     sheets = write_sheets(rows, out_dir, f"{source.path.name}: {len(entries)} stimuli")
 
     manifest = {
-        "format": 1, "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "format": 1, "created": datetime.now(UTC).isoformat(timespec="seconds"),
         "source": str(source.path), "credit": CREDIT, "seed": seed, "stride_s": stride,
         "settings": asdict(settings), "renderer_version": RENDERER_VERSION,
         "speakers": source.speakers, "systems": source.systems, "stimuli": entries,

@@ -9,7 +9,6 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
-import numpy as np
 from PIL import Image
 
 from . import motion
@@ -48,6 +47,7 @@ class RenderSettings:
     fps: int = 30
     seconds: float = 12.0
     webm: bool = True
+    avatar: str = "mannequin"
     encode: EncodeSettings = EncodeSettings()
 
     @property

@@ -4,7 +4,6 @@ Pick the platform with ``STIMULI_GL=osmesa|egl``; by default EGL is used when an
 NVIDIA device node exists, otherwise OSMesa. This module must be imported before
 anything else imports PyOpenGL, because PyOpenGL fixes its platform on first import.
 """
-import ctypes
 import os
 from pathlib import Path
 

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import body
-from .skeleton import FINGERS, JOINT_INDEX, SIDES, finger_joint_names
 from .motion import shoulder_yaw
+from .skeleton import FINGERS, JOINT_INDEX, SIDES, finger_joint_names
 
 
 @dataclass(frozen=True)

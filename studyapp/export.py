@@ -1,13 +1,10 @@
 """The export: one row per answered trial, and one per participant. Worker ids appear only as keyed hashes."""
 import csv
 
-from .models import Participant, Trial
+from analysis.columns import PARTICIPANT_COLUMNS as PARTICIPANT_COLUMNS
+from analysis.columns import RESPONSE_COLUMNS as RESPONSE_COLUMNS
 
-RESPONSE_COLUMNS = ["study", "participant", "platform", "trial_index", "training", "task", "speaker", "fragment",
-                    "stimulus", "pair", "left", "right", "target_side", "chosen_side", "chose_target", "served_at",
-                    "started_at", "ended_at", "answered_at", "response_ms", "interrupted", "attention_failed"]
-PARTICIPANT_COLUMNS = ["study", "participant", "platform", "status", "created_at", "started_at", "completed_at",
-                       "submitted_at", "duration_s", "trials", "answered", "attention_failures", "user_agent"]
+from .models import Participant, Trial
 
 
 def _time(value):

@@ -39,8 +39,8 @@ def test_a_malformed_file_gives_one_message(tmp_path, capsys):
 
 
 def test_it_says_indistinguishable_only_when_equivalence_holds(tmp_path):
-    from analysis.report import analyse
     from analysis.data import parse
+    from analysis.report import analyse
     from analysis.simulate import simulate
 
     close = analyse(parse(simulate(200, 60, 0.5, 0.6, 0.1, 0.1, seed=3)), margin=0.1)

@@ -1,7 +1,7 @@
 import csv
 
-from django.core.management import CommandError, call_command
 import pytest
+from django.core.management import CommandError, call_command
 
 from studyapp.export import PARTICIPANT_COLUMNS, RESPONSE_COLUMNS
 from tests.studyapp.conftest import Walker, attentive

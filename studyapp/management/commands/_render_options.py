@@ -10,6 +10,7 @@ def add_render_options(parser):
 
 def render_settings(options, webm=True):
     from django.core.management.base import CommandError
+
     from stimuli.clip import RenderSettings
 
     for name in ("seconds", "width", "height", "fps"):

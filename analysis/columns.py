@@ -1,0 +1,7 @@
+"""The export's columns: written by the study server, read by the analysis. Imports nothing, so the web process can use it."""
+
+RESPONSE_COLUMNS = ["study", "participant", "platform", "trial_index", "training", "task", "speaker", "fragment",
+                    "stimulus", "pair", "left", "right", "target_side", "chosen_side", "chose_target", "served_at",
+                    "started_at", "ended_at", "answered_at", "response_ms", "interrupted", "attention_failed"]
+PARTICIPANT_COLUMNS = ["study", "participant", "platform", "status", "created_at", "started_at", "completed_at",
+                       "submitted_at", "duration_s", "trials", "answered", "attention_failures", "user_agent"]
