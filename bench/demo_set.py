@@ -12,7 +12,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 from stimuli.build import build_stimulus_set  # noqa: E402
-from stimuli.clip import ClipSpec, Motion, RenderSettings, render_clip  # noqa: E402
+from stimuli.clip import ClipSpec, Excerpt, RenderSettings, render_clip  # noqa: E402
 from stimuli.scene import Stage  # noqa: E402
 
 
@@ -38,9 +38,9 @@ def main():
         stage = Stage(settings.framing)
         readings = []
         for i, fragment in enumerate(["1845", "3821", "3838"] * 3):
-            spec = ClipSpec(Motion(str(clip / f"gt_interval_{fragment}.txt")),
-                            Motion(str(clip / f"prediction_interval_{fragment}.txt")),
-                            Motion(str(clip / f"{fragment}.wav")))
+            spec = ClipSpec(Excerpt(str(clip / f"gt_interval_{fragment}.txt")),
+                            Excerpt(str(clip / f"prediction_interval_{fragment}.txt")),
+                            Excerpt(str(clip / f"{fragment}.wav")))
             render_clip(stage, spec, settings, Path(out) / f"c{i}.mp4", Path(out) / f"c{i}.webm")
             readings.append(rss_mb())
         print("resident memory after each of 9 clips (MB): " + ", ".join(f"{r:.0f}" for r in readings))

@@ -13,7 +13,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 
-from stimuli.clip import ClipSpec, Motion, RenderSettings, render_clip  # noqa: E402
+from stimuli.clip import ClipSpec, Excerpt, RenderSettings, render_clip  # noqa: E402
 from stimuli.scene import Stage  # noqa: E402
 
 DATA = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "demo" / "gestures-from-speech"
@@ -22,8 +22,8 @@ DATA = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "demo" / "gestures-fro
 def main():
     settings = RenderSettings()
     clip = DATA / "gruber"
-    spec = ClipSpec(Motion(str(clip / "gt_interval_1845.txt"), 2.0),
-                    Motion(str(clip / "prediction_interval_1845.txt"), 2.0), Motion(str(clip / "1845.wav"), 2.0))
+    spec = ClipSpec(Excerpt(str(clip / "gt_interval_1845.txt"), 2.0),
+                    Excerpt(str(clip / "prediction_interval_1845.txt"), 2.0), Excerpt(str(clip / "1845.wav"), 2.0))
     started = time.perf_counter()
     stage = Stage(settings.framing)
     setup_s = time.perf_counter() - started

@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
-from .clip import ClipSpec, Motion, RenderSettings
+from .clip import ClipSpec, Excerpt, RenderSettings
 from .design import STILL, plan
 from .source import read_source
 
@@ -53,7 +53,7 @@ def _file_hash(path, cache={}):
 
 def stimulus_id(spec, settings):
     def side(motion):
-        return None if motion is None else [_file_hash(motion.poses), motion.start_s]
+        return None if motion is None else [_file_hash(motion.path), motion.start_s]
     key = json.dumps({"version": RENDERER_VERSION, "settings": asdict(settings), "left": side(spec.left),
                       "right": side(spec.right), "audio": side(spec.audio), "attention": spec.attention_side},
                      sort_keys=True)
@@ -66,11 +66,11 @@ def _spec(stimulus, fragments):
     def motion(side):
         if side.condition == STILL:
             return None
-        return Motion(str(fragments[(window.speaker, side.fragment)].motions[side.condition]), side.start_s)
+        return Excerpt(str(fragments[(window.speaker, side.fragment)].motions[side.condition]), side.start_s)
 
     audio = fragments[(window.speaker, window.fragment)].audio
     return ClipSpec(left=motion(stimulus.left), right=motion(stimulus.right),
-                    audio=Motion(str(audio), window.start_s) if audio else None,
+                    audio=Excerpt(str(audio), window.start_s) if audio else None,
                     attention_side=stimulus.target_side if stimulus.pair.task == "attention" else None)
 
 

@@ -25,18 +25,18 @@ AUDIO_TOLERANCE_S = 0.5
 
 
 @dataclass(frozen=True)
-class Motion:
-    """One side's motion: a pose file and where in it the clip starts."""
+class Excerpt:
+    """A pose or audio file and where in it the clip starts."""
 
-    poses: str
+    path: str
     start_s: float = 0.0
 
 
 @dataclass(frozen=True)
 class ClipSpec:
-    left: Motion | None
-    right: Motion | None
-    audio: Motion | None
+    left: Excerpt | None
+    right: Excerpt | None
+    audio: Excerpt | None
     attention_side: str | None = None
 
 
@@ -94,7 +94,7 @@ def pose_for(side_motion, settings):
     """AvatarPose for one side at the video rate, or the still stance for None."""
     if side_motion is None:
         return standing_still()
-    sequence = load_motion(side_motion.poses)
+    sequence = load_motion(side_motion.path)
     check_motion_covers(sequence, side_motion.start_s, settings.seconds)
     keypoints = motion.prepare(sequence.keypoints, sequence.fps, side_motion.start_s, settings.seconds,
                                settings.fps)
@@ -110,8 +110,8 @@ def render_clip(stage, spec, settings, mp4, webm=None, poster=None):
     poses = (pose_for(spec.left, settings), pose_for(spec.right, settings))
     audio = None
     if spec.audio is not None:
-        read_audio_info(spec.audio.poses)
-        audio = (spec.audio.poses, spec.audio.start_s)
+        read_audio_info(spec.audio.path)
+        audio = (spec.audio.path, spec.audio.start_s)
     pose_s = time.perf_counter() - started
 
     finals = [p for p in (mp4, webm, poster) if p is not None]

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from stimuli import scene
-from stimuli.clip import ClipSpec, Motion, RenderSettings, render_clip
+from stimuli.clip import ClipSpec, Excerpt, RenderSettings, render_clip
 from stimuli.encode import EncodeError, EncodeSettings
 from stimuli.errors import InputError
 from stimuli.overlay import attention_overlay
@@ -40,7 +40,7 @@ def container_tags(path):
 @pytest.fixture(scope="module")
 def turing_clip(tmp_path_factory, stage):
     out = tmp_path_factory.mktemp("clip")
-    spec = ClipSpec(Motion(str(gt()), 2.0), Motion(str(prediction()), 2.0), Motion(str(speech()), 2.0))
+    spec = ClipSpec(Excerpt(str(gt()), 2.0), Excerpt(str(prediction()), 2.0), Excerpt(str(speech()), 2.0))
     result = render_clip(stage, spec, SETTINGS, out / "clip.mp4", out / "clip.webm")
     return result, decode_frames(result.mp4)
 
@@ -100,7 +100,7 @@ def test_nothing_in_the_files_names_a_condition_speaker_or_side(turing_clip):
 
 
 def test_an_attention_check_names_the_still_side(tmp_path, stage):
-    spec = ClipSpec(Motion(str(gt())), None, Motion(str(speech())), attention_side="right")
+    spec = ClipSpec(Excerpt(str(gt())), None, Excerpt(str(speech())), attention_side="right")
     result = render_clip(stage, spec, RenderSettings(seconds=2.0), tmp_path / "check.mp4")
     frames = decode_frames(result.mp4)
     rows, cols = attention_overlay(1000, 360, "right").box
@@ -115,14 +115,14 @@ def test_an_attention_check_names_the_still_side(tmp_path, stage):
 
 
 def test_a_silent_clip_has_no_sound(tmp_path, stage):
-    spec = ClipSpec(Motion(str(gt())), Motion(str(prediction())), None)
+    spec = ClipSpec(Excerpt(str(gt())), Excerpt(str(prediction())), None)
     result = render_clip(stage, spec, RenderSettings(seconds=1.0), tmp_path / "silent.mp4")
     assert decode_audio_seconds(result.mp4) == 0.0
     assert "audio" not in container_tags(result.mp4)
 
 
 def test_a_failed_encode_leaves_nothing_behind(tmp_path, stage):
-    spec = ClipSpec(Motion(str(gt())), Motion(str(prediction())), Motion(str(speech())))
+    spec = ClipSpec(Excerpt(str(gt())), Excerpt(str(prediction())), Excerpt(str(speech())))
     bad = RenderSettings(seconds=1.0, encode=EncodeSettings(vp9_speed=99))
     with pytest.raises(EncodeError, match="cpu-used"):
         render_clip(stage, spec, bad, tmp_path / "x.mp4", tmp_path / "x.webm")
@@ -131,7 +131,7 @@ def test_a_failed_encode_leaves_nothing_behind(tmp_path, stage):
 
 def test_motion_shorter_than_the_clip_is_refused_before_anything_is_written(tmp_path, stage):
     short = truncated_text(tmp_path / "short.txt", gt(), 100)
-    spec = ClipSpec(Motion(str(short)), Motion(str(prediction())), Motion(str(speech())))
+    spec = ClipSpec(Excerpt(str(short)), Excerpt(str(prediction())), Excerpt(str(speech())))
     with pytest.raises(InputError, match=r"short.txt: has 6.67 s of motion \(100 frames at 15 fps\); the clip needs 12.00 s"):
         render_clip(stage, spec, RenderSettings(), tmp_path / "x.mp4")
     assert [p.name for p in tmp_path.iterdir()] == ["short.txt"]

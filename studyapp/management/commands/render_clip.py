@@ -21,7 +21,7 @@ class Command(BaseCommand):
 
     def handle(self, *args, **options):
         from stimuli.audio import read_audio_info
-        from stimuli.clip import ClipSpec, Motion, check_motion_covers, load_motion, render_clip
+        from stimuli.clip import ClipSpec, Excerpt, check_motion_covers, load_motion, render_clip
         from stimuli.errors import InputError
         from stimuli.scene import Stage
 
@@ -40,8 +40,8 @@ class Command(BaseCommand):
                 if info.duration_s + 0.5 < start + seconds:
                     raise InputError(options["audio"], f"audio lasts {info.duration_s:.2f} s; the clip needs "
                                      f"{start + seconds:.2f} s")
-            spec = ClipSpec(Motion(options["left"], start), Motion(options["right"], start),
-                            Motion(options["audio"], start) if options["audio"] else None)
+            spec = ClipSpec(Excerpt(options["left"], start), Excerpt(options["right"], start),
+                            Excerpt(options["audio"], start) if options["audio"] else None)
             stage = Stage(settings.framing)
             try:
                 result = render_clip(stage, spec, settings, out, out.with_suffix(".webm") if options["webm"] else None)
