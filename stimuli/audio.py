@@ -1,4 +1,4 @@
-"""Speech audio: reading a WAV file's length, and the window of it a clip plays."""
+"""Speech audio: reading a WAV file's length, and checking it covers the window a clip plays."""
 import wave
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,7 +14,7 @@ class AudioInfo:
     channels: int
 
 
-def read_audio_info(path):
+def read_audio_info(path: str | Path) -> AudioInfo:
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "audio file not found")
@@ -26,3 +26,9 @@ def read_audio_info(path):
     if rate <= 0 or frames == 0:
         raise InputError(path, "audio has no samples")
     return AudioInfo(str(path), frames / rate, rate, channels)
+
+
+def check_audio_covers(info: AudioInfo, start_s: float, seconds: float, tolerance_s: float) -> None:
+    """Raises InputError unless the audio lasts until the clip's end, less at most ``tolerance_s`` (padded silence)."""
+    if info.duration_s + tolerance_s < start_s + seconds:
+        raise InputError(info.path, f"audio lasts {info.duration_s:.2f} s; the clip needs {start_s + seconds:.2f} s")

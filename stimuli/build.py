@@ -4,25 +4,29 @@ OUT_DIR/media/     ID.mp4, ID.webm, ID.jpg (poster) per stimulus: opaque names, 
 OUT_DIR/contact/   ID.png, one labelled contact-sheet row per stimulus (experimenters only)
 OUT_DIR/contact_sheet_NN.png, OUT_DIR/manifest.json
 
-A stimulus's ID is a hash of everything that decides its bytes (input files' contents,
-windows, settings, renderer version), so a rerun finds finished stimuli by name and
-renders only what changed. Everything is checked before the first file is written.
+A stimulus's ID is a hash of everything that decides its bytes: the input files' contents,
+the windows, the settings, and the renderer's own source and data files (every file of this
+package), so a rerun finds finished stimuli by name and renders only what changed, and
+any change to the renderer renders everything again. Everything is checked before the
+first file is written.
 """
 import hashlib
 import json
 import multiprocessing
 import os
 import time
+from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from datetime import UTC, datetime
+from functools import cache, lru_cache
 from pathlib import Path
 
 from .clip import ClipSpec, Excerpt, RenderSettings
-from .design import STILL, plan
-from .source import read_source
+from .pairs import STILL, PairOrder, Side, plan
+from .source import Fragment, Source, read_source
 
-RENDERER_VERSION = 1
+PACKAGE = Path(__file__).resolve().parent
 CREDIT = ("Pose data and audio: mrebol/Gestures-From-Speech, published with 'Passing a Non-verbal "
           "Turing Test: Evaluating Gesture Animations Generated from Speech' (Rebol, Gütl, Pietroszek).")
 
@@ -33,69 +37,112 @@ class BuildSummary:
     stimuli: int
     rendered: int
     reused: int
-    sheets: tuple
+    sheets: tuple[Path, ...]
     seconds: float
     hand_outside_stimuli: int
 
 
-def _file_hash(path, cache={}):
-    path = str(path)
+@dataclass(frozen=True)
+class PlannedStimulus:
+    """One stimulus before rendering: the pair order it shows, the clip that shows it, and its ID."""
+
+    order: PairOrder
+    spec: ClipSpec
+    id: str
+
+
+def source_fingerprint(package: Path) -> str:
+    """Hash of a package's files: relative paths and contents in path order, without caches or hidden files."""
+    package = Path(package)
+    files = sorted((path.relative_to(package).as_posix(), path) for path in package.rglob("*")
+                   if path.is_file() and not any(part == "__pycache__" or part.startswith(".")
+                                                 for part in path.relative_to(package).parts))
+    digest = hashlib.sha256()
+    for name, path in files:
+        digest.update(name.encode() + b"\0" + hashlib.sha256(path.read_bytes()).digest())
+    return digest.hexdigest()[:20]
+
+
+@lru_cache(maxsize=1)
+def renderer_fingerprint() -> str:
+    """The fingerprint of this package's source and data files, read once per process."""
+    return source_fingerprint(PACKAGE)
+
+
+@cache
+def _hash_of(path: str, mtime_ns: int, size: int) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _file_hash(path: str | Path) -> str:
     stat = os.stat(path)
-    key = (path, stat.st_mtime_ns, stat.st_size)
-    if key not in cache:
-        digest = hashlib.sha256()
-        with open(path, "rb") as handle:
-            for block in iter(lambda: handle.read(1 << 20), b""):
-                digest.update(block)
-        cache[key] = digest.hexdigest()
-    return cache[key]
+    return _hash_of(str(path), stat.st_mtime_ns, stat.st_size)
 
 
-def stimulus_id(spec, settings):
-    def side(motion):
-        return None if motion is None else [_file_hash(motion.path), motion.start_s]
-    key = json.dumps({"version": RENDERER_VERSION, "settings": asdict(settings), "left": side(spec.left),
-                      "right": side(spec.right), "audio": side(spec.audio), "attention": spec.attention_side},
-                     sort_keys=True)
+def stimulus_id(spec: ClipSpec, settings: RenderSettings, renderer: str | None = None) -> str:
+    """20 hex digits naming the clip's bytes; ``renderer`` defaults to this renderer's fingerprint."""
+    def side(excerpt):
+        return None if excerpt is None else [_file_hash(excerpt.path), excerpt.start_s]
+    key = json.dumps({"renderer": renderer or renderer_fingerprint(), "settings": asdict(settings),
+                      "left": side(spec.left), "right": side(spec.right), "audio": side(spec.audio),
+                      "attention": spec.attention_side}, sort_keys=True)
     return hashlib.sha256(key.encode()).hexdigest()[:20]
 
 
-def _spec(stimulus, fragments):
-    window = stimulus.pair.window
+def _spec(order: PairOrder, fragments: dict[tuple, Fragment]) -> ClipSpec:
+    window = order.pair.window
 
-    def motion(side):
+    def motion(side: Side) -> Excerpt | None:
         if side.condition == STILL:
             return None
         return Excerpt(str(fragments[(window.speaker, side.fragment)].motions[side.condition]), side.start_s)
 
     audio = fragments[(window.speaker, window.fragment)].audio
-    return ClipSpec(left=motion(stimulus.left), right=motion(stimulus.right),
+    return ClipSpec(left=motion(order.left), right=motion(order.right),
                     audio=Excerpt(str(audio), window.start_s) if audio else None,
-                    attention_side=stimulus.target_side if stimulus.pair.task == "attention" else None)
+                    attention_side=order.target_side if order.pair.task == "attention" else None)
 
 
-def _entry(stimulus, sid, settings, result_hand_outside):
-    pair, window = stimulus.pair, stimulus.pair.window
+def plan_stimuli(source_csv: str | Path, settings: RenderSettings, stride: float, seed: int, training_windows: int,
+                 attention_pairs: int, silent: bool) -> tuple[Source, list[PlannedStimulus]]:
+    """Checks the source and every file it names, then plans each stimulus: (the Source, the planned stimuli)."""
+    source = read_source(source_csv, settings.seconds, silent=silent)
+    fragments = source.fragments
+    pairs = plan(source, settings.seconds, stride, seed, training_windows, attention_pairs)
+    planned = []
+    for order in (o for pair in pairs for o in pair.orders()):
+        spec = _spec(order, fragments)
+        planned.append(PlannedStimulus(order, spec, stimulus_id(spec, settings)))
+    return source, planned
+
+
+def _entry(order: PairOrder, sid: str, settings: RenderSettings, hand_outside_frames: int | None) -> dict:
+    pair, window = order.pair, order.pair.window
     mismatch = pair.other if pair.task == "match" else None
     return {
         "id": sid, "pair": pair.pair, "task": pair.task, "training": pair.training,
         "speaker": window.speaker, "fragment": window.fragment,
         "start_s": window.start_s, "duration_s": settings.seconds,
-        "left": stimulus.left.condition, "right": stimulus.right.condition,
-        "left_fragment": stimulus.left.fragment, "right_fragment": stimulus.right.fragment,
-        "left_start_s": stimulus.left.start_s if stimulus.left.fragment else None,
-        "right_start_s": stimulus.right.start_s if stimulus.right.fragment else None,
+        "left": order.left.condition, "right": order.right.condition,
+        "left_fragment": order.left.fragment, "right_fragment": order.right.fragment,
+        "left_start_s": order.left.start_s if order.left.fragment else None,
+        "right_start_s": order.right.start_s if order.right.fragment else None,
         "mismatch_fragment": mismatch.fragment if mismatch else None,
         "mismatch_start_s": mismatch.start_s if mismatch else None,
-        "target_side": stimulus.target_side,
-        "hand_outside_frames": result_hand_outside,
+        "target_side": order.target_side,
+        "hand_outside_frames": hand_outside_frames,
         "files": {"mp4": f"media/{sid}.mp4", "webm": f"media/{sid}.webm" if settings.webm else None,
                   "poster": f"media/{sid}.jpg", "contact": f"contact/{sid}.png"},
     }
 
 
-def _label(entry):
-    line = f"{entry['task']}{' (training)' if entry['training'] else ''}  {entry['pair']}  target {entry['target_side']}"
+def _label(entry: dict) -> list[str]:
+    training = " (training)" if entry["training"] else ""
+    line = f"{entry['task']}{training}  {entry['pair']}  target {entry['target_side']}"
     where = f"{entry['speaker']} / {entry['fragment']} @ {entry['start_s']:g} s"
     sides = f"L: {entry['left']} {entry['left_fragment'] or ''}  R: {entry['right']} {entry['right_fragment'] or ''}"
     return [entry["id"], line, where, sides, f"hand outside frame: {entry['hand_outside_frames']} frames"]
@@ -130,48 +177,43 @@ def _render_one(spec, settings, out_dir, sid, label_stub):
     return sid, result.hand_outside_frames
 
 
-def _finished(out_dir, sid, settings):
+def _finished(out_dir: Path, sid: str, settings: RenderSettings) -> bool:
     names = [f"media/{sid}.mp4", f"media/{sid}.jpg", f"contact/{sid}.png", f"contact/{sid}.json"]
     if settings.webm:
         names.append(f"media/{sid}.webm")
     return all((out_dir / n).is_file() for n in names)
 
 
-def build_stimulus_set(source_csv, out_dir, settings=RenderSettings(), seed=1, stride=None, training_windows=3,
-                       attention_pairs=2, workers=None, silent=False, progress=None):
-    """Checks the source, plans the set, renders what isn't there yet, writes the manifest."""
-    started = time.perf_counter()
-    out_dir = Path(out_dir)
-    stride = stride or settings.seconds
-    source = read_source(source_csv, settings.seconds, silent=silent)
-    fragments = source.fragments
-    pairs = plan(source, settings.seconds, stride, seed, training_windows, attention_pairs)
-    stimuli = [s for p in pairs for s in p.stimuli()]
-    specs = [_spec(s, fragments) for s in stimuli]
-    ids = [stimulus_id(spec, settings) for spec in specs]
-    entries = [_entry(s, sid, settings, None) for s, sid in zip(stimuli, ids)]
-
-    out_dir.mkdir(parents=True, exist_ok=True)
-    todo = [i for i, sid in enumerate(ids) if not _finished(out_dir, sid, settings)]
-    workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
+def render_missing(planned: list[PlannedStimulus], out_dir: Path, settings: RenderSettings, workers: int | None = None,
+                   progress: Callable[[int], object] | None = None) -> int:
+    """Renders the stimuli whose files are not all in OUT_DIR yet, in worker processes; returns how many."""
+    todo = {s.id: s for s in planned if not _finished(out_dir, s.id, settings)}
+    if not todo:
+        return 0
+    workers = max(1, min(workers or os.cpu_count() or 1, len(todo)))
     gl_threads = max(1, (os.cpu_count() or 1) // workers) if workers > 1 else None
-    if todo:
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker,
-                                 initargs=(settings, gl_threads)) as pool:
-            futures = [pool.submit(_render_one, specs[i], settings, out_dir, ids[i], dict(entries[i]))
-                       for i in todo]
-            for future in as_completed(futures):
-                if future.exception() is not None:
-                    for other in futures:
-                        other.cancel()
-                    raise future.exception()
-                if progress:
-                    progress(1)
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker,
+                             initargs=(settings, gl_threads)) as pool:
+        futures = [pool.submit(_render_one, s.spec, settings, out_dir, s.id, _entry(s.order, s.id, settings, None))
+                   for s in todo.values()]
+        for future in as_completed(futures):
+            error = future.exception()
+            if error is not None:
+                for other in futures:
+                    other.cancel()
+                raise error
+            if progress:
+                progress(1)
+    return len(todo)
 
-    for entry in entries:
-        entry["hand_outside_frames"] = json.loads((out_dir / "contact" / f"{entry['id']}.json").read_text())[
-            "hand_outside_frames"]
+
+def _hand_outside_frames(out_dir: Path, sid: str) -> int:
+    return json.loads((out_dir / "contact" / f"{sid}.json").read_text())["hand_outside_frames"]
+
+
+def write_contact_sheets(entries: list[dict], out_dir: Path, title: str) -> list[Path]:
+    """Replaces OUT_DIR's contact_sheet_NN.png with sheets of every listed stimulus's row, each once."""
     from PIL import Image
 
     from .contact import write_sheets
@@ -183,27 +225,53 @@ def build_stimulus_set(source_csv, out_dir, settings=RenderSettings(), seed=1, s
                 rows.append(row.copy())
     for old in out_dir.glob("contact_sheet_*.png"):
         old.unlink()
-    sheets = write_sheets(rows, out_dir, f"{source.path.name}: {len(entries)} stimuli")
+    return write_sheets(rows, out_dir, title)
 
-    manifest = {
-        "format": 1, "created": datetime.now(UTC).isoformat(timespec="seconds"),
-        "source": str(source.path), "credit": CREDIT, "seed": seed, "stride_s": stride,
-        "settings": asdict(settings), "renderer_version": RENDERER_VERSION,
-        "speakers": source.speakers, "systems": source.systems, "stimuli": entries,
-    }
+
+def write_manifest(out_dir: Path, manifest: dict) -> Path:
+    """Writes OUT_DIR/manifest.json whole or not at all."""
     path = out_dir / "manifest.json"
     partial = out_dir / ".partial-manifest.json"
     partial.write_text(json.dumps(manifest, indent=2))
     os.replace(partial, path)
-    _remove_unlisted(out_dir, set(ids))
-    return BuildSummary(manifest=path, stimuli=len(entries), rendered=len(todo), reused=len(entries) - len(todo),
-                        sheets=tuple(sheets), seconds=time.perf_counter() - started,
-                        hand_outside_stimuli=sum(1 for e in entries if e["hand_outside_frames"]))
+    return path
 
 
-def _remove_unlisted(out_dir, ids):
-    """Files of stimuli that an earlier run made and this manifest no longer lists."""
+def remove_unlisted(out_dir: Path, ids: Iterable[str]) -> None:
+    """Deletes the files of stimuli that an earlier run made and this manifest no longer lists."""
+    ids = set(ids)
     for folder in ("media", "contact"):
         for path in (out_dir / folder).glob("*"):
             if path.name.startswith(".partial-") or path.name.split(".")[0] not in ids:
                 path.unlink()
+
+
+def build_stimulus_set(source_csv: str | Path, out_dir: str | Path, settings: RenderSettings | None = None,
+                       seed: int = 1, stride: float | None = None, training_windows: int = 3,
+                       attention_pairs: int = 2, workers: int | None = None, silent: bool = False,
+                       progress: Callable[[int], object] | None = None) -> BuildSummary:
+    """Checks the source, plans the set, renders what isn't there yet, writes the sheets and the manifest.
+
+    ``stride`` defaults to the clip length (windows without overlap), ``workers`` to one per
+    core; ``progress(1)`` is called after each clip rendered.
+    """
+    started = time.perf_counter()
+    if settings is None:
+        settings = RenderSettings()
+    out_dir = Path(out_dir)
+    stride = stride or settings.seconds
+    source, planned = plan_stimuli(source_csv, settings, stride, seed, training_windows, attention_pairs, silent)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rendered = render_missing(planned, out_dir, settings, workers, progress)
+    entries = [_entry(s.order, s.id, settings, _hand_outside_frames(out_dir, s.id)) for s in planned]
+    sheets = write_contact_sheets(entries, out_dir, f"{source.path.name}: {len(entries)} stimuli")
+    manifest = write_manifest(out_dir, {
+        "format": 1, "created": datetime.now(UTC).isoformat(timespec="seconds"),
+        "source": str(source.path), "credit": CREDIT, "seed": seed, "stride_s": stride,
+        "settings": asdict(settings), "renderer": renderer_fingerprint(),
+        "speakers": source.speakers, "systems": source.systems, "stimuli": entries,
+    })
+    remove_unlisted(out_dir, (s.id for s in planned))
+    return BuildSummary(manifest=manifest, stimuli=len(entries), rendered=rendered, reused=len(entries) - rendered,
+                        sheets=tuple(sheets), seconds=time.perf_counter() - started,
+                        hand_outside_stimuli=sum(1 for e in entries if e["hand_outside_frames"]))

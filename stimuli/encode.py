@@ -7,8 +7,11 @@ it shows.
 """
 import subprocess
 from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, cast
 
 import imageio_ffmpeg
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -32,7 +35,9 @@ class EncodeError(RuntimeError):
 class ClipEncoder:
     """Feed bottom-up RGBA frames with ``write``; ``close`` waits for ffmpeg and checks it."""
 
-    def __init__(self, width, height, fps, seconds, mp4, webm=None, audio=None, settings=EncodeSettings()):
+    def __init__(self, width: int, height: int, fps: int, seconds: float, mp4: str | Path,
+                 webm: str | Path | None = None, audio: tuple[str | Path, float] | None = None,
+                 settings: EncodeSettings = EncodeSettings()) -> None:
         """audio : (path, start_s) or None for a clip without sound."""
         command = [imageio_ffmpeg.get_ffmpeg_exe(), "-nostdin", "-y", "-hide_banner", "-loglevel", "error",
                    "-f", "rawvideo", "-pix_fmt", "rgba", "-s", f"{width}x{height}", "-r", str(fps), "-i", "pipe:0"]
@@ -61,34 +66,29 @@ class ClipEncoder:
             command += ["-f", "webm", str(webm)]
         self.command = command
         self._process = subprocess.Popen(command, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
-        self.frames_written = 0
+        self._stdin = cast(IO[bytes], self._process.stdin)  # both are pipes (PIPE above), never None
+        self._stderr = cast(IO[bytes], self._process.stderr)
 
-    def write(self, bottom_up_rgba):
+    def write(self, bottom_up_rgba: np.ndarray) -> None:
+        """bottom_up_rgba : (height, width, 4) uint8, the first row at the bottom of the picture (OpenGL's order)."""
         try:
-            self._process.stdin.write(bottom_up_rgba.data if bottom_up_rgba.flags.c_contiguous
-                                      else bottom_up_rgba.tobytes())
+            self._stdin.write(bottom_up_rgba.data if bottom_up_rgba.flags.c_contiguous else bottom_up_rgba.tobytes())
         except BrokenPipeError:
             self._fail()
-        self.frames_written += 1
 
-    def close(self):
-        self._process.stdin.close()
-        error = self._process.stderr.read()
+    def close(self) -> None:
+        self._stdin.close()
+        error = self._stderr.read()
         if self._process.wait() != 0:
             self._fail(error)
 
-    def abort(self):
+    def abort(self) -> None:
         if self._process.poll() is None:
             self._process.kill()
         self._process.wait()
 
-    def _fail(self, error=None):
+    def _fail(self, error: bytes | None = None) -> None:
         self.abort()
         if error is None:
-            error = self._process.stderr.read()
+            error = self._stderr.read()
         raise EncodeError(f"ffmpeg failed: {error.decode(errors='replace').strip()[-2000:]}")
-
-
-def probe(path):
-    """(frame count, duration s) of a video file, decoded by ffmpeg."""
-    return imageio_ffmpeg.count_frames_and_secs(str(path))

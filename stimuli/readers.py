@@ -24,7 +24,8 @@ TEXT_FPS = 15.0
 TEXT_TO_WORLD = np.array([1.0, -1.0, -1.0])
 
 
-def read_poses(path):
+def read_poses(path: str | Path) -> PoseSequence:
+    """The pose file at ``path``, read by the reader its suffix names (.txt, .npz or .bvh)."""
     path = Path(path)
     readers = {".txt": read_keypoint_text, ".npz": read_npz, ".bvh": read_bvh}
     reader = readers.get(path.suffix.lower())
@@ -38,7 +39,7 @@ def read_poses(path):
         raise InputError(path, f"cannot read pose file ({error})") from None
 
 
-def read_keypoint_text(path):
+def read_keypoint_text(path: str | Path) -> PoseSequence:
     """The authors' format: one line per frame at 15 fps, 147 floats = 49 × (x, y, z)."""
     rows = []
     with open(path, encoding="ascii") as lines:
@@ -62,7 +63,7 @@ def read_keypoint_text(path):
     return PoseSequence(keypoints=keypoints, fps=TEXT_FPS, source=str(path))
 
 
-def read_npz(path):
+def read_npz(path: str | Path) -> PoseSequence:
     try:
         with np.load(path, allow_pickle=False) as data:
             missing = {"keypoints", "fps", "joint_names"} - set(data.files)
@@ -124,7 +125,7 @@ def _is_float(text):
 def _check_finite(path, keypoints, where):
     bad = ~np.isfinite(keypoints).all(axis=2)
     if bad.any():
-        frame, joint = np.argwhere(bad)[0]
+        _, joint = np.argwhere(bad)[0]
         raise InputError(path, "value is NaN or infinite", f"{where}, joint {JOINT_NAMES[joint]!r}")
 
 
@@ -148,7 +149,7 @@ class _BvhJoint:
         self.children = []
 
 
-def read_bvh(path):
+def read_bvh(path: str | Path) -> PoseSequence:
     """BVH motion capture: forward kinematics of every joint, then named joints onto the skeleton.
 
     Joint names are matched the way common rigs spell them (Mixamo, CMU, GENEA/Trinity,
@@ -159,13 +160,12 @@ def read_bvh(path):
     text = Path(path).read_text(encoding="utf-8", errors="strict")
     tokens = text.split()
     joints, position = _parse_hierarchy(path, tokens)
-    frames, frame_time, motion = _parse_motion(path, tokens, position, sum(len(j.channels) for j in joints))
+    frames, frame_time, motion = _parse_motion(path, tokens, position, sum(len(j.channels) for j in joints),
+                                               _header_line(text))
     world = _forward_kinematics(joints, motion, frames)
-    keypoints, names = [], []
-    for name, (joint, use_end) in _map_bvh_joints(path, joints).items():
-        names.append(name)
-        keypoints.append(world[(joint.name, use_end)])
-    keypoints = np.stack(keypoints, axis=1)
+    mapped = _map_bvh_joints(path, joints)
+    names = list(mapped)
+    keypoints = np.stack([world[(joint.name, use_end)] for joint, use_end in mapped.values()], axis=1)
     root = world[(joints[0].name, False)]
     keypoints = _rotate_up_to_y(keypoints, keypoints[:, names.index("neck")] - root)
     return _onto_skeleton(path, keypoints, names, 1.0 / frame_time)
@@ -215,12 +215,22 @@ def _parse_hierarchy(path, tokens):
     return joints, i + 1
 
 
-def _parse_motion(path, tokens, i, channel_count):
+def _header_line(text):
+    """'line N' of the line after the one that says MOTION, where the frame count should be."""
+    for number, line in enumerate(text.splitlines(), start=1):
+        if line.strip() == "MOTION":
+            return f"line {number + 1}"
+    return None
+
+
+def _parse_motion(path, tokens, i, channel_count, where):
+    malformed = InputError(path, "malformed BVH MOTION header (expected 'Frames:' and 'Frame Time:')", where)
+    if tokens[i:i + 1] != ["Frames:"] or tokens[i + 2:i + 4] != ["Frame", "Time:"]:
+        raise malformed
     try:
-        assert tokens[i] == "Frames:" and tokens[i + 2:i + 4] == ["Frame", "Time:"]
         frames, frame_time = int(tokens[i + 1]), float(tokens[i + 4])
-    except (IndexError, ValueError, AssertionError):
-        raise InputError(path, "malformed BVH MOTION header (expected 'Frames:' and 'Frame Time:')") from None
+    except (IndexError, ValueError):
+        raise malformed from None
     if frame_time <= 0 or frames <= 0:
         raise InputError(path, f"BVH needs frames and a positive frame time, not {frames} and {frame_time}")
     values = tokens[i + 5:]

@@ -33,18 +33,18 @@ class Fragment:
     fragment: str
     audio: Path | None
     duration_s: float
-    motions: dict  # condition -> pose file Path
+    motions: dict[str, Path]  # condition -> pose file
 
 
 @dataclass(frozen=True)
 class Source:
     path: Path
-    rows: tuple
+    rows: tuple[SourceRow, ...]
 
     @property
-    def fragments(self):
-        """[(speaker, fragment) -> Fragment], in the CSV's order."""
-        grouped = {}
+    def fragments(self) -> dict[tuple[str, str], Fragment]:
+        """(speaker, fragment) -> Fragment, in the CSV's order."""
+        grouped: dict[tuple[str, str], list[SourceRow]] = {}
         for row in self.rows:
             grouped.setdefault((row.speaker, row.fragment), []).append(row)
         fragments = {}
@@ -55,15 +55,15 @@ class Source:
         return fragments
 
     @property
-    def systems(self):
+    def systems(self) -> list[str]:
         return sorted({r.condition for r in self.rows if r.condition != GROUND_TRUTH})
 
     @property
-    def speakers(self):
+    def speakers(self) -> list[str]:
         return list(dict.fromkeys(r.speaker for r in self.rows))
 
 
-def read_source(path, seconds, silent=False):
+def read_source(path: str | Path, seconds: float, silent: bool = False) -> Source:
     """Reads and checks the CSV and every file it names; raises InputError on the first problem."""
     path = Path(path)
     if not path.is_file():
@@ -82,7 +82,9 @@ def read_source(path, seconds, silent=False):
         raise InputError(path, f"not a readable CSV file ({error})") from None
     if not raw:
         raise InputError(path, "no rows")
-    rows, seen, audio_of = [], {}, {}
+    rows: list[SourceRow] = []
+    seen: dict[tuple[str, str, str], int] = {}  # (speaker, fragment, condition) -> line
+    audio_of: dict[tuple[str, str], Path | None] = {}
     for number, record in raw:
         where = f"line {number}"
         for column in ("speaker", "fragment", "condition", "poses"):

@@ -1,4 +1,4 @@
-"""The study set's design: 12-s windows, task-1 and task-2 pairs, training pairs, attention checks.
+"""Planning the study set's pairs: 12-s windows, task-1 and task-2 pairs, training pairs, attention checks.
 
 - task 1 (``turing``): ground truth vs each system, same window;
 - task 2 (``match``): a system's motion for this window vs the same system's motion for a
@@ -6,13 +6,14 @@
 - training pairs come from windows kept out of the test pairs;
 - attention checks show one avatar standing still on the side the on-screen text names,
   so a participant who ignores the text and picks the livelier avatar fails them.
-Every pair is planned in both left/right orders. Random choices depend only on the
-seed and the item they are made for, so adding a fragment leaves other choices alone.
+Every pair is planned in both left/right orders, a :class:`PairOrder` each, which is what
+one stimulus clip shows. Random choices depend only on the seed and the item they are
+made for, so adding a fragment leaves other choices alone.
 """
 import random
 from dataclasses import dataclass
 
-from .source import GROUND_TRUTH
+from .source import GROUND_TRUTH, Source
 
 STILL = "still"
 SIDES = ("left", "right")
@@ -43,25 +44,28 @@ class Pair:
     target: Side
     other: Side
 
-    def stimuli(self):
-        return [Stimulus(self, side) for side in SIDES]
+    def orders(self) -> list["PairOrder"]:
+        """The pair with its target on the left, then on the right."""
+        return [PairOrder(self, side) for side in SIDES]
 
 
 @dataclass(frozen=True)
-class Stimulus:
+class PairOrder:
+    """A pair shown in one left/right order: what one stimulus clip shows."""
+
     pair: Pair
     target_side: str
 
     @property
-    def left(self):
+    def left(self) -> Side:
         return self.pair.target if self.target_side == "left" else self.pair.other
 
     @property
-    def right(self):
+    def right(self) -> Side:
         return self.pair.other if self.target_side == "left" else self.pair.target
 
 
-def windows(duration_s, seconds, stride):
+def windows(duration_s: float, seconds: float, stride: float) -> list[float]:
     """Start times of the clip windows that fit in a fragment, every ``stride`` seconds."""
     starts, start = [], 0.0
     while start + seconds <= duration_s + 1e-6:
@@ -70,13 +74,14 @@ def windows(duration_s, seconds, stride):
     return starts
 
 
-def plan(source, seconds, stride, seed, training_windows=3, attention_pairs=2):
+def plan(source: Source, seconds: float, stride: float, seed: int, training_windows: int = 3,
+         attention_pairs: int = 2) -> list[Pair]:
     """All pairs of the study set, in a fixed order."""
     fragments = source.fragments
     all_windows = [Window(f.speaker, f.fragment, start)
                    for f in fragments.values() for start in windows(f.duration_s, seconds, stride)]
     training = _training_windows(all_windows, training_windows, seed)
-    pairs = []
+    pairs: list[Pair] = []
 
     def add(task, window, target, other):
         pairs.append(Pair(f"pair-{len(pairs) + 1:03d}", task, window in training, window, target, other))
@@ -111,15 +116,15 @@ def plan(source, seconds, stride, seed, training_windows=3, attention_pairs=2):
     return pairs
 
 
-def _training_windows(all_windows, count, seed):
+def _training_windows(all_windows: list[Window], count: int, seed: int) -> set[Window]:
     """Windows kept for training: taken in turn from each speaker, chosen by the seed."""
     rng = random.Random(f"{seed}:training")
-    by_speaker = {}
+    by_speaker: dict[str, list[Window]] = {}
     for window in all_windows:
         by_speaker.setdefault(window.speaker, []).append(window)
     for group in by_speaker.values():
         rng.shuffle(group)
-    chosen = []
+    chosen: list[Window] = []
     while len(chosen) < count and any(len(g) > 1 for g in by_speaker.values()):
         for group in by_speaker.values():
             if len(chosen) < count and len(group) > 1:

@@ -1,6 +1,6 @@
 import pytest
 
-from stimuli.design import STILL, plan, windows
+from stimuli.pairs import STILL, plan, windows
 from stimuli.source import GROUND_TRUTH, read_source
 from tests.conftest import source_rows, write_source
 
@@ -46,14 +46,14 @@ def test_training_pairs_come_from_windows_no_test_pair_uses(source):
 def test_attention_checks_show_a_still_avatar_on_the_target_side(source):
     pairs = [p for p in plan(source, 12.0, 2.0, seed=1, attention_pairs=2) if p.task == "attention"]
     assert len(pairs) == 2 and not any(p.training for p in pairs)
-    for stimulus in (s for p in pairs for s in p.stimuli()):
-        target = stimulus.left if stimulus.target_side == "left" else stimulus.right
+    for order in (o for p in pairs for o in p.orders()):
+        target = order.left if order.target_side == "left" else order.right
         assert target.condition == STILL
 
 
 def test_every_pair_comes_in_both_orders(source):
     for pair in plan(source, 12.0, 2.0, seed=1):
-        first, second = pair.stimuli()
+        first, second = pair.orders()
         assert (first.target_side, second.target_side) == ("left", "right")
         assert (first.left, first.right) == (second.right, second.left)
 

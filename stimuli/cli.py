@@ -1,0 +1,167 @@
+"""The renderer's command line: ``python -m stimuli render-set`` and ``python -m stimuli render-clip``.
+
+manage.py's ``render_stimuli`` and ``render_clip`` are the same commands: they add their
+arguments with the functions here and run ``run_render_set`` / ``run_render_clip``.
+"""
+import argparse
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from .audio import check_audio_covers, read_audio_info
+from .build import BuildSummary, build_stimulus_set
+from .clip import (
+    AUDIO_TOLERANCE_S,
+    ClipResult,
+    ClipSpec,
+    Excerpt,
+    RenderSettings,
+    check_motion_covers,
+    load_motion,
+    render_clip,
+)
+from .encode import EncodeError
+from .errors import InputError, RenderError
+from .scene import Stage
+
+AVATARS = ("human", "mannequin")
+RENDER_SET_HELP = ("Renders the study's stimulus set (task-1, task-2, training and attention-check clips, "
+                   "each in both left/right orders) from a source CSV into OUT_DIR with its manifest.json.")
+RENDER_CLIP_HELP = "Renders one side-by-side clip (MP4 and a JPEG poster, optionally a WebM) from two pose files."
+
+
+class OptionError(ValueError):
+    """An option's value that cannot be rendered; the message names the option."""
+
+
+# What both command lines report as one message, without a traceback.
+REPORTED_ERRORS = (OptionError, InputError, RenderError, EncodeError)
+
+
+def add_render_options(parser: argparse.ArgumentParser) -> None:
+    """The picture's options, shared by both commands."""
+    defaults = RenderSettings()
+    parser.add_argument("--seconds", type=float, default=defaults.seconds,
+                        help=f"clip length (default {defaults.seconds:g})")
+    parser.add_argument("--width", type=int, default=defaults.width,
+                        help=f"frame width in pixels (default {defaults.width})")
+    parser.add_argument("--height", type=int, default=defaults.height,
+                        help=f"frame height in pixels (default {defaults.height})")
+    parser.add_argument("--fps", type=int, default=defaults.fps, help=f"video frame rate (default {defaults.fps})")
+    parser.add_argument("--avatar", choices=AVATARS, default=defaults.avatar,
+                        help=f"the figure both sides show (default {defaults.avatar})")
+
+
+def add_render_set_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("source", metavar="SOURCE.csv", help="CSV with columns speaker,fragment,condition,poses,audio")
+    parser.add_argument("out_dir", metavar="OUT_DIR", help="folder for media/, contact sheets and manifest.json")
+    parser.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="render processes (default: one per core)")
+    parser.add_argument("--seed", type=int, default=1, help="seed for every random choice (default 1)")
+    parser.add_argument("--stride", type=float, default=None,
+                        help="seconds between window starts (default: the clip length, no overlap)")
+    parser.add_argument("--training", type=int, default=3, help="windows kept for training pairs (default 3)")
+    parser.add_argument("--attention", type=int, default=2, help="attention-check pairs (default 2)")
+    parser.add_argument("--silent", action="store_true", help="allow rows without audio (silent clips)")
+    parser.add_argument("--no-webm", action="store_true", help="skip the VP9/Opus WebM fallback")
+    add_render_options(parser)
+
+
+def add_render_clip_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--left", required=True, metavar="POSES",
+                        help="pose file (.txt, .npz or .bvh) for the left avatar")
+    parser.add_argument("--right", required=True, metavar="POSES", help="pose file for the right avatar")
+    sound = parser.add_mutually_exclusive_group(required=True)
+    sound.add_argument("--audio", metavar="WAV", help="WAV file with the speech")
+    sound.add_argument("--silent", action="store_true", help="a clip without sound")
+    parser.add_argument("--out", required=True, metavar="OUT.mp4", help="output .mp4 path")
+    parser.add_argument("--start", type=float, default=0.0, help="start in seconds in every input (default 0)")
+    parser.add_argument("--webm", action="store_true", help="also write a VP9/Opus WebM beside the MP4")
+    add_render_options(parser)
+
+
+def render_settings(options: Mapping[str, Any], webm: bool = True) -> RenderSettings:
+    """RenderSettings from the parsed options; raises OptionError naming a value that cannot be rendered."""
+    for name in ("seconds", "width", "height", "fps"):
+        if options[name] <= 0:
+            raise OptionError(f"--{name} must be positive, not {options[name]}")
+    for name in ("width", "height"):
+        if options[name] % 2:
+            raise OptionError(f"--{name} must be even for yuv420p video, not {options[name]}")
+    return RenderSettings(width=options["width"], height=options["height"], fps=options["fps"],
+                          seconds=options["seconds"], webm=webm, avatar=options["avatar"])
+
+
+def run_render_set(options: Mapping[str, Any], write: Callable[[str], object] = print,
+                   warn: Callable[[str], object] | None = None, progress_bar: bool = True) -> BuildSummary:
+    """Renders the set the options describe, with a progress bar on stderr, and writes where it is."""
+    settings = render_settings(options, webm=not options["no_webm"])
+    if options["workers"] is not None and options["workers"] < 1:
+        raise OptionError(f"--workers must be at least 1, not {options['workers']}")
+    if options["stride"] is not None and options["stride"] <= 0:
+        raise OptionError(f"--stride must be positive, not {options['stride']}")
+    bar = tqdm(desc="rendering", unit="clip", disable=not progress_bar)
+    try:
+        summary = build_stimulus_set(
+            options["source"], Path(options["out_dir"]), settings, seed=options["seed"], stride=options["stride"],
+            training_windows=options["training"], attention_pairs=options["attention"], workers=options["workers"],
+            silent=options["silent"], progress=bar.update)
+    finally:
+        bar.close()
+    out = Path(options["out_dir"]).resolve()
+    write(f"{summary.stimuli} stimuli ({summary.rendered} rendered, {summary.reused} reused) "
+          f"in {summary.seconds:.1f} s")
+    write(f"clips:          {out / 'media'}")
+    write(f"contact sheets: {', '.join(str(p.resolve()) for p in summary.sheets)}")
+    write(f"manifest:       {summary.manifest.resolve()}")
+    if summary.hand_outside_stimuli:
+        (warn or write)(f"{summary.hand_outside_stimuli} stimuli have a hand outside the picture in some frames "
+                        "(hands raised above chin height leave through the top edge; see hand_outside_frames)")
+    return summary
+
+
+def run_render_clip(options: Mapping[str, Any], write: Callable[[str], object] = print) -> ClipResult:
+    """Checks the inputs cover the clip, renders it, and writes what it wrote."""
+    settings = render_settings(options, webm=options["webm"])
+    out = Path(options["out"])
+    if out.suffix.lower() != ".mp4":
+        raise OptionError(f"--out must end in .mp4, not {out.name!r}")
+    if options["start"] < 0:
+        raise OptionError(f"--start must not be negative, not {options['start']}")
+    start, seconds = options["start"], settings.seconds
+    for side in ("left", "right"):
+        check_motion_covers(load_motion(options[side]), start, seconds)
+    if options["audio"]:
+        check_audio_covers(read_audio_info(options["audio"]), start, seconds, AUDIO_TOLERANCE_S)
+    spec = ClipSpec(Excerpt(options["left"], start), Excerpt(options["right"], start),
+                    Excerpt(options["audio"], start) if options["audio"] else None)
+    stage = Stage(settings.framing)
+    try:
+        result = render_clip(stage, spec, settings, out, out.with_suffix(".webm") if options["webm"] else None)
+    finally:
+        stage.close()
+    written = [result.mp4, result.webm, result.poster]
+    write(f"wrote {', '.join(str(p) for p in written if p)} "
+          f"({result.frame_count} frames; a hand outside the picture in {result.hand_outside_frames})")
+    return result
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m stimuli``: 0 when done, 2 (after one message on stderr) for bad options or input."""
+    parser = argparse.ArgumentParser(prog="python -m stimuli", description="The headless stimulus renderer.")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="{render-set,render-clip}")
+    add_render_set_arguments(commands.add_parser("render-set", help=RENDER_SET_HELP, description=RENDER_SET_HELP))
+    add_render_clip_arguments(commands.add_parser("render-clip", help=RENDER_CLIP_HELP, description=RENDER_CLIP_HELP))
+    options = vars(parser.parse_args(argv))
+    try:
+        if options["command"] == "render-set":
+            run_render_set(options)
+        else:
+            run_render_clip(options)
+    except REPORTED_ERRORS as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    return 0
