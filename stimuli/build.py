@@ -186,12 +186,18 @@ def _finished(out_dir: Path, sid: str, settings: RenderSettings) -> bool:
 
 def render_missing(planned: list[PlannedStimulus], out_dir: Path, settings: RenderSettings, workers: int | None = None,
                    progress: Callable[[int], object] | None = None) -> int:
-    """Renders the stimuli whose files are not all in OUT_DIR yet, in worker processes; returns how many."""
+    """Renders the stimuli whose files are not all in OUT_DIR yet, in worker processes; returns how many.
+
+    ``progress(0)`` is called when rendering starts (not at all when nothing is missing), ``progress(1)``
+    after each clip.
+    """
     todo = {s.id: s for s in planned if not _finished(out_dir, s.id, settings)}
     if not todo:
         return 0
     workers = max(1, min(workers or os.cpu_count() or 1, len(todo)))
     gl_threads = max(1, (os.cpu_count() or 1) // workers) if workers > 1 else None
+    if progress:
+        progress(0)
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker,
                              initargs=(settings, gl_threads)) as pool:
@@ -253,7 +259,7 @@ def build_stimulus_set(source_csv: str | Path, out_dir: str | Path, settings: Re
     """Checks the source, plans the set, renders what isn't there yet, writes the sheets and the manifest.
 
     ``stride`` defaults to the clip length (windows without overlap), ``workers`` to one per
-    core; ``progress(1)`` is called after each clip rendered.
+    core; ``progress`` is told when rendering starts and after each clip, as ``render_missing`` says.
     """
     started = time.perf_counter()
     if settings is None:

@@ -97,20 +97,27 @@ def render_settings(options: Mapping[str, Any], webm: bool = True) -> RenderSett
 
 def run_render_set(options: Mapping[str, Any], write: Callable[[str], object] = print,
                    warn: Callable[[str], object] | None = None, progress_bar: bool = True) -> BuildSummary:
-    """Renders the set the options describe, with a progress bar on stderr, and writes where it is."""
+    """Renders the set the options describe, with a progress bar on stderr while rendering, and writes where it is."""
     settings = render_settings(options, webm=not options["no_webm"])
     if options["workers"] is not None and options["workers"] < 1:
         raise OptionError(f"--workers must be at least 1, not {options['workers']}")
     if options["stride"] is not None and options["stride"] <= 0:
         raise OptionError(f"--stride must be positive, not {options['stride']}")
-    bar = tqdm(desc="rendering", unit="clip", disable=not progress_bar)
+    bars: list[tqdm] = []  # the bar appears once the inputs are checked and something is to be rendered
+
+    def progress(clips):
+        if not bars:
+            bars.append(tqdm(desc="rendering", unit="clip", disable=not progress_bar))
+        bars[0].update(clips)
+
     try:
         summary = build_stimulus_set(
             options["source"], Path(options["out_dir"]), settings, seed=options["seed"], stride=options["stride"],
             training_windows=options["training"], attention_pairs=options["attention"], workers=options["workers"],
-            silent=options["silent"], progress=bar.update)
+            silent=options["silent"], progress=progress)
     finally:
-        bar.close()
+        for bar in bars:
+            bar.close()
     out = Path(options["out_dir"]).resolve()
     write(f"{summary.stimuli} stimuli ({summary.rendered} rendered, {summary.reused} reused) "
           f"in {summary.seconds:.1f} s")

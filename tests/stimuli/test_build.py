@@ -1,10 +1,13 @@
 import json
 import re
+import shutil
+from pathlib import Path
 
 import pytest
 
-from stimuli.build import build_stimulus_set
-from stimuli.clip import RenderSettings
+import stimuli
+from stimuli.build import build_stimulus_set, renderer_fingerprint, source_fingerprint, stimulus_id
+from stimuli.clip import ClipSpec, Excerpt, RenderSettings
 from stimuli.errors import InputError
 from tests.conftest import gt, source_rows, truncated_text, write_source
 
@@ -40,6 +43,7 @@ def test_the_manifest_lists_every_stimulus_with_its_labels(built):
             assert s["mismatch_fragment"] not in (None, s["fragment"])
             assert s[f"{s['target_side']}_fragment"] == s["fragment"]
     assert manifest["credit"].startswith("Pose data and audio: mrebol/Gestures-From-Speech")
+    assert manifest["renderer"] == renderer_fingerprint() and "renderer_version" not in manifest
 
 
 def test_media_file_names_are_opaque_and_complete(built):
@@ -85,3 +89,44 @@ def test_bad_input_stops_before_anything_is_written(tmp_path):
     with pytest.raises(InputError, match="line 4: empty audio"):
         build(source, tmp_path / "out")
     assert not (tmp_path / "out").exists()
+
+
+@pytest.fixture
+def package_copy(tmp_path):
+    copy = tmp_path / "stimuli"
+    shutil.copytree(Path(stimuli.__file__).parent, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    return copy
+
+
+def test_the_renderer_fingerprint_is_its_files_wherever_they_lie(package_copy):
+    assert source_fingerprint(package_copy) == renderer_fingerprint()
+    (package_copy / "__pycache__").mkdir()
+    (package_copy / "__pycache__" / "clip.cpython-311.pyc").write_bytes(b"compiled")
+    assert source_fingerprint(package_copy) == renderer_fingerprint()
+
+
+@pytest.mark.parametrize("python", [True, False], ids=["source", "shader or data"])
+def test_editing_any_source_or_shader_file_changes_the_fingerprint(package_copy, python):
+    files = sorted(p for p in package_copy.rglob("*") if p.is_file() and (p.suffix == ".py") == python)
+    assert files
+    for path in files:
+        original = path.read_bytes()
+        path.write_bytes(original + b"\n")
+        assert source_fingerprint(package_copy) != renderer_fingerprint(), path
+        path.write_bytes(original)
+
+
+def test_a_new_file_changes_the_fingerprint(package_copy):
+    (package_copy / "data.json").write_text("{}")
+    assert source_fingerprint(package_copy) != renderer_fingerprint()
+
+
+def test_the_stimulus_id_follows_the_renderer_the_inputs_and_the_settings(package_copy):
+    spec = ClipSpec(Excerpt(str(gt())), None, None)
+    edited = package_copy / "clip.py"
+    edited.write_text(edited.read_text() + "\n")
+    ids = {stimulus_id(spec, SETTINGS), stimulus_id(spec, SETTINGS, source_fingerprint(package_copy)),
+           stimulus_id(ClipSpec(Excerpt(str(gt()), 1.0), None, None), SETTINGS),
+           stimulus_id(spec, RenderSettings(seconds=2.0, width=500, height=180, avatar="human"))}
+    assert len(ids) == 4
+    assert stimulus_id(spec, SETTINGS) == stimulus_id(spec, SETTINGS, renderer_fingerprint())

@@ -284,3 +284,13 @@ def test_it_rejects_a_bvh_with_missing_motion_values(tmp_path):
     path.write_text(bvh_text().rstrip().rsplit(" ", 1)[0] + "\n")
     with pytest.raises(InputError, match=r"expected 2 frames × 36 channels = 72 values, found 71"):
         read_poses(path)
+
+
+@pytest.mark.parametrize("old, new", [("Frames: 2", "Frames 2"), ("Frame Time: 0.0333333", "Frame Time: fast")])
+def test_it_names_the_line_of_a_malformed_bvh_motion_header(tmp_path, old, new):
+    text = bvh_text()
+    path = tmp_path / "take.bvh"
+    path.write_text(text.replace(old, new))
+    line = text.splitlines().index("MOTION") + 2
+    with pytest.raises(InputError, match=rf"take.bvh, line {line}: malformed BVH MOTION header \(expected 'Frames:'"):
+        read_poses(path)

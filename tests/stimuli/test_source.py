@@ -41,7 +41,8 @@ def test_it_rejects_bad_rows_with_one_message(tmp_path, rows, message):
 
 def test_it_refuses_motion_shorter_than_one_clip(tmp_path):
     short = truncated_text(tmp_path / "short.txt", gt(), 150)
-    with pytest.raises(InputError, match=r"short.txt: has 10.00 s of motion \(150 frames at 15 fps\), fewer than one 12-s clip"):
+    message = r"short.txt: has 10.00 s of motion \(150 frames at 15 fps\), fewer than one 12-s clip"
+    with pytest.raises(InputError, match=message):
         read_source(write_source(tmp_path / "s.csv", [["g", "1", "gan", short, write_wav(tmp_path / "a.wav", 10)]]),
                     seconds=12.0)
 

@@ -3,6 +3,8 @@ import numpy as np
 import pytest
 from django.core.management import CommandError, call_command
 
+from stimuli import cli
+from stimuli.errors import RenderError
 from stimuli.readers import read_poses
 from stimuli.skeleton import JOINT_NAMES
 from tests.conftest import gt, prediction, speech
@@ -49,3 +51,15 @@ def test_it_reports_bad_input(tmp_path, arguments, message):
 def test_it_needs_audio_or_silent(tmp_path):
     with pytest.raises(CommandError, match="one of the arguments --audio --silent is required"):
         call_command("render_clip", "--left", str(gt()), "--right", str(gt()), "--out", str(tmp_path / "c.mp4"))
+
+
+def test_a_broken_picture_rule_is_one_command_error(tmp_path, monkeypatch):
+    def head_in_the_picture(*args, **kwargs):
+        raise RenderError("the head entered the picture in frames [3]")
+    # No real input breaks the rule (the framing keeps the head out), so the renderer's failure is put in its place.
+    monkeypatch.setattr(cli, "render_clip", head_in_the_picture)
+    with pytest.raises(CommandError, match=r"^the head entered the picture in frames \[3\]$") as raised:
+        call_command("render_clip", "--left", str(gt()), "--right", str(gt()), "--silent",
+                     "--out", str(tmp_path / "c.mp4"), "--seconds", "1")
+    assert raised.value.returncode == 2
+    assert list(tmp_path.iterdir()) == []
