@@ -9,11 +9,11 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+from stimuli.build import build_stimulus_set
+from stimuli.clip import ClipSpec, Excerpt, RenderSettings, render_clip
+from stimuli.scene import Stage
 
-from stimuli.build import build_stimulus_set  # noqa: E402
-from stimuli.clip import ClipSpec, Excerpt, RenderSettings, render_clip  # noqa: E402
-from stimuli.scene import Stage  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def rss_mb():

@@ -1,3 +1,4 @@
+import dataclasses
 import json
 import re
 import shutil
@@ -6,7 +7,14 @@ from pathlib import Path
 import pytest
 
 import stimuli
-from stimuli.build import build_stimulus_set, renderer_fingerprint, source_fingerprint, stimulus_id
+from stimuli.build import (
+    build_stimulus_set,
+    plan_stimuli,
+    render_missing,
+    renderer_fingerprint,
+    source_fingerprint,
+    stimulus_id,
+)
 from stimuli.clip import ClipSpec, Excerpt, RenderSettings
 from stimuli.errors import InputError
 from tests.conftest import gt, source_rows, truncated_text, write_source
@@ -89,6 +97,16 @@ def test_bad_input_stops_before_anything_is_written(tmp_path):
     with pytest.raises(InputError, match="line 4: empty audio"):
         build(source, tmp_path / "out")
     assert not (tmp_path / "out").exists()
+
+
+def test_an_input_error_in_a_render_worker_comes_back_as_itself(tmp_path):
+    settings = RenderSettings(seconds=1.0, width=400, height=144, webm=False)
+    source = write_source(tmp_path / "source.csv", source_rows(["1845"]))
+    _, planned = plan_stimuli(source, settings, stride=8.0, seed=1, training_windows=1, attention_pairs=1,
+                              silent=False)
+    gone = dataclasses.replace(planned[0], spec=ClipSpec(Excerpt(str(tmp_path / "gone.txt")), None, None))
+    with pytest.raises(InputError, match="gone.txt: pose file not found"):
+        render_missing([gone], tmp_path / "out", settings, workers=1)
 
 
 @pytest.fixture
