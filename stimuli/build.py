@@ -51,15 +51,17 @@ class PlannedStimulus:
     id: str
 
 
-def source_fingerprint(package: Path) -> str:
+def source_fingerprint(package: str | Path) -> str:
     """Hash of a package's files: relative paths and contents in path order, without caches or hidden files."""
     package = Path(package)
-    files = sorted((path.relative_to(package).as_posix(), path) for path in package.rglob("*")
-                   if path.is_file() and not any(part == "__pycache__" or part.startswith(".")
-                                                 for part in path.relative_to(package).parts))
+    files = {}
+    for path in package.rglob("*"):
+        parts = path.relative_to(package).parts
+        if path.is_file() and not any(part == "__pycache__" or part.startswith(".") for part in parts):
+            files["/".join(parts)] = path
     digest = hashlib.sha256()
-    for name, path in files:
-        digest.update(name.encode() + b"\0" + hashlib.sha256(path.read_bytes()).digest())
+    for name in sorted(files):
+        digest.update(name.encode() + b"\0" + hashlib.sha256(files[name].read_bytes()).digest())
     return digest.hexdigest()[:20]
 
 

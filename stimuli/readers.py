@@ -160,8 +160,7 @@ def read_bvh(path: str | Path) -> PoseSequence:
     text = Path(path).read_text(encoding="utf-8", errors="strict")
     tokens = text.split()
     joints, position = _parse_hierarchy(path, tokens)
-    frames, frame_time, motion = _parse_motion(path, tokens, position, sum(len(j.channels) for j in joints),
-                                               _header_line(text))
+    frames, frame_time, motion = _parse_motion(path, tokens, position, sum(len(j.channels) for j in joints), text)
     world = _forward_kinematics(joints, motion, frames)
     mapped = _map_bvh_joints(path, joints)
     names = list(mapped)
@@ -215,22 +214,21 @@ def _parse_hierarchy(path, tokens):
     return joints, i + 1
 
 
-def _header_line(text):
-    """'line N' of the line after the one that says MOTION, where the frame count should be."""
-    for number, line in enumerate(text.splitlines(), start=1):
-        if line.strip() == "MOTION":
-            return f"line {number + 1}"
-    return None
+def _motion_header_error(path, text):
+    """The error for a bad 'Frames:'/'Frame Time:' header, naming the line after the one that says MOTION."""
+    motion = re.search(r"^[ \t]*MOTION[ \t\r]*$", text, re.MULTILINE)
+    line = text.count("\n", 0, motion.start()) + 2 if motion else None
+    return InputError(path, "malformed BVH MOTION header (expected 'Frames:' and 'Frame Time:')",
+                      f"line {line}" if line else None)
 
 
-def _parse_motion(path, tokens, i, channel_count, where):
-    malformed = InputError(path, "malformed BVH MOTION header (expected 'Frames:' and 'Frame Time:')", where)
+def _parse_motion(path, tokens, i, channel_count, text):
     if tokens[i:i + 1] != ["Frames:"] or tokens[i + 2:i + 4] != ["Frame", "Time:"]:
-        raise malformed
+        raise _motion_header_error(path, text)
     try:
         frames, frame_time = int(tokens[i + 1]), float(tokens[i + 4])
     except (IndexError, ValueError):
-        raise malformed from None
+        raise _motion_header_error(path, text) from None
     if frame_time <= 0 or frames <= 0:
         raise InputError(path, f"BVH needs frames and a positive frame time, not {frames} and {frame_time}")
     values = tokens[i + 5:]
