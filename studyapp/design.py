@@ -10,12 +10,13 @@
 import random
 from dataclasses import dataclass
 
-BLOCKS = (("training_turing", "turing", True), ("training_match", "match", True),
-          ("turing", "turing", False), ("match", "match", False))
+from .blocks import ATTENTION, BLOCKS, DRAWS_ON, TEST_BLOCKS
 
 
 @dataclass(frozen=True)
-class Choice:
+class Candidate:
+    """A stimulus as the design sees it; ``stimulus`` is what the design hands back (the model row)."""
+
     pair: str
     task: str
     training: bool
@@ -57,31 +58,33 @@ def _balanced_sides(count, rng):
 def design(stimuli, counts, shown, seed):
     """[(block, stimulus)] for one participant.
 
-    stimuli : [Choice] every stimulus of the study (both orders of every pair)
-    counts  : {"training_turing": n, "training_match": n, "turing": n, "match": n, "attention": n}
+    stimuli : [Candidate] every stimulus of the study (both orders of every pair)
+    counts  : {count: n} for every count in blocks.COUNTS (Study.counts())
     shown   : {pair: how many active participants were given it}
     """
     rng = random.Random(seed)
     by_pair = {}
-    for choice in stimuli:
-        by_pair.setdefault((choice.task, choice.training, choice.pair), {})[choice.target_side] = choice
+    for candidate in stimuli:
+        by_pair.setdefault((candidate.task, candidate.training, candidate.pair), {})[candidate.target_side] = candidate
 
-    def pairs_of(task, training, count):
+    def pairs_of(count):
+        task, training = DRAWS_ON[count]
         pairs = sorted({(p, next(iter(sides.values())).speaker) for (t, tr, p), sides in by_pair.items()
                         if t == task and tr == training})
-        return _pick_pairs(pairs, count, shown, rng)
+        return _pick_pairs(pairs, counts[count], shown, rng)
 
     blocks = {}
-    for name, task, training in BLOCKS:
-        picked = pairs_of(task, training, counts[name])
-        blocks[name] = [by_pair[(task, training, p)][side] for p, side in zip(picked, _balanced_sides(len(picked), rng))]
-        rng.shuffle(blocks[name])
-    test_blocks = ["turing", "match"]
+    for block in BLOCKS:
+        picked = pairs_of(block.count)
+        blocks[block.name] = [by_pair[(block.task, block.training, p)][side]
+                              for p, side in zip(picked, _balanced_sides(len(picked), rng))]
+        rng.shuffle(blocks[block.name])
+    test_blocks = list(TEST_BLOCKS)
     rng.shuffle(test_blocks)
-    for k, pair in enumerate(pairs_of("attention", False, counts["attention"])):
-        block = blocks[test_blocks[k % 2]]
-        lefts = sum(c.target_side == "left" for c in block)
-        rights = len(block) - lefts
+    for k, pair in enumerate(pairs_of(ATTENTION)):
+        into = blocks[test_blocks[k % len(test_blocks)]]
+        lefts = sum(c.target_side == "left" for c in into)
+        rights = len(into) - lefts
         side = "left" if lefts < rights else "right" if rights < lefts else rng.choice(["left", "right"])
-        block.insert(rng.randint(0, len(block)), by_pair[("attention", False, pair)][side])
-    return [(name, choice.stimulus) for name, _, _ in BLOCKS for choice in blocks[name]]
+        into.insert(rng.randint(0, len(into)), by_pair[(*DRAWS_ON[ATTENTION], pair)][side])
+    return [(block.name, candidate.stimulus) for block in BLOCKS for candidate in blocks[block.name]]

@@ -8,6 +8,7 @@ from pathlib import Path
 from django.conf import settings
 from django.db import transaction
 
+from .blocks import DRAWS_ON
 from .models import Stimulus, Study
 
 FIELDS = ("id", "pair", "task", "training", "speaker", "fragment", "start_s", "duration_s", "left", "right",
@@ -39,16 +40,20 @@ def read_manifest(path):
     return manifest
 
 
-def check_counts(stimuli, counts):
-    """Each block needs that many pairs, each in both orders."""
+def available_pairs(stimuli):
+    """{count: how many pairs the manifest has in both orders for it}, for every count in blocks.COUNTS."""
     orders = Counter((s["task"], s["training"], s["pair"]) for s in stimuli)
     pairs = Counter((task, training) for (task, training, _), n in orders.items() if n == 2)
-    needs = {"training_turing": ("turing", True), "training_match": ("match", True), "turing": ("turing", False),
-             "match": ("match", False), "attention": ("attention", False)}
-    for name, key in needs.items():
-        if counts[name] > pairs[key]:
+    return {count: pairs[draws_on] for count, draws_on in DRAWS_ON.items()}
+
+
+def check_counts(stimuli, counts):
+    """Each block needs that many pairs, each in both orders."""
+    available = available_pairs(stimuli)
+    for name, (task, training) in DRAWS_ON.items():
+        if counts[name] > available[name]:
             raise ManifestError(f"--{name.replace('_', '-')} {counts[name]} needs {counts[name]} pairs, but the "
-                               f"manifest has {pairs[key]} {key[0]}{' training' if key[1] else ''} pairs")
+                               f"manifest has {available[name]} {task}{' training' if training else ''} pairs")
 
 
 def import_study(slug, manifest_path, counts, platform="pilot", link=False):

@@ -1,19 +1,26 @@
 """Studies, their stimuli, participants and trials. Every answer is a Trial row, written as it happens.
 
-Study rules live here as methods that take the time as an argument, so tests can fix it.
+The study's rules (enrolment, allocation, which trial is current, when an answer is taken) all live here, on the
+models and their managers, beside the fields they read and write: one place to look. They take the time as an
+argument, so tests can fix it, and refuse with the domain exceptions below, which the views map to HTTP statuses.
 """
 import hashlib
 import hmac
 import secrets
+from dataclasses import dataclass
 from datetime import timedelta
 
 from django.conf import settings
 from django.core import signing
-from django.db import models
-from django.db.models import Q
+from django.db import IntegrityError, models, transaction
+from django.db.models import Count, Q
+from django.urls import reverse
+
+from . import design
+from .blocks import ATTENTION, BLOCKS, BY_NAME, COUNTS
 
 TASKS = [("turing", "task 1: real vs generated"), ("match", "task 2: matched vs mismatched"),
-         ("attention", "attention check")]
+         (ATTENTION, "attention check")]
 SIDES = [("left", "left"), ("right", "right")]
 CHOICES = {"A": "left", "B": "right"}
 
@@ -76,7 +83,19 @@ class Study(models.Model):
         return {"turing": self.question_turing, "match": self.question_match}.get(task, self.question_turing)
 
     def participant_url(self):
-        return f"{settings.SITE_URL}/s/{self.slug}/"
+        return settings.SITE_URL + reverse("entry", args=[self.slug])
+
+    def counts(self):
+        """{count: n} for every count in blocks.COUNTS: how many trials of each block, and attention checks."""
+        return {name: getattr(self, name) for name in COUNTS}
+
+    def pair_counts(self, now, exclude=None):
+        """{pair: how many participants still active were given it}, leaving out ``exclude``."""
+        active = Participant.objects.active(now).filter(study=self)
+        if exclude is not None:
+            active = active.exclude(pk=exclude.pk)
+        return dict(Trial.objects.filter(participant__in=active).values_list("stimulus__pair")
+                    .annotate(n=Count("id")).values_list("stimulus__pair", "n"))
 
 
 class Stimulus(models.Model):
@@ -105,6 +124,55 @@ class Stimulus(models.Model):
         return f"{self.study.slug}/{self.pair}/{self.target_side}"
 
 
+class Refused(Exception):
+    """An action the study's rules refuse; the message says why."""
+
+
+class InvalidChoice(Refused):
+    pass
+
+
+class NotStarted(Refused):
+    pass
+
+
+class AlreadyStarted(Refused):
+    pass
+
+
+class TooEarly(Refused):
+    """The clip cannot have ended yet; ``retry_after_ms`` says when it will have."""
+
+    def __init__(self, message, retry_after_ms):
+        super().__init__(message)
+        self.retry_after_ms = retry_after_ms
+
+
+class AlreadyAnswered(Refused):
+    pass
+
+
+class NotCurrent(Refused):
+    pass
+
+
+class ParticipationEnded(Refused):
+    pass
+
+
+@dataclass(frozen=True)
+class Identity:
+    """Who arrives, as the platform tells it."""
+
+    platform: str
+    worker_id: str = ""
+    assignment_id: str = ""
+    hit_id: str = ""
+    session_id: str = ""
+    platform_study_id: str = ""
+    turk_submit_to: str = ""
+
+
 class ParticipantQuerySet(models.QuerySet):
     def active(self, now):
         """Participants whose allocation still counts: finished, or seen within the abandon timeout."""
@@ -112,12 +180,39 @@ class ParticipantQuerySet(models.QuerySet):
         return self.filter(Q(status__in=Participant.FINISHED) | Q(last_seen_at__gte=cutoff)).exclude(
             status=Participant.DECLINED)
 
+    def returning(self, study, identity):
+        """The participant this worker already is in this study, or None (pilots never return)."""
+        if not identity.worker_id:
+            return None
+        return self.filter(study=study, worker_id=identity.worker_id).first()
+
+    def enroll(self, study, identity, now, user_agent="", declined=False):
+        """The participant for this identity: their existing one, or a new one with their trials allocated."""
+        existing = self.returning(study, identity)
+        if existing:
+            return existing
+        try:
+            with transaction.atomic():
+                Study.objects.select_for_update().filter(pk=study.pk).first()
+                participant = self.create(
+                    study=study, platform=identity.platform, worker_id=identity.worker_id,
+                    assignment_id=identity.assignment_id, hit_id=identity.hit_id, session_id=identity.session_id,
+                    platform_study_id=identity.platform_study_id, turk_submit_to=identity.turk_submit_to,
+                    status=Participant.DECLINED if declined else Participant.CONSENTED,
+                    seed=secrets.randbits(48), created_at=now, last_seen_at=now, user_agent=user_agent[:500])
+                if not declined:
+                    participant.allocate(now)
+        except IntegrityError:  # the same worker enrolling twice at once: the first one wins
+            return self.returning(study, identity)
+        return participant
+
 
 class Participant(models.Model):
     CONSENTED, STARTED, COMPLETED, SUBMITTED, FLAGGED, DECLINED = (
         "consented", "started", "completed", "submitted", "flagged", "declined")
     STATUSES = [(s, s) for s in (CONSENTED, STARTED, COMPLETED, SUBMITTED, FLAGGED, DECLINED)]
     FINISHED = (COMPLETED, SUBMITTED, FLAGGED)
+    ENDED = (FLAGGED, DECLINED)  # no more answers are taken
 
     study = models.ForeignKey(Study, on_delete=models.CASCADE, related_name="participants")
     public_id = models.CharField(max_length=64, unique=True, default=secrets.token_hex)
@@ -197,18 +292,31 @@ class Participant(models.Model):
             self.status, self.started_at = self.STARTED, now
             self.save(update_fields=["status", "started_at"])
 
+    def check_taking_part(self):
+        if self.status in self.ENDED:
+            raise ParticipationEnded("this participation has ended")
 
-class TrialError(Exception):
-    """An answer the server refuses; ``status`` is the HTTP status to send."""
+    def mark_submitted(self, now):
+        """The platform was told the participant finished (MTurk's form, Prolific's return link)."""
+        if self.status == self.COMPLETED:
+            self.status, self.submitted_at = self.SUBMITTED, now
+            self.save(update_fields=["status", "submitted_at"])
+            return True
+        return False
 
-    def __init__(self, message, status=400, retry_after_ms=None):
-        super().__init__(message)
-        self.status, self.retry_after_ms = status, retry_after_ms
+    def allocate(self, now):
+        """Creates this participant's trials: the study's counts of the least-shown pairs (studyapp.design)."""
+        stimuli = [design.Candidate(s.pair, s.task, s.training, s.speaker, s.target_side, s)
+                   for s in Stimulus.objects.filter(study=self.study)]
+        plan = design.design(stimuli, self.study.counts(), self.study.pair_counts(now, exclude=self), self.seed)
+        Trial.objects.bulk_create([Trial(participant=self, index=i, block=block, stimulus=stimulus)
+                                   for i, (block, stimulus) in enumerate(plan)])
+        self.trials_total = len(plan)
+        self.save(update_fields=["trials_total"])
 
 
 class Trial(models.Model):
-    BLOCKS = [("training_turing", "training, task 1"), ("training_match", "training, task 2"),
-              ("turing", "task 1"), ("match", "task 2")]
+    BLOCKS = [(block.name, block.label) for block in BLOCKS]
 
     participant = models.ForeignKey(Participant, on_delete=models.CASCADE, related_name="trials")
     index = models.PositiveIntegerField()
@@ -232,7 +340,12 @@ class Trial(models.Model):
 
     @property
     def training(self):
-        return self.block.startswith("training")
+        return BY_NAME[self.block].training
+
+    @property
+    def question_task(self):
+        """The task whose question the page asks: its block's (an attention check asks its block's question)."""
+        return BY_NAME[self.block].task
 
     @property
     def chose_target(self):
@@ -254,7 +367,12 @@ class Trial(models.Model):
     def may_stream(self):
         return self.answered_at is None and not self.media_closed
 
-    def record_start(self, now):
+    def start(self, now):
+        """The Play press: only on the current trial, once."""
+        if self.index != self.participant.trials_answered:
+            raise NotCurrent("this is not the current trial")
+        if self.started_at is not None or not self.may_stream():
+            raise AlreadyStarted("this video has already been started")
         if Trial.objects.filter(pk=self.pk, started_at__isnull=True, answered_at__isnull=True,
                                 media_closed=False).update(started_at=now):
             self.started_at = now
@@ -271,19 +389,51 @@ class Trial(models.Model):
         """The side a choice names, if this trial may take it now; refuses it otherwise, before any lock is taken.
         An identical repeat of a stored answer is accepted, a different one refused."""
         if not isinstance(choice, str) or choice not in CHOICES:
-            raise TrialError("choice must be A or B")
+            raise InvalidChoice("choice must be A or B")
         side = CHOICES[choice]
         if self.answered_at is not None:
             if side == self.chosen_side:
                 return side
-            raise TrialError("this trial has already been answered", status=409)
+            raise AlreadyAnswered("this trial has already been answered")
         if self.started_at is None:
-            raise TrialError("the video has not been started", status=409)
+            raise NotStarted("the video has not been started")
         earliest = self.started_at + timedelta(seconds=self.stimulus.duration_s - settings.ANSWER_TOLERANCE_S)
         if now < earliest:
             wait_ms = int((earliest - now).total_seconds() * 1000) + 50
-            raise TrialError("the video has not finished yet", status=425, retry_after_ms=wait_ms)
+            raise TooEarly("the video has not finished yet", retry_after_ms=wait_ms)
         return side
+
+    def answer(self, choice, now, events=(), user_agent=""):
+        """Stores the answer once and moves the participant on: flagged after too many failed checks, completed
+        at the end. An identical repeat is accepted; anything else for an answered trial is refused."""
+        side = self.side_for(choice, now)
+        if self.answered_at is not None:  # an identical repeat of a stored answer
+            return
+        with transaction.atomic():
+            # Every answer of one participant passes this lock, so what is read below is the last committed state.
+            participant = Participant.objects.select_for_update().only(
+                "status", "trials_answered", "trials_total", "attention_failures").get(pk=self.participant_id)
+            stored = Trial.objects.filter(pk=self.pk).values("chosen_side", "client_events", "ended_at",
+                                                             "media_closed").get()
+            if self.index < participant.trials_answered:
+                if stored["chosen_side"] != side:
+                    raise AlreadyAnswered("this trial has already been answered")
+                return
+            if self.index > participant.trials_answered:
+                raise NotCurrent("this is not the current trial")
+            participant.check_taking_part()
+            ended_at = stored["ended_at"] if stored["ended_at"] is not None or stored["media_closed"] else now
+            Trial.objects.filter(pk=self.pk, answered_at__isnull=True).update(
+                chosen_side=side, answered_at=now, user_agent=user_agent[:500], ended_at=ended_at,
+                client_events=(stored["client_events"] or []) + list(events)[:200])
+            failures = participant.attention_failures + (
+                self.stimulus.task == ATTENTION and side != self.stimulus.target_side)
+            update = {"last_seen_at": now, "attention_failures": failures, "trials_answered": self.index + 1}
+            if failures >= self.participant.study.max_attention_failures:
+                update.update(status=Participant.FLAGGED, completed_at=now)
+            elif self.index + 1 >= participant.trials_total:
+                update.update(status=Participant.COMPLETED, completed_at=now)
+            Participant.objects.filter(pk=participant.pk).update(**update)
 
 
 class Hit(models.Model):

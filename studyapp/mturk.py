@@ -101,10 +101,7 @@ def reconcile(mturk, study, live=False):
             if participant is None:
                 unknown.append(assignment["AssignmentId"])
                 continue
-            if participant.status == Participant.COMPLETED:
-                participant.status, participant.submitted_at = Participant.SUBMITTED, now
-                participant.save(update_fields=["status", "submitted_at"])
-                marked += 1
+            marked += participant.mark_submitted(now)
     qualified = 0
     qualification = Hit.objects.filter(study=study, live=live).exclude(qualification_type_id="").first()
     finished = Participant.objects.filter(study=study, platform="mturk", status__in=Participant.FINISHED)

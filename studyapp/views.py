@@ -10,14 +10,16 @@ from functools import wraps
 from django.conf import settings
 from django.http import Http404, HttpResponse, JsonResponse
 from django.shortcuts import get_object_or_404, redirect, render
+from django.urls import reverse
 from django.utils import timezone
 from django.views.decorators.cache import never_cache
 from django.views.decorators.clickjacking import xframe_options_exempt
 from django.views.decorators.csrf import csrf_exempt
 from django.views.decorators.http import require_GET, require_http_methods, require_POST
 
-from . import flow, media
-from .models import Participant, Study, Trial, TrialError
+from . import media
+from .models import (AlreadyAnswered, AlreadyStarted, Identity, InvalidChoice, NotCurrent, NotStarted, Participant,
+                     ParticipationEnded, Study, TooEarly, Trial)
 
 PREVIEW = "ASSIGNMENT_ID_NOT_AVAILABLE"
 MAX_BODY = 64 * 1024
@@ -37,12 +39,18 @@ def participant_page(view):
 
 def _identity(study, data):
     if data.get("workerId") or data.get("assignmentId"):
-        return flow.Identity("mturk", worker_id=data.get("workerId", ""), assignment_id=data.get("assignmentId", ""),
+        return Identity("mturk", worker_id=data.get("workerId", ""), assignment_id=data.get("assignmentId", ""),
                              hit_id=data.get("hitId", ""), turk_submit_to=data.get("turkSubmitTo", ""))
     if data.get("PROLIFIC_PID"):
-        return flow.Identity("prolific", worker_id=data.get("PROLIFIC_PID", ""), session_id=data.get("SESSION_ID", ""),
+        return Identity("prolific", worker_id=data.get("PROLIFIC_PID", ""), session_id=data.get("SESSION_ID", ""),
                              platform_study_id=data.get("STUDY_ID", ""))
-    return flow.Identity("pilot")
+    return Identity("pilot")
+
+
+def _message(request, study, page, title, message, status=200):
+    """A page that ends the participant's path; ``page`` is its data-page marker."""
+    return render(request, "studyapp/message.html", {"study": study, "page": page, "title": title,
+                                                      "message": message}, status=status)
 
 
 @participant_page
@@ -54,20 +62,21 @@ def entry(request, slug):
         return render(request, "studyapp/preview.html", {"study": study})
     identity = _identity(study, data)
     if study.platform != "pilot" and identity.platform != study.platform:
-        return render(request, "studyapp/message.html", {"study": study, "title": "This link is incomplete",
-                      "message": "Please open the study from the platform that sent you here."}, status=400)
-    participant = flow.returning(study, identity)
+        return _message(request, study, "incomplete", "This link is incomplete",
+                        "Please open the study from the platform that sent you here.", status=400)
+    participant = Participant.objects.returning(study, identity)
     if participant:
         return redirect("participant", token=participant.token)
     if not study.is_open:
-        return render(request, "studyapp/message.html", {"study": study, "title": "This study is closed",
-                      "message": "Thank you for your interest; the study takes no new participants."})
+        return _message(request, study, "closed", "This study is closed",
+                        "Thank you for your interest; the study takes no new participants.")
     if request.method == "GET":
         return render(request, "studyapp/consent.html", {"study": study, "identity": identity, "fields": {
             k: v for k, v in data.items() if k in ("workerId", "assignmentId", "hitId", "turkSubmitTo",
                                                    "PROLIFIC_PID", "STUDY_ID", "SESSION_ID")}})
     declined = data.get("consent") != "yes"
-    participant = flow.enroll(study, identity, timezone.now(), request.headers.get("User-Agent", ""), declined)
+    participant = Participant.objects.enroll(study, identity, timezone.now(), request.headers.get("User-Agent", ""),
+                                             declined)
     return redirect("participant", token=participant.token)
 
 
@@ -85,12 +94,11 @@ def participant(request, token):
     study, now = participant.study, timezone.now()
     participant.seen(now)
     if participant.status == Participant.DECLINED:
-        return render(request, "studyapp/message.html", {"study": study, "title": "Thank you",
-                      "message": "You chose not to take part. You can close this page."})
+        return _message(request, study, "declined", "Thank you", "You chose not to take part. You can close this page.")
     if participant.status == Participant.FLAGGED:
-        return render(request, "studyapp/message.html", {"study": study, "title": "The study has ended",
-                      "message": "The study ended early because instructions shown in the videos were not "
-                                 "followed. Thank you for your time."})
+        return _message(request, study, "ended", "The study has ended",
+                        "The study ended early because instructions shown in the videos were not followed. "
+                        "Thank you for your time.")
     if participant.status == Participant.CONSENTED:
         return render(request, "studyapp/instructions.html", {"study": study, "token": token})
     trial = participant.current_trial()
@@ -100,13 +108,10 @@ def participant(request, token):
     total = participant.trials_total
     return render(request, "studyapp/trial.html", {
         "study": study, "token": token, "trial": trial, "number": trial.index + 1, "total": total,
-        "question": study.question(trial.block.replace("training_", "")), "training": trial.training,
+        "question": study.question(trial.question_task), "training": trial.training,
         "playable": trial.may_stream() and trial.started_at is None,
         "resumed": trial.started_at is not None,
-        "config": {"token": token, "start": f"/p/{token}/trial/{trial.index}/start",
-                   "events": f"/p/{token}/trial/{trial.index}/events",
-                   "answer": f"/p/{token}/trial/{trial.index}/answer",
-                   "wait_ms": _remaining_ms(trial, now)},
+        "config": {"token": token, "wait_ms": _remaining_ms(trial, now)},
     })
 
 
@@ -143,36 +148,61 @@ TRIAL_API_FIELDS = (
     "participant__trials_answered", "participant__study_id", "participant__study__max_attention_failures")
 
 
-def _trial_or_error(token, index):
+class UnknownParticipant(Exception):
+    pass
+
+
+class NoSuchTrial(Exception):
+    pass
+
+
+class BadBody(Exception):
+    pass
+
+
+class BodyTooLarge(Exception):
+    pass
+
+
+class WrongToken(Exception):
+    pass
+
+
+# The one place that turns a refusal into an HTTP status.
+STATUSES = {BadBody: 400, InvalidChoice: 400, UnknownParticipant: 403, WrongToken: 403, NoSuchTrial: 404, NotStarted: 409,
+            AlreadyStarted: 409, AlreadyAnswered: 409, NotCurrent: 409, ParticipationEnded: 409, BodyTooLarge: 413,
+            TooEarly: 425}
+
+
+def _trial(token, index):
     public_id = Participant.public_id_from_token(token)
     if public_id is None:
-        raise TrialError("unknown or expired participant token", status=403)
+        raise UnknownParticipant("unknown or expired participant token")
     try:
         trial = Trial.objects.select_related("stimulus", "participant__study").only(*TRIAL_API_FIELDS).get(
             participant__public_id=public_id, index=index)
     except Trial.DoesNotExist:
         if not Participant.objects.filter(public_id=public_id).exists():
-            raise TrialError("unknown or expired participant token", status=403) from None
-        raise TrialError("no such trial", status=404) from None
-    if trial.participant.status in (Participant.FLAGGED, Participant.DECLINED):
-        raise TrialError("this participation has ended", status=409)
+            raise UnknownParticipant("unknown or expired participant token") from None
+        raise NoSuchTrial("no such trial") from None
+    trial.participant.check_taking_part()
     return trial
 
 
 def _body(request):
     if len(request.body) > MAX_BODY:
-        raise TrialError("request body too large", status=413)
+        raise BodyTooLarge("request body too large")
     if not request.body:
         return {}
     try:
         body = json.loads(request.body)
     except (ValueError, UnicodeDecodeError):
-        raise TrialError("request body is not JSON") from None
+        raise BadBody("request body is not JSON") from None
     if not isinstance(body, dict):
-        raise TrialError("request body must be a JSON object")
+        raise BadBody("request body must be a JSON object")
     events = body.get("events", [])
     if not isinstance(events, list):
-        raise TrialError("events must be a list")
+        raise BadBody("events must be a list")
     return body
 
 
@@ -180,22 +210,18 @@ def trial_api(view):
     @wraps(view)
     def wrapped(request, token, index):
         try:
-            return view(request, _trial_or_error(token, index), _body(request))
-        except TrialError as error:
+            return view(request, _trial(token, index), _body(request))
+        except tuple(STATUSES) as error:
             payload = {"error": str(error)}
-            if error.retry_after_ms is not None:
+            if isinstance(error, TooEarly):
                 payload["retry_after_ms"] = error.retry_after_ms
-            return JsonResponse(payload, status=error.status)
+            return JsonResponse(payload, status=STATUSES[type(error)])
     return participant_page(require_POST(wrapped))
 
 
 @trial_api
 def trial_start(request, trial, body):
-    if trial.index != trial.participant.trials_answered:
-        raise TrialError("this is not the current trial", status=409)
-    if trial.started_at is not None or not trial.may_stream():
-        raise TrialError("this video has already been started", status=409)
-    trial.record_start(timezone.now())
+    trial.start(timezone.now())
     return JsonResponse({"ok": True})
 
 
@@ -209,10 +235,9 @@ def trial_events(request, trial, body):
 def trial_answer(request, trial, body):
     token = request.resolver_match.kwargs["token"]
     if body.get("token") != token:
-        raise TrialError("the participant token in the body does not match", status=403)
-    flow.record_answer(trial, body.get("choice"), timezone.now(), body.get("events", []),
-                       request.headers.get("User-Agent", ""))
-    return JsonResponse({"ok": True, "next": f"/p/{token}/"})
+        raise WrongToken("the participant token in the body does not match")
+    trial.answer(body.get("choice"), timezone.now(), body.get("events", []), request.headers.get("User-Agent", ""))
+    return JsonResponse({"ok": True, "next": reverse("participant", args=[token])})
 
 
 @require_GET
@@ -224,7 +249,7 @@ def healthz(request):
 @participant_page
 @require_POST
 def submitted(request, token):
-    flow.mark_submitted(_participant_or_404(token), timezone.now())
+    _participant_or_404(token).mark_submitted(timezone.now())
     return JsonResponse({"ok": True})
 
 

@@ -8,9 +8,8 @@ from django.db import connection
 from django.test import Client
 from django.utils import timezone
 
-from studyapp import flow
 from studyapp.importing import import_study
-from studyapp.models import Participant, Trial
+from studyapp.models import Identity, Participant, Trial
 from tests.studyapp.conftest import COUNTS, Walker
 
 
@@ -63,7 +62,7 @@ def test_two_workers_racing_for_the_last_allocations_get_consistent_ones(race_st
     now = timezone.now()
     for round_ in range(4):
         Participant.objects.all().delete()
-        enrolled = together(*[lambda k=k: flow.enroll(race_study, flow.Identity(
+        enrolled = together(*[lambda k=k: Participant.objects.enroll(race_study, Identity(
             "mturk", worker_id=f"R{round_}-{k}", assignment_id=f"A{k}"), now) for k in range(2)])
         pairs = [set(Trial.objects.filter(participant=p, block="turing", stimulus__task="turing")
                      .values_list("stimulus__pair", flat=True)) for p in enrolled]
@@ -73,7 +72,7 @@ def test_two_workers_racing_for_the_last_allocations_get_consistent_ones(race_st
 
 def test_the_same_worker_arriving_twice_at_once_gets_one_participation(race_study):
     now = timezone.now()
-    enrolled = together(*[lambda: flow.enroll(race_study, flow.Identity("mturk", worker_id="TWICE",
+    enrolled = together(*[lambda: Participant.objects.enroll(race_study, Identity("mturk", worker_id="TWICE",
                                                                         assignment_id="A1"), now)] * 3)
     assert len({p.pk for p in enrolled}) == 1
     assert Participant.objects.filter(worker_id="TWICE").count() == 1

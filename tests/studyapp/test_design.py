@@ -1,6 +1,6 @@
 from collections import Counter
 
-from studyapp.design import Choice, design
+from studyapp.design import Candidate, design
 
 COUNTS = {"training_turing": 3, "training_match": 3, "turing": 8, "match": 6, "attention": 2}
 
@@ -12,7 +12,7 @@ def stimuli():
         for k in range(pairs):
             pair = f"{task}-{training}-{k}"
             for side in ("left", "right"):
-                out.append(Choice(pair, task, training, "JO" if k % 2 else "JG", side, (pair, side)))
+                out.append(Candidate(pair, task, training, "JO" if k % 2 else "JG", side, (pair, side)))
     return out
 
 

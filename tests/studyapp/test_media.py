@@ -6,9 +6,9 @@ import pytest
 from django.utils import timezone
 from scipy.stats import mannwhitneyu
 
-from studyapp import flow, media
+from studyapp import media
 from studyapp.importing import import_study
-from studyapp.models import Stimulus, Trial
+from studyapp.models import Identity, Participant, Stimulus, Trial
 from tests.studyapp.conftest import COUNTS, Walker
 
 
@@ -83,7 +83,7 @@ def clip_urls(transactional_db, tiny_manifest, settings, tmp_path):
     study = import_study("timing", tiny_manifest, COUNTS, platform="mturk")
     now = timezone.now()
     for k in range(10):
-        flow.enroll(study, flow.Identity("mturk", worker_id=f"T{k}", assignment_id=f"A{k}"), now)
+        Participant.objects.enroll(study, Identity("mturk", worker_id=f"T{k}", assignment_id=f"A{k}"), now)
     trials = Trial.objects.filter(participant__study=study).select_related("stimulus")
     return {f"/m/{trial.media_token}/clip.mp4": trial.stimulus.target_side for trial in trials}
 

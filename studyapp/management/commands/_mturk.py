@@ -2,7 +2,9 @@
 from django.core.management.base import CommandError
 
 from studyapp import mturk
-from studyapp.models import Participant, Study
+from studyapp.models import Participant
+
+from ._study import study_named
 
 
 def add_common(parser):
@@ -11,10 +13,7 @@ def add_common(parser):
 
 
 def study_and_client(options):
-    study = Study.objects.filter(slug=options["study"]).first()
-    if study is None:
-        raise CommandError(f"no study named {options['study']!r}")
-    return study, mturk.client(live=options["live"])
+    return study_named(options["study"]), mturk.client(live=options["live"])
 
 
 def participant(study, worker_id):

@@ -1,6 +1,8 @@
 from django.core.management.base import BaseCommand, CommandError
 
+from studyapp.blocks import COUNTS
 from studyapp.importing import ManifestError, import_study
+from studyapp.models import Study
 
 
 class Command(BaseCommand):
@@ -9,11 +11,9 @@ class Command(BaseCommand):
     def add_arguments(self, parser):
         parser.add_argument("name", help="the study's name (a slug: letters, digits, - and _)")
         parser.add_argument("manifest", help="manifest.json written by render_stimuli")
-        parser.add_argument("--training-turing", type=int, default=3)
-        parser.add_argument("--training-match", type=int, default=3)
-        parser.add_argument("--turing", type=int, default=20)
-        parser.add_argument("--match", type=int, default=10)
-        parser.add_argument("--attention", type=int, default=2)
+        for count in COUNTS:
+            field = Study._meta.get_field(count)
+            parser.add_argument(f"--{count.replace('_', '-')}", type=int, default=field.default)
         parser.add_argument("--platform", choices=["mturk", "prolific", "pilot"], default="pilot")
         parser.add_argument("--link", action="store_true", help="hard-link (or symlink) media instead of copying")
 
@@ -22,7 +22,7 @@ class Command(BaseCommand):
 
         if slugify(options["name"]) != options["name"]:
             raise CommandError(f"the name must be a slug (letters, digits, - and _), not {options['name']!r}")
-        counts = {k: options[k] for k in ("training_turing", "training_match", "turing", "match", "attention")}
+        counts = {count: options[count] for count in COUNTS}
         if any(v < 0 for v in counts.values()):
             raise CommandError("counts must not be negative")
         try:

@@ -3,7 +3,8 @@ import secrets
 from django.contrib.auth.models import User
 from django.core.management.base import BaseCommand, CommandError
 
-from studyapp.importing import ManifestError, import_study, read_manifest
+from studyapp.blocks import ATTENTION, BLOCKS
+from studyapp.importing import ManifestError, available_pairs, import_study, read_manifest
 from studyapp.models import Study
 
 
@@ -26,13 +27,9 @@ class Command(BaseCommand):
             study.delete()  # the set was rendered anew: start the demo study over
             study = None
         if study is None:
-            pairs = {(s["task"], s["training"]): set() for s in manifest["stimuli"]}
-            for s in manifest["stimuli"]:
-                pairs[(s["task"], s["training"])].add(s["pair"])
-            counts = {"training_turing": min(3, len(pairs.get(("turing", True), ()))),
-                      "training_match": min(3, len(pairs.get(("match", True), ()))),
-                      "turing": len(pairs.get(("turing", False), ())), "match": len(pairs.get(("match", False), ())),
-                      "attention": min(2, len(pairs.get(("attention", False), ())))}
+            available = available_pairs(manifest["stimuli"])  # every test pair, up to 3 training pairs per task
+            counts = {b.count: min(3, available[b.count]) if b.training else available[b.count] for b in BLOCKS}
+            counts[ATTENTION] = min(2, available[ATTENTION])
             study = import_study("demo", options["manifest"], counts, platform="pilot", link=True)
         password = secrets.token_urlsafe(9)
         user, _ = User.objects.get_or_create(username="experimenter", defaults={"is_staff": True, "is_superuser": True})
@@ -40,7 +37,7 @@ class Command(BaseCommand):
         user.set_password(password)
         user.save()
         base = options["base_url"].rstrip("/")
-        trials = study.training_turing + study.training_match + study.turing + study.match + study.attention
+        trials = sum(study.counts().values())
         self.stdout.write(f"demo study: {trials} trials per participant")
         self.stdout.write(f"pilot link (open it in a browser, sound on): {base}/s/demo/")
         self.stdout.write(f"dashboard: {base}/dashboard/demo/  login: experimenter / {password}")

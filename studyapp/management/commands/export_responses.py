@@ -1,9 +1,10 @@
 from pathlib import Path
 
-from django.core.management.base import BaseCommand, CommandError
+from django.core.management.base import BaseCommand
 
 from studyapp import export
-from studyapp.models import Study
+
+from ._study import study_named
 
 
 class Command(BaseCommand):
@@ -16,9 +17,7 @@ class Command(BaseCommand):
         parser.add_argument("--participants", help="participants CSV path (default: participants.csv beside --out)")
 
     def handle(self, *args, **options):
-        study = Study.objects.filter(slug=options["study"]).first()
-        if study is None:
-            raise CommandError(f"no study named {options['study']!r}")
+        study = study_named(options["study"])
         out = Path(options["out"])
         people = Path(options["participants"]) if options["participants"] else out.with_name("participants.csv")
         out.parent.mkdir(parents=True, exist_ok=True)

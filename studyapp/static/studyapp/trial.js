@@ -2,6 +2,7 @@
 // The server enforces the same rules; this only keeps an honest participant on the path.
 (function () {
   "use strict";
+  // The token and the wait come as JSON, the URLs as data attributes rendered from the route names.
   var config = JSON.parse(document.getElementById("trial-config").textContent);
   var video = document.getElementById("clip");
   var play = document.getElementById("play");
@@ -40,7 +41,7 @@
     status.textContent = "Saving…";
     var send = function () {
       var batch = events.splice(0, events.length);
-      post(config.answer, {choice: chosen.value, events: batch}).then(function (response) {
+      post(form.dataset.answer, {choice: chosen.value, events: batch}).then(function (response) {
         return response.json().then(function (data) { return {status: response.status, data: data}; });
       }).then(function (result) {
         if (result.status === 200) { window.location.replace(result.data.next); return; }
@@ -83,7 +84,7 @@
   video.addEventListener("playing", function () { log("playing"); }, {once: true});
   video.addEventListener("ended", function () {
     log("ended");
-    post(config.events, {events: events.splice(0, events.length), ended: true});
+    post(video.dataset.events, {events: events.splice(0, events.length), ended: true});
     video.removeAttribute("poster");
     allowAnswer();
   });
@@ -93,7 +94,7 @@
     play.hidden = true;
     status.textContent = "";
     log("play");
-    post(config.start, {}).then(function (response) {
+    post(video.dataset.start, {}).then(function (response) {
       if (!response.ok) { throw new Error("refused"); }
       return video.play();
     }).catch(function () {
