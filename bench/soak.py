@@ -10,7 +10,8 @@ latencies are printed as ratios to it. Goal: p99 < 250 ms.
   fills "within minutes"), so that all N are in the study at the same time.
 - restart: the server is killed with SIGKILL mid-study and restarted; participants carry on,
   and every answer the server acknowledged must be stored.
-Run: .venv/bin/python bench/soak.py [--n 500] [--runs burst,paced,restart]   (DATABASE_URL picks PostgreSQL)
+Run: .venv/bin/python bench/soak.py [--n 500] [--runs burst,paced,restart] [--logs var/soak]
+(DATABASE_URL picks PostgreSQL). gunicorn's output goes to LOGS/NAME.log, the simulator's report to LOGS/NAME.json.
 """
 import argparse
 import os
@@ -22,10 +23,12 @@ import time
 import urllib.request
 from pathlib import Path
 
+from loadtest.percentiles import percentile
+from loadtest.report import Report
+from loadtest.server import Gunicorn, free_port
+
 ROOT = Path(__file__).resolve().parent.parent
 PYTHON = sys.executable
-
-from studyapp.loadsim import free_port, kill, start_gunicorn  # noqa: E402
 
 
 def manage(env, *args):
@@ -68,31 +71,31 @@ class Probe(threading.Thread):
             time.sleep(0.05)
 
 
-def percentile(values, q):
-    values = sorted(values)
-    return values[min(len(values) - 1, int(round(q / 100 * (len(values) - 1))))] if values else float("nan")
-
-
-def simulate(env, port, study, n, *extra):
+def simulate(args, study, n, *extra):
     return [PYTHON, "manage.py", "simulate_participants", study, "--n", str(n), "--concurrency", str(n),
-            "--url", f"http://127.0.0.1:{port}", "--turing-rate", "0.5", "--match-rate", "0.65", *extra]
+            "--url", f"http://127.0.0.1:{args.port}", "--turing-rate", "0.5", "--match-rate", "0.65",
+            "--report", str(args.logs / f"{study}.json"), *extra]
+
+
+def server(env, args, name):
+    return Gunicorn(env, args.port, args.logs / f"{name}.log", args.workers, args.threads).start()
 
 
 def soak(env, args, study, label, arrival_s):
     """One run of simulated participants with faults against a fresh gunicorn, with the trivial view probed."""
-    server = start_gunicorn(env, args.port, args.workers, args.threads)
+    gunicorn = server(env, args, study)
     probe = Probe(args.port)
     probe.start()
     started, before, database_before = time.perf_counter(), os.times(), cpu_seconds(name="postgres")
-    run = subprocess.run(simulate(env, args.port, study, args.n, "--faults", "--arrival-seconds", str(arrival_s),
+    run = subprocess.run(simulate(args, study, args.n, "--faults", "--arrival-seconds", str(arrival_s),
                                   "--prefix", study.upper()), cwd=ROOT, env=env, text=True, capture_output=True)
     wall = time.perf_counter() - started
     after = os.times()
     client_cpu = after.children_user + after.children_system - before.children_user - before.children_system
-    server_cpu = cpu_seconds(pgid=server.pid)
+    server_cpu = cpu_seconds(pgid=gunicorn.pid)
     database_cpu = cpu_seconds(name="postgres") - database_before
     probe.running = False
-    kill(server)
+    gunicorn.kill()
     print(f"\n{study}: {args.n} participants with faults, {label}, gunicorn {args.workers} workers × "
           f"{args.threads} threads, {wall:.0f} s")
     print(run.stdout.strip())
@@ -103,27 +106,27 @@ def soak(env, args, study, label, arrival_s):
     base50, base99 = percentile(probe.latencies, 50), percentile(probe.latencies, 99)
     print(f"trivial view during the run: p50 {1000 * base50:.0f} ms, p99 {1000 * base99:.0f} ms "
           f"({len(probe.latencies)} requests)")
-    for line in run.stdout.splitlines():
-        if line.startswith("latency page") or line.startswith("latency answer"):
-            kind = line.split()[1]
-            p50 = float(line.split("p50 ")[1].split(" ms")[0]) / 1000
-            p99 = float(line.split("p99 ")[1].split(" ms")[0]) / 1000
-            print(f"{kind}: p50 {p50 / base50:.1f}× and p99 {p99 / base99:.1f}× the trivial view's "
-                  f"(p99 {'meets' if p99 < 0.25 else 'misses'} the 250-ms goal)")
+    report = Report.read(args.logs / f"{study}.json")
+    for kind in ("page", "answer"):
+        latency = report.latencies[kind]
+        print(f"{kind}: p50 {latency.p50_s / base50:.1f}× and p99 {latency.p99_s / base99:.1f}× the trivial view's "
+              f"(p99 {'meets' if latency.p99_s < 0.25 else 'misses'} the 250-ms goal)")
+    if report.server_errors:
+        print(f"{report.server_errors} server errors: see {args.logs / study}.log")
     return run.returncode
 
 
 def restart(env, args):
     """SIGKILL of the whole server mid-study; the participants carry on once it is back."""
-    server = start_gunicorn(env, args.port, args.workers, args.threads)
-    run = subprocess.Popen(simulate(env, args.port, "restart", 40, "--prefix", "RESTART"), cwd=ROOT, env=env,
+    gunicorn = server(env, args, "restart")
+    run = subprocess.Popen(simulate(args, "restart", 40, "--prefix", "RESTART"), cwd=ROOT, env=env,
                            text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     time.sleep(6)
-    kill(server)
+    gunicorn.kill()
     time.sleep(1.5)
-    server = start_gunicorn(env, args.port, args.workers, args.threads)
+    gunicorn.start()
     out, err = run.communicate()
-    kill(server)
+    gunicorn.kill()
     print("\nrestart: gunicorn killed with SIGKILL 6 s into a 40-participant run, restarted 1.5 s later")
     print(out.strip())
     if run.returncode:
@@ -139,7 +142,9 @@ def main():
     parser.add_argument("--port", type=int, default=0, help="default: a free one")
     parser.add_argument("--arrival-seconds", type=float, default=60.0, help="the paced run's arrival spread")
     parser.add_argument("--runs", default="burst,paced,restart", help="which of burst, paced, restart")
+    parser.add_argument("--logs", type=Path, default=ROOT / "var" / "soak", help="gunicorn's logs and the reports")
     args = parser.parse_args()
+    args.logs.mkdir(parents=True, exist_ok=True)
     runs = set(args.runs.split(","))
     args.port = args.port or free_port()
     with tempfile.TemporaryDirectory() as tmp:
@@ -167,8 +172,8 @@ def main():
         if "burst" in runs:
             failed |= soak(env, args, "burst", "7 trials of 2-s clips each, all arriving at once", 0)
         if "paced" in runs:
-            failed |= soak(env, args, "paced", f"7 trials of 12-s clips each, arriving over {args.arrival_seconds:.0f} s",
-                           args.arrival_seconds)
+            failed |= soak(env, args, "paced", f"7 trials of 12-s clips each, arriving over "
+                           f"{args.arrival_seconds:.0f} s", args.arrival_seconds)
         if "restart" in runs:
             failed |= restart(env, args)
         sys.exit(failed)

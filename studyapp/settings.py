@@ -61,7 +61,7 @@ TEMPLATES = [{
 # (SQLite re-reads its schema and runs the PRAGMAs below on every new connection).
 conn_max_age = int(os.getenv("DB_CONN_MAX_AGE", "60"))
 DATABASES = {"default": {
-    "ENGINE": "django.db.backends.sqlite3",
+    "ENGINE": "studyapp.sqlite3",  # Django's, creating the file's folder on first connection
     "CONN_MAX_AGE": conn_max_age,
     "CONN_HEALTH_CHECKS": True,
     "NAME": os.getenv("SQLITE_PATH", str(BASE_DIR / "var" / "db.sqlite3")),
@@ -93,7 +93,7 @@ STATIC_ROOT = Path(os.getenv("STATIC_ROOT", BASE_DIR / "var" / "static"))
 WHITENOISE_USE_FINDERS = envbool("WHITENOISE_USE_FINDERS", DEBUG)  # production: collectstatic
 MEDIA_ROOT = Path(os.getenv("MEDIA_ROOT", BASE_DIR / "var" / "media"))
 DEFAULT_AUTO_FIELD = "django.db.models.BigAutoField"
-LOGIN_URL = "/admin/login/"
+LOGIN_URL = "admin:login"
 
 # The study's own settings.
 SITE_URL = os.getenv("SITE_URL", "http://127.0.0.1:8000").rstrip("/")
@@ -116,8 +116,3 @@ if not DEBUG:
 CSRF_TRUSTED_ORIGINS = envlist("CSRF_TRUSTED_ORIGINS", "")
 SECURE_CONTENT_TYPE_NOSNIFF = True
 SECURE_REFERRER_POLICY = "same-origin"
-
-for folder in (BASE_DIR / "var", STATIC_ROOT):
-    folder.mkdir(parents=True, exist_ok=True)
-if DATABASES["default"]["ENGINE"].endswith("sqlite3"):
-    Path(DATABASES["default"]["NAME"]).parent.mkdir(parents=True, exist_ok=True)

@@ -1,5 +1,6 @@
 import re
 from datetime import timedelta
+from pathlib import Path
 
 import pytest
 from django.test import Client
@@ -11,6 +12,14 @@ from studyapp.models import Participant, Trial
 from tests.conftest import source_rows, write_source
 
 COUNTS = {"training_turing": 1, "training_match": 1, "turing": 2, "match": 2, "attention": 1}
+
+
+@pytest.fixture(autouse=True, scope="session")
+def static_root():
+    """WhiteNoise reads STATIC_ROOT when the test client is built (in production collectstatic makes it)."""
+    from django.conf import settings
+
+    Path(settings.STATIC_ROOT).mkdir(parents=True, exist_ok=True)
 
 
 @pytest.fixture(scope="session")

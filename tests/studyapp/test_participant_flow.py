@@ -1,8 +1,10 @@
 from datetime import timedelta
 
 import pytest
+from django.urls import reverse
 from django.utils import timezone
 
+from loadtest.pages import read_page
 from studyapp.models import Participant, Trial
 from tests.studyapp.conftest import Walker, attentive, inattentive
 
@@ -219,3 +221,25 @@ def test_each_step_of_a_trial_takes_few_queries(walker, django_assert_max_num_qu
         assert walker.answer(0, "A").status_code == 200
     participant = walker.participant
     assert participant.trials_answered == 1 and participant.current_trial().index == 1
+
+
+def test_each_page_names_itself_and_a_trial_page_carries_its_urls(walker):
+    """What the load tester reads (loadtest.pages): the data-page markers and the URLs the trial page posts to."""
+    assert read_page(walker.enter().content.decode()).kind == "consent"
+    walker.consent()
+    assert read_page(walker.page().content.decode()).kind == "instructions"
+    walker.start()
+    trial = walker.participant.current_trial()
+    page = read_page(walker.page().content.decode())
+    assert page.kind == "trial" and page.trial == trial.index
+    assert page.answer == reverse("trial_answer", args=[walker.token, trial.index])
+    assert page.start == reverse("trial_start", args=[walker.token, trial.index])
+    assert page.events == reverse("trial_events", args=[walker.token, trial.index])
+    assert page.clip == reverse("trial_media", args=[trial.media_token, "clip.mp4"])
+    assert read_page(walker.run(attentive).content.decode()).kind == "done"
+
+
+def test_a_flagged_participants_page_says_ended(study):
+    study.max_attention_failures = 1
+    study.save()
+    assert read_page(Walker(study, worker="W9").run(inattentive).content.decode()).kind == "ended"

@@ -30,3 +30,18 @@ def test_sqlite_runs_in_wal_mode(tmp_path):
            "print(c.fetchone()[0])"
     result = manage("shell", "-c", code, SQLITE_PATH=str(tmp_path / "db.sqlite3"))
     assert result.stdout.strip().splitlines()[-1] == "wal", result.stderr
+
+
+def test_importing_the_settings_creates_no_directory(tmp_path):
+    where = {"SQLITE_PATH": str(tmp_path / "db" / "db.sqlite3"), "STATIC_ROOT": str(tmp_path / "static"),
+             "MEDIA_ROOT": str(tmp_path / "media")}
+    result = subprocess.run([sys.executable, "-c", "import studyapp.settings"], cwd=ROOT, capture_output=True,
+                            text=True, env={**os.environ, **where})
+    assert result.returncode == 0, result.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_sqlite_folder_is_created_on_first_connection(tmp_path):
+    result = manage("migrate", "--noinput", SQLITE_PATH=str(tmp_path / "new" / "db.sqlite3"))
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / "new" / "db.sqlite3").is_file()

@@ -1,4 +1,4 @@
-"""Simulated participants over real HTTP: against the live server with faults, and against a gunicorn killed mid-study."""
+"""Simulated participants over real HTTP: against the live server with faults, and a gunicorn killed mid-study."""
 import os
 import threading
 import time
@@ -7,8 +7,12 @@ import pytest
 from django.core.management import call_command
 from django.db import connection
 
+from loadtest.client import Tally
+from loadtest.oracle import oracle
+from loadtest.participants import SimulatedParticipant
+from loadtest.report import Report
+from loadtest.server import Gunicorn, free_port
 from studyapp.importing import import_study
-from studyapp.loadsim import SimulatedParticipant, Tally, free_port, kill, oracle, start_gunicorn
 from studyapp.models import Participant, Trial
 from tests.studyapp.conftest import COUNTS
 
@@ -19,13 +23,14 @@ def live_study(transactional_db, tiny_manifest, settings, tmp_path):
     return import_study("load", tiny_manifest, COUNTS, platform="mturk")
 
 
-def test_participants_with_faults_complete_with_one_answer_per_trial(live_server, live_study, capsys):
+def test_participants_with_faults_complete_with_one_answer_per_trial(live_server, live_study, tmp_path):
     call_command("simulate_participants", "load", "--n", "6", "--concurrency", "6", "--faults", "--seed", "4",
-                 "--url", live_server.url, "--turing-rate", "0.3", "--match-rate", "0.9")
-    out = capsys.readouterr().out
-    assert "6 finished, 6 completed in the database (6 rows)" in out
-    assert "completed participants with exactly one answer per trial: 6" in out
-    assert " 500:" not in out and "latency answer" in out
+                 "--url", live_server.url, "--turing-rate", "0.3", "--match-rate", "0.9",
+                 "--report", str(tmp_path / "report.json"))
+    report = Report.read(tmp_path / "report.json")
+    assert report.finished == 6 and report.completed == 6 and report.rows == 6
+    assert report.exactly_one_answer == 6
+    assert report.server_errors == 0 and report.latencies["answer"].requests > 0
     trials = Trial.objects.filter(participant__study=live_study)
     assert trials.count() == 6 * 7 and trials.filter(answered_at__isnull=True).count() == 0
     assert Participant.objects.filter(study=live_study, attention_failures=0).count() == 6
@@ -44,9 +49,9 @@ def _server_env(settings, media_root):
     return env
 
 
-def test_a_server_killed_mid_study_loses_no_acknowledged_answer(live_study, settings):
+def test_a_server_killed_mid_study_loses_no_acknowledged_answer(live_study, settings, tmp_path):
     port, env = free_port(), _server_env(settings, settings.MEDIA_ROOT)
-    server = start_gunicorn(env, port, workers=2)
+    server = Gunicorn(env, port, tmp_path / "gunicorn.log", workers=2).start()
     tally, choose = Tally(), oracle(0.5, 0.5)
     people = [SimulatedParticipant(f"http://127.0.0.1:{port}", "load", f"KILL-{k}", choose, tally, seed=k)
               for k in range(8)]
@@ -65,17 +70,17 @@ def test_a_server_killed_mid_study_loses_no_acknowledged_answer(live_study, sett
             thread.start()
         while len(tally.acknowledged) < 12:
             time.sleep(0.05)
-        kill(server)
+        server.kill()
         acknowledged_before = len(tally.acknowledged)
         time.sleep(1.0)
-        server = start_gunicorn(env, port, workers=2)
+        server.start()
         for thread in threads:
             thread.join(timeout=120)
     finally:
-        kill(server)
+        server.kill()
     assert not tally.failures
     assert acknowledged_before < 8 * 7 and tally.statuses["unreachable"] > 0  # killed mid-study, and noticed
-    assert tally.completed == 8 and len(tally.acknowledged) == 8 * 7
+    assert tally.finished == 8 and len(tally.acknowledged) == 8 * 7
     for token, index, choice in tally.acknowledged:
         stored = Participant.from_token(token).trials.get(index=index)
         assert stored.chosen_side == ("left" if choice == "A" else "right")

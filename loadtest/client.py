@@ -1,0 +1,83 @@
+"""One participant's HTTP client, and the tally every client adds to: statuses, latencies, acknowledged answers."""
+import http.client
+import json
+import threading
+import time
+from collections import Counter, defaultdict
+from dataclasses import dataclass, field
+from urllib.parse import urlsplit
+
+
+@dataclass
+class Tally:
+    statuses: Counter = field(default_factory=Counter)
+    latencies: dict = field(default_factory=lambda: defaultdict(list))
+    finished: int = 0
+    active: int = 0
+    peak_active: int = 0
+    acknowledged: list = field(default_factory=list)  # (token, trial index, choice) the server said it stored
+    failures: list = field(default_factory=list)
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def record(self, kind, status, seconds):
+        with self.lock:
+            self.statuses[status] += 1
+            self.latencies[kind].append(seconds)
+
+    def arrive(self, change=1):
+        with self.lock:
+            self.active += change
+            self.peak_active = max(self.peak_active, self.active)
+
+
+class Browser:
+    """Plain requests, no cookies, nothing followed automatically."""
+
+    def __init__(self, base_url, tally, timeout=30):
+        parts = urlsplit(base_url)
+        self.host, self.port, self.tally, self.timeout = parts.hostname, parts.port or 80, tally, timeout
+
+    def request(self, method, path, body=None, kind="other", headers=None, patience_s=60.0):
+        """One request; while the server is unreachable (restarting), tries again, as a participant reloads."""
+        deadline = time.monotonic() + patience_s
+        while True:
+            try:
+                return self._request(method, path, body, kind, headers)
+            except (ConnectionError, http.client.HTTPException, TimeoutError):
+                with self.tally.lock:
+                    self.tally.statuses["unreachable"] += 1
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.5)
+
+    def _request(self, method, path, body, kind, headers):
+        connection = http.client.HTTPConnection(self.host, self.port, timeout=self.timeout)
+        data = json.dumps(body).encode() if isinstance(body, dict) else body
+        headers = dict(headers or {})
+        if isinstance(body, dict):
+            headers["Content-Type"] = "application/json"
+        elif body is not None:
+            headers["Content-Type"] = "application/x-www-form-urlencoded"
+        started = time.perf_counter()
+        try:
+            connection.request(method, path, body=data, headers=headers)
+            response = connection.getresponse()
+            content = response.read()
+        finally:
+            connection.close()
+        self.tally.record(kind, response.status, time.perf_counter() - started)
+        return response.status, response.getheader("Location", ""), content
+
+    def drop(self, method, path, body):
+        """Sends a request and hangs up before the reply, like a phone losing its signal."""
+        connection = http.client.HTTPConnection(self.host, self.port, timeout=self.timeout)
+        try:
+            connection.putrequest(method, path)
+            data = json.dumps(body).encode()
+            connection.putheader("Content-Type", "application/json")
+            connection.putheader("Content-Length", str(len(data)))
+            connection.endheaders(data)
+        except OSError:
+            pass
+        finally:
+            connection.close()
