@@ -385,6 +385,10 @@ class Trial(models.Model):
             update.append("ended_at")
         self.save(update_fields=update)
 
+    def answerable_from(self):
+        """When the started clip can have ended, less a tolerance for the player's clock."""
+        return self.started_at + timedelta(seconds=self.stimulus.duration_s - settings.ANSWER_TOLERANCE_S)
+
     def side_for(self, choice, now):
         """The side a choice names, if this trial may take it now; refuses it otherwise, before any lock is taken.
         An identical repeat of a stored answer is accepted, a different one refused."""
@@ -397,7 +401,7 @@ class Trial(models.Model):
             raise AlreadyAnswered("this trial has already been answered")
         if self.started_at is None:
             raise NotStarted("the video has not been started")
-        earliest = self.started_at + timedelta(seconds=self.stimulus.duration_s - settings.ANSWER_TOLERANCE_S)
+        earliest = self.answerable_from()
         if now < earliest:
             wait_ms = int((earliest - now).total_seconds() * 1000) + 50
             raise TooEarly("the video has not finished yet", retry_after_ms=wait_ms)

@@ -18,8 +18,19 @@ from django.views.decorators.csrf import csrf_exempt
 from django.views.decorators.http import require_GET, require_http_methods, require_POST
 
 from . import media
-from .models import (AlreadyAnswered, AlreadyStarted, Identity, InvalidChoice, NotCurrent, NotStarted, Participant,
-                     ParticipationEnded, Study, TooEarly, Trial)
+from .models import (
+    AlreadyAnswered,
+    AlreadyStarted,
+    Identity,
+    InvalidChoice,
+    NotCurrent,
+    NotStarted,
+    Participant,
+    ParticipationEnded,
+    Study,
+    TooEarly,
+    Trial,
+)
 
 PREVIEW = "ASSIGNMENT_ID_NOT_AVAILABLE"
 MAX_BODY = 64 * 1024
@@ -118,8 +129,7 @@ def participant(request, token):
 def _remaining_ms(trial, now):
     if trial.started_at is None:
         return None
-    elapsed = (now - trial.started_at).total_seconds()
-    return max(0, int((trial.stimulus.duration_s - settings.ANSWER_TOLERANCE_S - elapsed) * 1000))
+    return max(0, int((trial.answerable_from() - now).total_seconds() * 1000))
 
 
 def _finished(request, participant, token):
@@ -169,9 +179,9 @@ class WrongToken(Exception):
 
 
 # The one place that turns a refusal into an HTTP status.
-STATUSES = {BadBody: 400, InvalidChoice: 400, UnknownParticipant: 403, WrongToken: 403, NoSuchTrial: 404, NotStarted: 409,
-            AlreadyStarted: 409, AlreadyAnswered: 409, NotCurrent: 409, ParticipationEnded: 409, BodyTooLarge: 413,
-            TooEarly: 425}
+STATUSES = {BadBody: 400, InvalidChoice: 400, UnknownParticipant: 403, WrongToken: 403, NoSuchTrial: 404,
+            NotStarted: 409, AlreadyStarted: 409, AlreadyAnswered: 409, NotCurrent: 409, ParticipationEnded: 409,
+            BodyTooLarge: 413, TooEarly: 425}
 
 
 def _trial(token, index):

@@ -18,7 +18,8 @@ def test_allocation_balances_pairs_across_participants(study):
 def test_abandoned_sessions_are_released_after_the_timeout(study, settings):
     settings.ABANDON_AFTER_MINUTES = 30
     now = timezone.now()
-    gone = Participant.objects.enroll(study, Identity("mturk", worker_id="GONE", assignment_id="A0"), now - timedelta(hours=2))
+    gone = Participant.objects.enroll(study, Identity("mturk", worker_id="GONE", assignment_id="A0"),
+                                      now - timedelta(hours=2))
     here = Participant.objects.enroll(study, Identity("mturk", worker_id="HERE", assignment_id="A1"), now)
     assert set(Participant.objects.active(now)) == {here}
     counted = study.pair_counts(now)

@@ -62,7 +62,7 @@ def test_two_workers_racing_for_the_last_allocations_get_consistent_ones(race_st
     now = timezone.now()
     for round_ in range(4):
         Participant.objects.all().delete()
-        enrolled = together(*[lambda k=k: Participant.objects.enroll(race_study, Identity(
+        enrolled = together(*[lambda k=k, round_=round_: Participant.objects.enroll(race_study, Identity(
             "mturk", worker_id=f"R{round_}-{k}", assignment_id=f"A{k}"), now) for k in range(2)])
         pairs = [set(Trial.objects.filter(participant=p, block="turing", stimulus__task="turing")
                      .values_list("stimulus__pair", flat=True)) for p in enrolled]

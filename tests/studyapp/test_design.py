@@ -47,7 +47,7 @@ def test_attention_checks_land_in_the_test_blocks():
 def test_least_shown_pairs_come_first_so_pairs_are_shown_about_equally():
     shown = Counter()
     for seed in range(30):
-        for block, (pair, side) in design(stimuli(), COUNTS, shown, seed=seed):
+        for _, (pair, _side) in design(stimuli(), COUNTS, shown, seed=seed):
             shown[pair] += 1
     test_turing = [n for p, n in shown.items() if p.startswith("turing-False")]
     assert len(test_turing) == 12 and max(test_turing) - min(test_turing) <= 1

@@ -123,7 +123,8 @@ def test_a_replayed_answer_changes_nothing(victim):
 
     trial = victim.participant.current_trial()
     victim.post_json(f"/p/{victim.token}/trial/{trial.index}/start", {})
-    Trial.objects.filter(pk=trial.pk).update(started_at=Trial.objects.get(pk=trial.pk).started_at - timedelta(seconds=9))
+    started_at = Trial.objects.get(pk=trial.pk).started_at
+    Trial.objects.filter(pk=trial.pk).update(started_at=started_at - timedelta(seconds=9))
     assert victim.answer(trial.index, "A").status_code == 200
     before = snapshot()
     for _ in range(3):

@@ -212,8 +212,9 @@ def test_each_step_of_a_trial_takes_few_queries(walker, django_assert_max_num_qu
     Trial.objects.filter(participant=walker.participant, index=0).update(
         started_at=timezone.now() - timedelta(seconds=5))
     with django_assert_max_num_queries(2):
-        assert walker.post_json(f"/p/{walker.token}/trial/0/events", {"token": walker.token, "ended": True,
-                                                                       "events": [{"type": "ended"}]}).status_code == 200
+        events = walker.post_json(f"/p/{walker.token}/trial/0/events", {"token": walker.token, "ended": True,
+                                                                          "events": [{"type": "ended"}]})
+        assert events.status_code == 200
     # trial; lock; stored state; trial and participant updates; the savepoint and its release
     with django_assert_max_num_queries(7):
         assert walker.answer(0, "A").status_code == 200

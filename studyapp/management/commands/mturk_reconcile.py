@@ -20,4 +20,5 @@ class Command(BaseCommand):
         for assignment in result.unknown_assignments:
             self.stdout.write(self.style.WARNING(f"assignment {assignment} was submitted but never started here"))
         for assignment in result.not_submitted:
-            self.stdout.write(self.style.WARNING(f"assignment {assignment} completed here but is not submitted at MTurk"))
+            self.stdout.write(self.style.WARNING(
+                f"assignment {assignment} completed here but is not submitted at MTurk"))

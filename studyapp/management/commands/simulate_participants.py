@@ -31,8 +31,9 @@ class Command(BaseCommand):
         if options["arrival_seconds"] < 0:
             raise CommandError("--arrival-seconds must not be negative")
         report = simulate(study, options["n"], options["url"], concurrency=options["concurrency"],
-                          turing_rate=options["turing_rate"], match_rate=options["match_rate"], faults=options["faults"],
-                          seed=options["seed"], prefix=options["prefix"], arrival_seconds=options["arrival_seconds"])
+                          turing_rate=options["turing_rate"], match_rate=options["match_rate"],
+                          faults=options["faults"], seed=options["seed"], prefix=options["prefix"],
+                          arrival_seconds=options["arrival_seconds"])
         if options["report"]:
             report.write(options["report"])
         for line in report.lines():
