@@ -7,6 +7,7 @@ from html.parser import HTMLParser
 @dataclass(frozen=True)
 class Page:
     kind: str  # the body's data-page: consent, instructions, trial, done, ended, declined, ...
+    action: str = ""  # where the page's form posts (consent, instructions)
     trial: int | None = None  # the trial's index, on a trial page
     answer: str = ""  # the answer's URL
     start: str = ""  # the start and events URLs, when the clip may still be played
@@ -31,6 +32,8 @@ class _Reader(HTMLParser):
             self.found["clip"] = attrs.get("src", "")
         elif tag == "form" and attrs.get("id") == "answer":
             self.found.update(trial=int(attrs["data-trial"]), answer=attrs.get("data-answer", ""))
+        elif tag == "form" and attrs.get("action"):
+            self.found.setdefault("action", attrs["action"])
 
 
 def read_page(html):

@@ -29,11 +29,16 @@ class SimulatedParticipant:
         return self.faults and self.rng.random() < chance
 
     def enter(self):
-        status, location, _ = self.browser.request("GET", f"/s/{self.slug}/?{urlencode(self.params)}", kind="entry")
+        """Opens the study's link as the platform gives it, and consents: the participant's page."""
+        status, location, html = self.browser.request("GET", f"/s/{self.slug}/?{urlencode(self.params)}",
+                                                      kind="entry")
         if status == 302:
             return location
+        consent = read_page(html.decode())
+        if status != 200 or consent.kind != "consent":
+            raise RuntimeError(f"the study's link answered {status} with a {consent.kind!r} page")
         status, location, _ = self.browser.request(
-            "POST", f"/s/{self.slug}/", urlencode({**self.params, "consent": "yes"}).encode(), kind="consent")
+            "POST", consent.action, urlencode({**self.params, "consent": "yes"}).encode(), kind="consent")
         if status != 302:
             raise RuntimeError(f"consent answered {status}")
         return location
@@ -45,7 +50,11 @@ class SimulatedParticipant:
             again = self.enter()
             if not again.startswith("/p/"):
                 raise RuntimeError(f"a second visit was sent to {again!r}, not back to the participant's page")
-        self.browser.request("POST", f"/p/{self.token}/instructions", b"", kind="instructions")
+        _, _, html = self.browser.request("GET", location, kind="page")
+        instructions = read_page(html.decode())
+        if instructions.kind != "instructions":
+            raise RuntimeError(f"a {instructions.kind!r} page where the instructions were expected")
+        self.browser.request("POST", instructions.action, b"", kind="instructions")
         while True:
             status, _, html = self.browser.request("GET", location, kind="page")
             if status != 200:

@@ -1,5 +1,6 @@
 from django.contrib import admin
 
+from .blocks import COUNTS
 from .models import Participant, Stimulus, Study, Trial
 
 
@@ -9,8 +10,7 @@ class StudyAdmin(admin.ModelAdmin):
     fieldsets = [
         (None, {"fields": ("slug", "title", "description", "platform", "is_open")}),
         ("Texts", {"fields": ("consent_text", "instructions_text", "question_turing", "question_match")}),
-        ("Design", {"fields": ("training_turing", "training_match", "turing", "match", "attention",
-                               "max_attention_failures")}),
+        ("Design", {"fields": (*COUNTS, "max_attention_failures")}),
         ("Completion", {"fields": ("completion_code", "prolific_completion_url")}),
     ]
 
