@@ -1,7 +1,7 @@
-"""The renderer's command line: ``python -m stimuli render-set`` and ``python -m stimuli render-clip``.
+"""The renderer's command line: ``python -m stimuli render-set``, ``render-clip`` and ``make-source``.
 
-manage.py's ``render_stimuli`` and ``render_clip`` are the same commands: they add their
-arguments with the functions here and run ``run_render_set`` / ``run_render_clip``.
+manage.py's ``render_stimuli``, ``render_clip`` and ``make_source`` are the same commands: they add
+their arguments with the functions here and run ``run_render_set`` / ``run_render_clip`` / ``run_make_source``.
 """
 import argparse
 import sys
@@ -25,20 +25,31 @@ from .clip import (
 )
 from .encode import EncodeError
 from .errors import InputError, RenderError
+from .layout import LayoutError, scan_layout, write_source_csv
 from .scene import Stage
+from .source import GROUND_TRUTH
 
 AVATARS = ("human", "mannequin")
 RENDER_SET_HELP = ("Renders the study's stimulus set (task-1, task-2, training and attention-check clips, "
                    "each in both left/right orders) from a source CSV into OUT_DIR with its manifest.json.")
 RENDER_CLIP_HELP = "Renders one side-by-side clip (MP4 and a JPEG poster, optionally a WebM) from two pose files."
+MAKE_SOURCE_HELP = (
+    "Writes the source manifest (speaker,fragment,condition,poses,audio) for a folder DIR holding ground_truth/, "
+    "one folder per system and audio/ (or the WAVs beside the ground truth), files matched by stem, each "
+    "folder either split into one folder per speaker or flat with --speaker. Every file is read first. "
+    "Errors (nothing is written): a missing ground_truth/ or system folder, speaker folders in some places "
+    "and not others, two files for one fragment in a folder, a file that cannot be read, a motion that lasts "
+    "more than 0.5 s longer or shorter than its audio (or, with --silent, its ground truth). Warnings (the "
+    "manifest is written without them): a fragment missing for some system or without audio (left out for "
+    "every system), a system's or audio file without ground truth, a file of another type (ignored).")
 
 
 class OptionError(ValueError):
     """An option's value that cannot be rendered; the message names the option."""
 
 
-# What both command lines report as one message, without a traceback.
-REPORTED_ERRORS = (OptionError, InputError, RenderError, EncodeError)
+# What both command lines report as one message per line, without a traceback.
+REPORTED_ERRORS = (OptionError, InputError, RenderError, EncodeError, LayoutError)
 
 
 def add_render_options(parser: argparse.ArgumentParser) -> None:
@@ -81,6 +92,14 @@ def add_render_clip_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--start", type=float, default=0.0, help="start in seconds in every input (default 0)")
     parser.add_argument("--webm", action="store_true", help="also write a VP9/Opus WebM beside the MP4")
     add_render_options(parser)
+
+
+def add_make_source_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("dir", metavar="DIR", help=f"folder with {GROUND_TRUTH}/, one folder per system, audio/")
+    parser.add_argument("--out", required=True, metavar="SOURCE.csv",
+                        help="the manifest to write (paths relative to it)")
+    parser.add_argument("--speaker", metavar="NAME", help="the speaker of every file, when no folder is per speaker")
+    parser.add_argument("--silent", action="store_true", help="fragments without audio (silent clips)")
 
 
 def render_settings(options: Mapping[str, Any], webm: bool = True) -> RenderSettings:
@@ -156,19 +175,42 @@ def run_render_clip(options: Mapping[str, Any], write: Callable[[str], object] =
     return result
 
 
+def run_make_source(options: Mapping[str, Any], write: Callable[[str], object] = print,
+                    warn: Callable[[str], object] | None = None) -> Path:
+    """Reads the layout, reports every warning, and writes the manifest unless there was an error (LayoutError)."""
+    out = Path(options["out"])
+    if out.suffix.lower() != ".csv":
+        raise OptionError(f"--out must end in .csv, not {out.name!r}")
+    layout = scan_layout(options["dir"], options["speaker"], silent=options["silent"])
+    for warning in layout.warnings:
+        (warn or _stderr)(str(warning))
+    if layout.errors:
+        raise LayoutError(layout.errors)
+    write_source_csv(layout, out)
+    write(f"wrote {out}: {len(layout.fragments)} fragments of {len(layout.speakers)} speaker(s) "
+          f"({', '.join(layout.speakers)}), ground truth and {len(layout.systems)} system(s) "
+          f"({', '.join(layout.systems)}); {len(layout.warnings)} warning(s)")
+    return out
+
+
+def _stderr(line: str) -> None:
+    print(line, file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m stimuli``: 0 when done, 2 (after one message on stderr) for bad options or input."""
     parser = argparse.ArgumentParser(prog="python -m stimuli", description="The headless stimulus renderer.")
-    commands = parser.add_subparsers(dest="command", required=True, metavar="{render-set,render-clip}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="{render-set,render-clip,make-source}")
     add_render_set_arguments(commands.add_parser("render-set", help=RENDER_SET_HELP, description=RENDER_SET_HELP))
     add_render_clip_arguments(commands.add_parser("render-clip", help=RENDER_CLIP_HELP, description=RENDER_CLIP_HELP))
+    add_make_source_arguments(commands.add_parser("make-source", help=MAKE_SOURCE_HELP, description=MAKE_SOURCE_HELP))
     options = vars(parser.parse_args(argv))
+    run: dict[str, Callable[[Mapping[str, Any]], object]] = {
+        "render-set": run_render_set, "render-clip": run_render_clip, "make-source": run_make_source}
     try:
-        if options["command"] == "render-set":
-            run_render_set(options)
-        else:
-            run_render_clip(options)
+        run[options["command"]](options)
     except REPORTED_ERRORS as error:
-        print(f"error: {error}", file=sys.stderr)
+        for line in str(error).splitlines():
+            print(f"error: {line}", file=sys.stderr)
         return 2
     return 0

@@ -3,12 +3,15 @@ import subprocess
 import sys
 
 import imageio_ffmpeg
+import numpy as np
 import pytest
 
 from stimuli import cli
 from stimuli.clip import RenderSettings
 from stimuli.errors import RenderError
+from stimuli.source import read_source
 from tests.conftest import ROOT, gt, prediction, source_rows, speech, write_source, write_wav
+from tests.stimuli.test_layout import make_layout
 
 SMALL = ["--seconds", "1", "--width", "400", "--height", "144"]
 
@@ -80,3 +83,29 @@ def test_a_broken_picture_rule_is_one_message(tmp_path, monkeypatch, capsys):
     assert status == 2
     assert capsys.readouterr().err == "error: the head entered the picture in frames [3]\n"
     assert list(tmp_path.iterdir()) == []
+
+
+def test_make_source_writes_the_manifest_and_warns_on_stderr(tmp_path, capsys):
+    root = make_layout(tmp_path / "study")
+    (root / "gan_npz/gruber/1845.npz").unlink()
+    out = tmp_path / "source.csv"
+    assert cli.main(["make-source", str(root), "--out", str(out)]) == 0
+    stdout, stderr = capsys.readouterr()
+    assert stdout == (f"wrote {out}: 1 fragments of 1 speaker(s) (gruber), ground truth and 2 system(s) "
+                      "(gan, gan_npz); 1 warning(s)\n")
+    assert stderr == "warning: fragment '1845' of speaker 'gruber': no motion from gan_npz; left out for every system\n"
+    assert [row.fragment for row in read_source(out, seconds=12.0).rows] == ["3821"] * 3
+
+
+def test_make_source_reports_every_error_and_writes_nothing(tmp_path, capsys):
+    root = make_layout(tmp_path / "study")
+    (root / "gan/gruber/3821.txt").write_text("1 2 3\n")
+    np.savez(root / "gan_npz/gruber/1845.npz", fps=15.0)
+    (root / "gan/gruber/notes.md").write_text("")
+    assert cli.main(["make-source", str(root), "--out", str(tmp_path / "source.csv")]) == 2
+    assert capsys.readouterr() == ("", "warning: gan/gruber/notes.md: not a .txt or .npz or .bvh file (ignored)\n"
+                                       "error: gan_npz/gruber/1845.npz: missing array(s) joint_names, keypoints\n"
+                                       "error: gan/gruber/3821.txt: expected 147 values, found 3 (line 1)\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["study"]
+    assert cli.main(["make-source", str(root), "--out", str(tmp_path / "source.txt")]) == 2
+    assert capsys.readouterr().err == "error: --out must end in .csv, not 'source.txt'\n"
