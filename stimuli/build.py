@@ -153,22 +153,27 @@ def _label(entry: dict) -> list[str]:
 _stage = None
 
 
+def new_stage(settings: RenderSettings):
+    """A GL context and scene for the settings' picture (stimuli.gl picks EGL or OSMesa on first import)."""
+    from .scene import Stage
+    return Stage(settings.framing)
+
+
 def _init_worker(settings, gl_threads):
     global _stage
     if gl_threads:
         os.environ["LP_NUM_THREADS"] = str(gl_threads)
-    from .scene import Stage
-    _stage = Stage(settings.framing)
+    _stage = new_stage(settings)
 
 
-def _render_one(spec, settings, out_dir, sid, label_stub):
+def render_stimulus(stage, spec: ClipSpec, settings: RenderSettings, out_dir: Path, sid: str, label_stub: dict) -> int:
+    """Renders one stimulus's media and contact row into OUT_DIR (its .json last); returns its hand-outside frames."""
     from .clip import render_clip
     from .contact import stimulus_row
     media = out_dir / "media"
-    result = render_clip(_stage, spec, settings, media / f"{sid}.mp4",
+    result = render_clip(stage, spec, settings, media / f"{sid}.mp4",
                          media / f"{sid}.webm" if settings.webm else None, media / f"{sid}.jpg")
-    label_stub["hand_outside_frames"] = result.hand_outside_frames
-    row = stimulus_row(result.contact_frames, _label(label_stub))
+    row = stimulus_row(result.contact_frames, _label({**label_stub, "hand_outside_frames": result.hand_outside_frames}))
     contact = out_dir / "contact" / f"{sid}.png"
     contact.parent.mkdir(parents=True, exist_ok=True)
     partial = contact.with_name(f".partial-{contact.name}")
@@ -176,10 +181,15 @@ def _render_one(spec, settings, out_dir, sid, label_stub):
     os.replace(partial, contact)
     meta = contact.with_suffix(".json")
     meta.write_text(json.dumps({"hand_outside_frames": result.hand_outside_frames}))
-    return sid, result.hand_outside_frames
+    return result.hand_outside_frames
 
 
-def _finished(out_dir: Path, sid: str, settings: RenderSettings) -> bool:
+def _render_one(spec, settings, out_dir, sid, label_stub):
+    return sid, render_stimulus(_stage, spec, settings, out_dir, sid, label_stub)
+
+
+def finished(out_dir: Path, sid: str, settings: RenderSettings) -> bool:
+    """Whether all of the stimulus's files are in OUT_DIR."""
     names = [f"media/{sid}.mp4", f"media/{sid}.jpg", f"contact/{sid}.png", f"contact/{sid}.json"]
     if settings.webm:
         names.append(f"media/{sid}.webm")
@@ -187,15 +197,22 @@ def _finished(out_dir: Path, sid: str, settings: RenderSettings) -> bool:
 
 
 def render_missing(planned: list[PlannedStimulus], out_dir: Path, settings: RenderSettings, workers: int | None = None,
-                   progress: Callable[[int], object] | None = None) -> int:
+                   progress: Callable[[int], object] | None = None, scheduler: str | None = None,
+                   send_files: bool = False) -> int:
     """Renders the stimuli whose files are not all in OUT_DIR yet, in worker processes; returns how many.
 
+    With ``scheduler`` (a Dask scheduler's address) the workers are the cluster's, as
+    ``stimuli.cluster.render_on_cluster`` says, and ``workers`` is not used.
     ``progress(0)`` is called when rendering starts (not at all when nothing is missing), ``progress(1)``
     after each clip.
     """
-    todo = {s.id: s for s in planned if not _finished(out_dir, s.id, settings)}
+    todo = {s.id: s for s in planned if not finished(out_dir, s.id, settings)}
     if not todo:
         return 0
+    if scheduler is not None:
+        from .cluster import render_on_cluster  # imports distributed only for a cluster run
+        render_on_cluster(list(todo.values()), out_dir, settings, scheduler, send_files, progress)
+        return len(todo)
     workers = max(1, min(workers or os.cpu_count() or 1, len(todo)))
     gl_threads = max(1, (os.cpu_count() or 1) // workers) if workers > 1 else None
     if progress:
@@ -257,11 +274,13 @@ def remove_unlisted(out_dir: Path, ids: Iterable[str]) -> None:
 def build_stimulus_set(source_csv: str | Path, out_dir: str | Path, settings: RenderSettings | None = None,
                        seed: int = 1, stride: float | None = None, training_windows: int = 3,
                        attention_pairs: int = 2, workers: int | None = None, silent: bool = False,
-                       progress: Callable[[int], object] | None = None) -> BuildSummary:
+                       progress: Callable[[int], object] | None = None, scheduler: str | None = None,
+                       send_files: bool = False) -> BuildSummary:
     """Checks the source, plans the set, renders what isn't there yet, writes the sheets and the manifest.
 
     ``stride`` defaults to the clip length (windows without overlap), ``workers`` to one per
-    core; ``progress`` is told when rendering starts and after each clip, as ``render_missing`` says.
+    core; ``progress`` is told when rendering starts and after each clip, and ``scheduler``
+    and ``send_files`` render on a Dask cluster, as ``render_missing`` says.
     """
     started = time.perf_counter()
     if settings is None:
@@ -270,7 +289,7 @@ def build_stimulus_set(source_csv: str | Path, out_dir: str | Path, settings: Re
     stride = stride or settings.seconds
     source, planned = plan_stimuli(source_csv, settings, stride, seed, training_windows, attention_pairs, silent)
     out_dir.mkdir(parents=True, exist_ok=True)
-    rendered = render_missing(planned, out_dir, settings, workers, progress)
+    rendered = render_missing(planned, out_dir, settings, workers, progress, scheduler, send_files)
     entries = [_entry(s.order, s.id, settings, _hand_outside_frames(out_dir, s.id)) for s in planned]
     sheets = write_contact_sheets(entries, out_dir, f"{source.path.name}: {len(entries)} stimuli")
     manifest = write_manifest(out_dir, {

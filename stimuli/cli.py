@@ -23,6 +23,7 @@ from .clip import (
     load_motion,
     render_clip,
 )
+from .cluster import ClusterError
 from .encode import EncodeError
 from .errors import InputError, RenderError
 from .layout import LayoutError, scan_layout, write_source_csv
@@ -49,7 +50,7 @@ class OptionError(ValueError):
 
 
 # What both command lines report as one message per line, without a traceback.
-REPORTED_ERRORS = (OptionError, InputError, RenderError, EncodeError, LayoutError)
+REPORTED_ERRORS = (OptionError, InputError, RenderError, EncodeError, LayoutError, ClusterError)
 
 
 def add_render_options(parser: argparse.ArgumentParser) -> None:
@@ -71,6 +72,13 @@ def add_render_set_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("out_dir", metavar="OUT_DIR", help="folder for media/, contact sheets and manifest.json")
     parser.add_argument("--workers", type=int, default=None, metavar="N",
                         help="render processes (default: one per core)")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="render on the Dask cluster whose scheduler is at ADDRESS (tcp://HOST:8786) instead "
+                             "of in local processes; its workers must see SOURCE.csv's files and OUT_DIR at the "
+                             "same paths")
+    parser.add_argument("--send-files", action="store_true",
+                        help="with --scheduler: send each input file to the workers and their files back, for "
+                             "workers that do not share these paths")
     parser.add_argument("--seed", type=int, default=1, help="seed for every random choice (default 1)")
     parser.add_argument("--stride", type=float, default=None,
                         help="seconds between window starts (default: the clip length, no overlap)")
@@ -122,6 +130,10 @@ def run_render_set(options: Mapping[str, Any], write: Callable[[str], object] = 
         raise OptionError(f"--workers must be at least 1, not {options['workers']}")
     if options["stride"] is not None and options["stride"] <= 0:
         raise OptionError(f"--stride must be positive, not {options['stride']}")
+    if options["scheduler"] is not None and options["workers"] is not None:
+        raise OptionError("--workers is for local rendering; a cluster's workers are started with dask worker")
+    if options["send_files"] and options["scheduler"] is None:
+        raise OptionError("--send-files needs --scheduler")
     bars: list[tqdm] = []  # the bar appears once the inputs are checked and something is to be rendered
 
     def progress(clips):
@@ -133,7 +145,8 @@ def run_render_set(options: Mapping[str, Any], write: Callable[[str], object] = 
         summary = build_stimulus_set(
             options["source"], Path(options["out_dir"]), settings, seed=options["seed"], stride=options["stride"],
             training_windows=options["training"], attention_pairs=options["attention"], workers=options["workers"],
-            silent=options["silent"], progress=progress)
+            silent=options["silent"], progress=progress, scheduler=options["scheduler"],
+            send_files=options["send_files"])
     finally:
         for bar in bars:
             bar.close()

@@ -1,0 +1,101 @@
+import dataclasses
+import json
+import subprocess
+import sys
+
+import pytest
+from distributed import LocalCluster
+
+from stimuli import cli, cluster
+from stimuli.build import build_stimulus_set, plan_stimuli, render_missing
+from stimuli.clip import ClipSpec, Excerpt, RenderSettings
+from stimuli.cluster import ClusterError
+from stimuli.errors import InputError
+from tests.conftest import ROOT, gt, source_rows, write_source
+
+SETTINGS = RenderSettings(seconds=2.0, width=400, height=144)
+SET = {"stride": 8.0, "training_windows": 1, "attention_pairs": 1}
+
+
+@pytest.fixture(scope="module")
+def scheduler():
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as running:
+        yield running.scheduler_address
+
+
+@pytest.fixture(scope="module")
+def local_set(tmp_path_factory):
+    root = tmp_path_factory.mktemp("local")
+    source = write_source(root / "source.csv", source_rows(["1845"]))
+    build_stimulus_set(source, root / "out", SETTINGS, workers=2, **SET)
+    return source, root / "out"
+
+
+def files_of(out):
+    """Every file of a set by its path in OUT_DIR, the manifest without its creation time."""
+    files = {p.relative_to(out).as_posix(): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}
+    manifest = json.loads(files["manifest.json"])
+    files["manifest.json"] = files["manifest.json"].replace(manifest["created"].encode(), b"CREATED")
+    return files
+
+
+@pytest.mark.parametrize("send_files", [False, True], ids=["shared paths", "files sent"])
+def test_the_cluster_renders_the_local_set_byte_for_byte(scheduler, local_set, tmp_path, send_files):
+    source, local = local_set
+    calls = []
+    summary = build_stimulus_set(source, tmp_path / "out", SETTINGS, scheduler=scheduler, send_files=send_files,
+                                 progress=calls.append, **SET)
+    expected = files_of(local)
+    assert summary.rendered == summary.stimuli == len(json.loads(expected["manifest.json"])["stimuli"])
+    assert calls == [0] + [1] * summary.stimuli
+    assert len(expected) == 5 * summary.stimuli + 2  # mp4, webm, jpg, contact png and json; a sheet; the manifest
+    assert files_of(tmp_path / "out") == expected
+    again = build_stimulus_set(source, tmp_path / "out", SETTINGS, scheduler=scheduler, send_files=send_files,
+                               progress=calls.append, **SET)
+    assert (again.rendered, again.reused, len(calls)) == (0, summary.stimuli, 1 + summary.stimuli)
+
+
+@pytest.mark.parametrize("send_files", [False, True], ids=["shared paths", "files sent"])
+def test_an_input_error_in_a_cluster_worker_comes_back_naming_the_file(scheduler, tmp_path, send_files):
+    settings = RenderSettings(seconds=1.0, width=400, height=144, webm=False)
+    source = write_source(tmp_path / "source.csv", source_rows(["1845"]))
+    _, planned = plan_stimuli(source, settings, stride=8.0, seed=1, training_windows=1, attention_pairs=1,
+                              silent=False)
+    broken = tmp_path / "broken.txt"
+    broken.write_text(gt().read_text().replace("0", "x", 1))
+    bad = dataclasses.replace(planned[0], spec=ClipSpec(Excerpt(str(broken)), None, None))
+    with pytest.raises(InputError, match=f"^{broken}, line 1: 'x.*' is not a number$"):
+        render_missing([bad, *planned[1:3]], tmp_path / "out", settings, scheduler=scheduler, send_files=send_files)
+
+
+def test_render_set_on_the_command_line(scheduler, local_set, tmp_path, capsys):
+    source, local = local_set
+    arguments = ["render-set", str(source), str(tmp_path / "out"), "--seconds", "2", "--width", "400", "--height",
+                 "144", "--stride", "8", "--training", "1", "--attention", "1", "--scheduler", scheduler]
+    assert cli.main(arguments) == 0
+    assert files_of(tmp_path / "out") == files_of(local)
+    count = len(json.loads((local / "manifest.json").read_text())["stimuli"])
+    assert f"{count} stimuli ({count} rendered, 0 reused)" in capsys.readouterr().out
+
+
+def test_an_unreachable_scheduler_is_one_message(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(cluster, "CONNECT_TIMEOUT_S", 1.0)
+    source = write_source(tmp_path / "source.csv", source_rows(["1845"]))
+    arguments = ["render-set", str(source), str(tmp_path / "out"), "--seconds", "1", "--scheduler", "tcp://127.0.0.1:9"]
+    assert cli.main(arguments) == 2
+    assert capsys.readouterr().err.startswith("error: --scheduler tcp://127.0.0.1:9: cannot connect (")
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == []
+
+
+def test_a_scheduler_without_workers_is_one_message(tmp_path, monkeypatch):
+    monkeypatch.setattr(cluster, "CONNECT_TIMEOUT_S", 1.0)
+    source = write_source(tmp_path / "source.csv", source_rows(["1845"]))
+    with LocalCluster(n_workers=0, processes=False, dashboard_address=None) as empty:
+        with pytest.raises(ClusterError, match=f"^--scheduler {empty.scheduler_address}: no worker joined within 1 s"):
+            build_stimulus_set(source, tmp_path / "out", SETTINGS, scheduler=empty.scheduler_address, **SET)
+
+
+def test_the_renderer_and_its_command_line_do_not_import_distributed():
+    code = "import sys, stimuli.cli, stimuli.build, stimuli.layout; print('distributed' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert (done.returncode, done.stdout) == (0, "False\n")
