@@ -38,7 +38,7 @@ def main():
     with tempfile.TemporaryDirectory() as scratch:
         scratch = Path(scratch)
         started = time.perf_counter()
-        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
             print(f"LocalCluster start-up: {time.perf_counter() - started:.1f} s")
             runs = {"local --workers 2": {"workers": 2},
                     "LocalCluster, 2 worker processes": {"scheduler": cluster.scheduler_address,

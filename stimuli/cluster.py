@@ -113,6 +113,10 @@ def _write_back(out_dir: Path, files: dict[str, bytes]) -> None:
         os.replace(partial, path)
 
 
+def _absolute(spec: ClipSpec) -> dict[str, str]:
+    return {e.path: os.path.abspath(e.path) for e in (spec.left, spec.right, spec.audio) if e is not None}
+
+
 def _input_files(todo: list[PlannedStimulus]) -> dict[str, tuple[str, bytes]]:
     """Original path -> (name by content hash, bytes) of every file the stimuli read."""
     paths = {e.path for s in todo for e in (s.spec.left, s.spec.right, s.spec.audio) if e is not None}
@@ -150,11 +154,14 @@ def render_on_cluster(todo: list[PlannedStimulus], out_dir: Path, settings: Rend
             progress(0)
         futures = []
         for s in todo:
-            inputs = None if sent is None else {
-                e.path: sent[e.path] for e in (s.spec.left, s.spec.right, s.spec.audio) if e is not None}
+            if sent is None:  # workers resolve paths in their own working folders
+                spec, inputs, out = _moved(s.spec, _absolute(s.spec)), None, str(out_dir.resolve())
+            else:
+                spec, out = s.spec, None
+                inputs = {e.path: sent[e.path] for e in (s.spec.left, s.spec.right, s.spec.audio) if e is not None}
             futures.append(client.submit(
-                _render_task, s.spec, settings, None if send_files else str(out_dir), s.id,
-                _entry(s.order, s.id, settings, None), renderer_fingerprint(), processes_per_host, inputs, pure=False))
+                _render_task, spec, settings, out, s.id, _entry(s.order, s.id, settings, None),
+                renderer_fingerprint(), processes_per_host, inputs, pure=False))
         try:
             for future in as_completed(futures, loop=client.loop):
                 sid, _, files = future.result()

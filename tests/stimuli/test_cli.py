@@ -43,6 +43,9 @@ def test_bad_input_is_one_message_and_exit_status_2(tmp_path):
     (["render-clip", "--audio", "short.wav", "--seconds", "3"], "short.wav: audio lasts 2.00 s; the clip needs 4.00 s"),
     (["render-set", "source.csv", "out", "--stride", "0"], "--stride must be positive, not 0.0"),
     (["render-set", "nowhere.csv", "out"], "nowhere.csv: source manifest not found"),
+    (["render-set", "source.csv", "out", "--send-files"], "--send-files needs --scheduler"),
+    (["render-set", "source.csv", "out", "--scheduler", "tcp://localhost:8786", "--workers", "2"],
+     "--workers is for local rendering; a cluster's workers are started with dask worker"),
 ])
 def test_each_problem_is_one_message(tmp_path, monkeypatch, capsys, arguments, message):
     monkeypatch.chdir(tmp_path)

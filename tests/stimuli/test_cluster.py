@@ -2,16 +2,17 @@ import dataclasses
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
-from distributed import LocalCluster
+from distributed import Client, LocalCluster
 
 from stimuli import cli, cluster
 from stimuli.build import build_stimulus_set, plan_stimuli, render_missing
 from stimuli.clip import ClipSpec, Excerpt, RenderSettings
 from stimuli.cluster import ClusterError
 from stimuli.errors import InputError
-from tests.conftest import ROOT, gt, source_rows, write_source
+from tests.conftest import ROOT, gt, source_rows, speech, write_source
 
 SETTINGS = RenderSettings(seconds=2.0, width=400, height=144)
 SET = {"stride": 8.0, "training_windows": 1, "attention_pairs": 1}
@@ -19,7 +20,7 @@ SET = {"stride": 8.0, "training_windows": 1, "attention_pairs": 1}
 
 @pytest.fixture(scope="module")
 def scheduler():
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as running:
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as running:
         yield running.scheduler_address
 
 
@@ -78,6 +79,33 @@ def test_render_set_on_the_command_line(scheduler, local_set, tmp_path, capsys):
     assert f"{count} stimuli ({count} rendered, 0 reused)" in capsys.readouterr().out
 
 
+def test_relative_paths_mean_the_same_files_to_workers_in_other_folders(scheduler, tmp_path, monkeypatch):
+    settings = RenderSettings(seconds=1.0, width=400, height=144, webm=False)
+    source = write_source(tmp_path / "source.csv", source_rows(["1845"]))
+    _, planned = plan_stimuli(source, settings, stride=8.0, seed=1, training_windows=1, attention_pairs=1,
+                              silent=False)
+    (tmp_path / "data").mkdir()
+    for path in (gt(), speech()):
+        (tmp_path / "data" / path.name).write_bytes(path.read_bytes())
+    monkeypatch.chdir(tmp_path)  # the workers' working folder stays the one they started in
+    stimulus = dataclasses.replace(planned[0], spec=ClipSpec(Excerpt(f"data/{gt().name}"), None,
+                                                             Excerpt(f"data/{speech().name}")))
+    assert render_missing([stimulus], Path("out"), settings, scheduler=scheduler) == 1
+    assert sorted(p.name for p in (tmp_path / "out" / "media").iterdir()) == [f"{stimulus.id}.jpg",
+                                                                            f"{stimulus.id}.mp4"]
+
+
+def test_a_worker_with_another_renderer_refuses(scheduler, tmp_path):
+    settings = RenderSettings(seconds=1.0, width=400, height=144, webm=False)
+    with Client(scheduler, set_as_default=False) as client:
+        future = client.submit(cluster._render_task, ClipSpec(Excerpt(str(gt())), None, None), settings,
+                               str(tmp_path), "0" * 20, {}, "another", {}, None, pure=False)
+        with pytest.raises(ClusterError, match=r"^worker tcp://.* runs another renderer \(fingerprint [0-9a-f]{20}, "
+                                               r"this machine's another\): every worker needs the same stimuli/"):
+            future.result()
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_an_unreachable_scheduler_is_one_message(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(cluster, "CONNECT_TIMEOUT_S", 1.0)
     source = write_source(tmp_path / "source.csv", source_rows(["1845"]))
@@ -90,7 +118,7 @@ def test_an_unreachable_scheduler_is_one_message(tmp_path, monkeypatch, capsys):
 def test_a_scheduler_without_workers_is_one_message(tmp_path, monkeypatch):
     monkeypatch.setattr(cluster, "CONNECT_TIMEOUT_S", 1.0)
     source = write_source(tmp_path / "source.csv", source_rows(["1845"]))
-    with LocalCluster(n_workers=0, processes=False, dashboard_address=None) as empty:
+    with LocalCluster(n_workers=0, processes=False, dashboard_address=":0") as empty:
         with pytest.raises(ClusterError, match=f"^--scheduler {empty.scheduler_address}: no worker joined within 1 s"):
             build_stimulus_set(source, tmp_path / "out", SETTINGS, scheduler=empty.scheduler_address, **SET)
 

@@ -3,6 +3,7 @@ import json
 import pytest
 from django.core.management import CommandError, call_command
 
+from stimuli import cluster
 from stimuli.clip import RenderSettings
 from tests.conftest import source_rows, write_source
 
@@ -41,3 +42,13 @@ def test_it_rejects_bad_settings(tmp_path, option, message):
     source = write_source(tmp_path / "source.csv", source_rows(["1845"]))
     with pytest.raises(CommandError, match=message):
         call_command("render_stimuli", str(source), str(tmp_path / "out"), *option)
+
+
+def test_it_reports_a_scheduler_it_cannot_reach_as_one_command_error(tmp_path, monkeypatch):
+    monkeypatch.setattr(cluster, "CONNECT_TIMEOUT_S", 1.0)
+    source = write_source(tmp_path / "source.csv", source_rows(["1845"]))
+    with pytest.raises(CommandError, match=r"^--scheduler tcp://127.0.0.1:9: cannot connect \(") as raised:
+        call_command("render_stimuli", str(source), str(tmp_path / "out"), "--seconds", "1",
+                     "--scheduler", "tcp://127.0.0.1:9", "--send-files")
+    assert raised.value.returncode == 2
+    assert list((tmp_path / "out").iterdir()) == []
