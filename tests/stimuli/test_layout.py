@@ -22,6 +22,16 @@ def as_npz(source, target):
     return target
 
 
+def delayed(source, target, seconds=1.0, fps=15):
+    """A second system made from the first: the authors' text motion delayed by ``seconds`` (its first pose held
+    that long, its end cut), so that it still lasts as long as the speech."""
+    lines = source.read_text().splitlines(keepends=True)
+    shift = round(seconds * fps)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text("".join([lines[0]] * shift + lines[:-shift]))
+    return target
+
+
 def make_layout(root, fragments=("1845", "3821"), speaker="gruber"):
     """DIR/ground_truth/SPEAKER/F.txt, DIR/gan/SPEAKER/F.txt, DIR/gan_npz/SPEAKER/F.npz, DIR/audio/SPEAKER/F.wav."""
     folder = f"{speaker}/" if speaker else ""
@@ -71,6 +81,14 @@ def test_a_flat_layout_takes_the_speaker_option_and_audio_beside_the_ground_trut
     assert {(r.speaker, r.condition, r.audio.parent.name) for r in layout.rows} == {
         ("jonathan", "ground_truth", "ground_truth"), ("jonathan", "gan", "ground_truth")}
     assert scan_layout(root).errors[0].message.startswith("ground_truth/ has no speaker folders; give --speaker")
+
+
+def test_a_delayed_system_keeps_the_length_and_lags_by_the_delay(tmp_path):
+    late = read_poses(delayed(prediction("1845"), tmp_path / "late.txt"))
+    original = read_poses(prediction("1845"))
+    assert late.frame_count == original.frame_count
+    np.testing.assert_array_equal(late.keypoints[15:], original.keypoints[:-15])
+    np.testing.assert_array_equal(late.keypoints[:15], original.keypoints[[0] * 15])
 
 
 def test_incomplete_fragments_and_stray_files_are_warnings(tmp_path):

@@ -1,8 +1,12 @@
+import json
+from collections import Counter
+
 import pytest
 from django.core.management import CommandError, call_command
 
 from stimuli.source import read_source
-from tests.stimuli.test_layout import make_layout
+from tests.conftest import prediction
+from tests.stimuli.test_layout import delayed, make_layout
 
 
 def test_it_writes_the_source_manifest_and_says_what_it_holds(tmp_path, capsys):
@@ -20,3 +24,22 @@ def test_its_errors_are_one_command_error_and_nothing_is_written(tmp_path):
         call_command("make_source", str(root), "--out", str(tmp_path / "source.csv"), "--speaker", "gruber")
     assert raised.value.returncode == 2
     assert not (tmp_path / "source.csv").exists()
+
+
+def test_its_manifest_renders_a_set_with_both_systems(tmp_path, capsys):
+    root = make_layout(tmp_path / "study")
+    for path in (root / "gan_npz").rglob("*.npz"):
+        path.unlink()
+    (root / "gan_npz").rename(root / "gan_late")
+    for fragment in ("1845", "3821"):
+        delayed(prediction(fragment), root / f"gan_late/gruber/{fragment}.txt")
+    call_command("make_source", str(root), "--out", str(tmp_path / "source.csv"))
+    call_command("render_stimuli", str(tmp_path / "source.csv"), str(tmp_path / "out"), "--seconds", "1",
+                 "--width", "400", "--height", "144", "--stride", "8", "--training", "1", "--attention", "1",
+                 "--no-webm", "--workers", "2")
+    manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
+    assert manifest["systems"] == ["gan", "gan_late"]
+    for task in ("turing", "match"):
+        shown = Counter(s["left"] if s["left"] != "ground_truth" else s["right"]
+                        for s in manifest["stimuli"] if s["task"] == task)
+        assert set(shown) == {"gan", "gan_late"} and shown["gan"] == shown["gan_late"] > 0
