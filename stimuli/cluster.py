@@ -162,9 +162,14 @@ def render_on_cluster(todo: list[PlannedStimulus], out_dir: Path, settings: Rend
             futures.append(client.submit(
                 _render_task, spec, settings, out, s.id, _entry(s.order, s.id, settings, None),
                 renderer_fingerprint(), processes_per_host, inputs, pure=False))
+        pending = set(futures)
+        done = as_completed(futures, loop=client.loop)
+        futures.clear()
         try:
-            for future in as_completed(futures, loop=client.loop):
+            for future in done:
                 sid, _, files = future.result()
+                pending.discard(future)
+                future.release()  # so that the workers let go of the returned files
                 if files is not None:
                     _write_back(out_dir, files)
                 elif not finished(out_dir, sid, settings):
@@ -173,5 +178,5 @@ def render_on_cluster(todo: list[PlannedStimulus], out_dir: Path, settings: Rend
                 if progress:
                     progress(1)
         except BaseException:
-            client.cancel(futures)
+            client.cancel(list(pending))
             raise
