@@ -242,13 +242,13 @@ def _lengths_agree(scan: _Scan, files: dict[str, Path], audio: Path | None) -> b
         try:
             durations[path] = load_motion(path).duration_s
         except InputError as error:
-            scan.error(f"{scan.name(Path(error.path))}: {error.problem}" + (f" ({error.where})" if error.where else ""))
+            scan.error(str(InputError(scan.name(Path(error.path)), error.problem, error.where)))
     reference, reference_s = files[GROUND_TRUTH], durations.get(files[GROUND_TRUTH])
     if audio is not None:
         try:
             reference, reference_s = audio, read_audio_info(audio).duration_s
         except InputError as error:
-            scan.error(f"{scan.name(audio)}: {error.problem}")
+            scan.error(str(InputError(scan.name(audio), error.problem, error.where)))
             return False
     if reference_s is None:
         return False

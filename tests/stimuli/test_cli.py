@@ -108,7 +108,7 @@ def test_make_source_reports_every_error_and_writes_nothing(tmp_path, capsys):
     assert cli.main(["make-source", str(root), "--out", str(tmp_path / "source.csv")]) == 2
     assert capsys.readouterr() == ("", "warning: gan/gruber/notes.md: not a .txt or .npz or .bvh file (ignored)\n"
                                        "error: gan_npz/gruber/1845.npz: missing array(s) joint_names, keypoints\n"
-                                       "error: gan/gruber/3821.txt: expected 147 values, found 3 (line 1)\n")
+                                       "error: gan/gruber/3821.txt, line 1: expected 147 values, found 3\n")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["study"]
     assert cli.main(["make-source", str(root), "--out", str(tmp_path / "source.txt")]) == 2
     assert capsys.readouterr().err == "error: --out must end in .csv, not 'source.txt'\n"

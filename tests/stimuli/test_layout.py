@@ -128,7 +128,7 @@ def test_a_speaker_without_a_folder_in_one_system_is_missing_there(tmp_path):
      "audio/gruber/1845.wav: lasts 18.97 s but ground_truth/gruber/1845.txt 16.93 s, gan/gruber/1845.txt 16.93 s, "
      "gan_npz/gruber/1845.npz 16.93 s (more than 0.5 s apart)"),
     (lambda root: (root / "gan/gruber/3821.txt").write_text("1 2 3\n"),
-     "gan/gruber/3821.txt: expected 147 values, found 3 (line 1)"),
+     "gan/gruber/3821.txt, line 1: expected 147 values, found 3"),
     (lambda root: copy(gt("1845"), root / "gan_npz/gruber/1845.bvh"),
      "gan_npz/gruber/1845.bvh and 1845.npz: two files for fragment '1845'"),
     (lambda root: (root / "gan").rename(root / "still"),
@@ -172,3 +172,10 @@ def test_without_audio_the_motions_are_held_to_the_ground_truths_length(tmp_path
         "ground_truth/1845.txt: no audio 1845.wav for it; fragment left out (give --silent for silent clips)")
     assert [p.message for p in scan_layout(root, speaker="s", silent=True).problems] == [
         "ground_truth/1845.txt: lasts 16.93 s but gan/1845.txt 16.00 s (more than 0.5 s apart)"]
+
+
+def test_an_unreadable_wav_is_an_error_naming_it(tmp_path):
+    root = make_layout(tmp_path / "study")
+    (root / "audio/gruber/3821.wav").write_bytes(b"RIFF0000WAVEjunk")
+    [error] = scan_layout(root).errors
+    assert error.message.startswith("audio/gruber/3821.wav: not a readable PCM WAV file (")
