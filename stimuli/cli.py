@@ -38,11 +38,13 @@ MAKE_SOURCE_HELP = (
     "Writes the source manifest (speaker,fragment,condition,poses,audio) for a folder DIR holding ground_truth/, "
     "one folder per system and audio/ (or the WAVs beside the ground truth), files matched by stem, each "
     "folder either split into one folder per speaker or flat with --speaker. Every file is read first. "
-    "Errors (nothing is written): a missing ground_truth/ or system folder, speaker folders in some places "
-    "and not others, two files for one fragment in a folder, a file that cannot be read, a motion that lasts "
-    "more than 0.5 s longer or shorter than its audio (or, with --silent, its ground truth). Warnings (the "
-    "manifest is written without them): a fragment missing for some system or without audio (left out for "
-    "every system), a system's or audio file without ground truth, a file of another type (ignored).")
+    "Errors (nothing is written): no ground_truth/ or no system folder, ground_truth/ with speaker folders and "
+    "--speaker given or with neither, two files for one fragment in a folder, a file that cannot be read, the "
+    f"motions of a fragment lasting more than {AUDIO_TOLERANCE_S:g} s longer or shorter than its audio (or, "
+    "with --silent and no audio, its ground truth), WAVs in both audio/ and ground_truth/, a system named "
+    "'still'. Warnings (the manifest is written without what they name): a fragment missing for some system or "
+    "without audio (left out for every system), a system's or audio file without ground truth, a file of "
+    "another type or out of place (ignored).")
 
 
 class OptionError(ValueError):
