@@ -1,30 +1,37 @@
-"""python -m analysis responses.csv --out DIR [--margin 0.05] [--alpha 0.05]"""
+"""python -m analysis responses.csv --out DIR [--margin 0.05] [--margin-note TEXT] [--alpha 0.05]"""
 import argparse
 import sys
 
-from .data import AnalysisError, read_responses
-from .report import analyse, write_report
+from .data import AnalysisError
+from .run import run, summary
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m analysis",
                                      description="Tests both hypotheses on an exported responses.csv.")
     parser.add_argument("responses")
     parser.add_argument("--out", required=True, help="folder for report.html, report.md, results.json, figures")
-    parser.add_argument("--margin", type=float, default=0.05, help="equivalence margin around 0.5 (default 0.05)")
-    parser.add_argument("--alpha", type=float, default=0.05)
+    parser.add_argument("--margin", type=float, default=None,
+                        help="equivalence margin around 0.5 (default: study.json's equivalence_margin, else 0.05)")
+    parser.add_argument("--margin-note", default=None,
+                        help="why the margin was chosen (default: study.json's margin_justification)")
+    parser.add_argument("--alpha", type=float, default=None, help="significance level (default 0.05)")
+    parser.add_argument("--participants", default=None,
+                        help="participants.csv for the participant flow (default: the one beside the responses)")
+    parser.add_argument("--study", default=None, help="the study's settings file (default: study.json beside them)")
     args = parser.parse_args(argv)
-    if not 0 < args.margin < 0.5 or not 0 < args.alpha < 0.5:
-        parser.error("--margin and --alpha must lie between 0 and 0.5")
+    # Decision sentences use ±, α and dashes: never let a C or Latin-1 locale turn them into a crash.
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)
+        if reconfigure:
+            reconfigure(errors="backslashreplace")
     try:
-        results = analyse(read_responses(args.responses), margin=args.margin, alpha=args.alpha)
+        results = run(args.responses, args.out, args.margin, args.alpha, args.margin_note, args.participants,
+                      args.study)
     except AnalysisError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    out = write_report(results, args.out, source=args.responses)
-    for task, sentences in results["decisions"].items():
-        print(f"{task}: {sentences[0]}")
-    print(f"report: {out / 'report.html'} (and report.md, results.json, rates.png, stimuli.png)")
+    print("\n".join(summary(results, args.out)))
     return 0
 
 

@@ -1,4 +1,5 @@
-"""The export's columns: written by the study server, read by the analysis. Imports nothing, so the web process can use it."""
+"""The export's columns: written by the study server, read by the analysis. Imports nothing, so the web process
+can use it."""
 
 RESPONSE_COLUMNS = ["study", "participant", "platform", "trial_index", "training", "task", "speaker", "fragment",
                     "stimulus", "pair", "left", "right", "target_side", "chosen_side", "chose_target", "served_at",

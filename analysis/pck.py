@@ -9,7 +9,6 @@ compared frame by frame over their common length, at the same frame rate.
     python -m analysis.pck SOURCE.csv [--alpha 0.2]
 """
 import argparse
-import csv
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,9 +16,6 @@ from pathlib import Path
 import numpy as np
 
 from stimuli.errors import InputError
-from stimuli.readers import read_poses
-
-GROUND_TRUTH = "ground_truth"
 
 
 @dataclass(frozen=True)
@@ -31,8 +27,9 @@ class Pck:
     fragments: int
 
 
-def pck(ground_truth, generated, alpha=0.2):
-    """Mean PCK over frames; both (T, J, 3), same frame rate; the first keypoint (the neck) is left out."""
+def pck(ground_truth: np.ndarray, generated: np.ndarray, alpha: float = 0.2) -> tuple[float, int]:
+    """(mean PCK over frames, frames compared). ground_truth, generated : (T, J, 3) float, the same frame rate;
+    the first keypoint (the neck) is left out."""
     frames = min(len(ground_truth), len(generated))
     truth, guess = ground_truth[:frames, 1:, :2], generated[:frames, 1:, :2]
     present = np.isfinite(truth).all(axis=2) & np.isfinite(guess).all(axis=2)
@@ -43,25 +40,26 @@ def pck(ground_truth, generated, alpha=0.2):
     return float(correct.sum() / present.sum()), frames
 
 
-def pck_by_speaker(source_csv, alpha=0.2):
-    source_csv = Path(source_csv)
-    rows = list(csv.DictReader(open(source_csv, newline="", encoding="utf-8-sig")))
-    by_fragment = {}
-    for row in rows:
-        by_fragment.setdefault((row["speaker"], row["fragment"]), {})[row["condition"]] = source_csv.parent / row["poses"]
-    totals = {}
-    for (speaker, _), conditions in by_fragment.items():
-        if GROUND_TRUTH not in conditions:
+def pck_by_speaker(source_csv: str | Path, alpha: float = 0.2) -> list[Pck]:
+    """PCK per speaker and system over every fragment of a source manifest (``stimuli.source``'s format)."""
+    # Deferred: the stimuli package is heavy to import, and the rest of the analysis never needs it.
+    from stimuli.readers import read_poses
+    from stimuli.source import GROUND_TRUTH, read_source
+
+    source = read_source(source_csv, seconds=0, silent=True)
+    totals: dict[tuple[str, str], list] = {}
+    for fragment in source.fragments.values():
+        if GROUND_TRUTH not in fragment.motions:
             continue
-        truth = read_poses(conditions[GROUND_TRUTH])
-        for condition, path in conditions.items():
+        truth = read_poses(fragment.motions[GROUND_TRUTH])
+        for condition, path in fragment.motions.items():
             if condition == GROUND_TRUTH:
                 continue
             generated = read_poses(path)
             if generated.fps != truth.fps:
                 raise InputError(path, f"has {generated.fps:g} fps but the ground truth {truth.fps:g} fps")
             value, frames = pck(truth.keypoints, generated.keypoints, alpha)
-            total = totals.setdefault((speaker, condition), [0.0, 0, 0])
+            total = totals.setdefault((fragment.speaker, condition), [0.0, 0, 0])
             total[0] += value * frames
             total[1] += frames
             total[2] += 1
@@ -69,7 +67,7 @@ def pck_by_speaker(source_csv, alpha=0.2):
             for (speaker, condition), (weighted, frames, count) in sorted(totals.items())]
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m analysis.pck", description=__doc__.split("\n\n")[0])
     parser.add_argument("source", help="the source CSV (speaker,fragment,condition,poses,audio)")
     parser.add_argument("--alpha", type=float, default=0.2)

@@ -3,17 +3,22 @@
 On the logit scale the headline estimate's variance is about
     SE² = σs²/S + σp²/P + 1 / (P·S·p(1−p))
 (every participant sees all S stimuli); the headline test is a t test with
-min(P, S) − 1 degrees of freedom, so its power comes from the noncentral t, and the
-equivalence test's from the normal approximation of both one-sided tests.
+min(P, S) − 1 degrees of freedom, so its power comes from the noncentral t. The equivalence
+test's power counts that its standard error is estimated too: with the estimate normal and
+the SE's square a scaled χ² on those df, TOST holds when both one-sided t tests reject, so
+its power is the normal probability of the estimate lying within the bounds shrunk by
+t·(estimated SE), averaged over the SE's distribution (treating the SE as known understates
+it about 2× at the paper's setting).
 
     python -m analysis.power --participants 100 --stimuli 20 --sd-participant 0.4 --sd-stimulus 0.4 \
         --rate 0.525 [--margin 0.05] [--simulations 200]
 """
 import argparse
+import sys
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
+from scipy import integrate, stats
 from scipy.special import logit
 
 from .data import apply_exclusions, parse
@@ -29,20 +34,33 @@ class Power:
     df: int
 
 
-def formula(participants, stimuli, sd_participant, sd_stimulus, rate, margin=0.05, alpha=0.05):
+def formula(participants: int, stimuli: int, sd_participant: float, sd_stimulus: float, rate: float,
+            margin: float = 0.05, alpha: float = 0.05) -> Power:
     theta = logit(rate)
     se = np.sqrt(sd_stimulus ** 2 / stimuli + sd_participant ** 2 / participants
                  + 1 / (participants * stimuli * rate * (1 - rate)))
     df = max(1, min(participants, stimuli) - 1)
     critical = stats.t.ppf(1 - alpha / 2, df)
     headline = stats.nct.sf(critical, df, theta / se) + stats.nct.cdf(-critical, df, theta / se)
-    bound, one_sided = logit(0.5 + margin), stats.t.ppf(1 - alpha, df)
-    tost = stats.norm.cdf((bound - theta) / se - one_sided) - stats.norm.cdf((-bound - theta) / se + one_sided)
-    return Power(float(headline), float(max(0.0, tost)), float(se), int(df))
+    return Power(float(headline), _tost_power(theta, se, df, logit(0.5 + margin), alpha), float(se), int(df))
 
 
-def simulated(participants, stimuli, sd_participant, sd_stimulus, rate, margin=0.05, alpha=0.05, simulations=200,
-              seed=0):
+def _tost_power(theta: float, se: float, df: int, bound: float, alpha: float) -> float:
+    """P(both one-sided t tests reject) for an estimate ~ N(theta, se²) and an SE estimate ~ se·√(χ²_df / df)."""
+    critical = stats.t.ppf(1 - alpha, df)
+
+    def given(x: float) -> float:
+        half = critical * se * np.sqrt(x / df)
+        inside = stats.norm.cdf((bound - half - theta) / se) - stats.norm.cdf((-bound + half - theta) / se)
+        return max(0.0, float(inside)) * float(stats.chi2.pdf(x, df))
+
+    # Equivalence is possible only while the shrunk bounds still enclose something: x < df·(bound / (t·se))².
+    limit = df * (bound / (critical * se)) ** 2
+    return float(integrate.quad(given, 0, limit, limit=200)[0])
+
+
+def simulated(participants: int, stimuli: int, sd_participant: float, sd_stimulus: float, rate: float,
+              margin: float = 0.05, alpha: float = 0.05, simulations: int = 200, seed: int = 0) -> Power:
     """The same two powers, counted over simulated studies analysed like real ones."""
     rejected = equivalent = 0
     for k in range(simulations):
@@ -55,8 +73,9 @@ def simulated(participants, stimuli, sd_participant, sd_stimulus, rate, margin=0
     return Power(rejected / simulations, equivalent / simulations, float("nan"), min(participants, stimuli) - 1)
 
 
-def stimuli_needed(participants, sd_participant, sd_stimulus, rate, margin=0.05, alpha=0.05, target=0.8,
-                   which="headline", most=2000):
+def stimuli_needed(participants: int, sd_participant: float, sd_stimulus: float, rate: float,
+                   margin: float = 0.05, alpha: float = 0.05, target: float = 0.8, which: str = "headline",
+                   most: int = 2000) -> int | None:
     """The fewest stimuli giving the target power (by formula), or None if even ``most`` don't."""
     for stimuli in range(3, most + 1):
         power = formula(participants, stimuli, sd_participant, sd_stimulus, rate, margin, alpha)
@@ -65,7 +84,7 @@ def stimuli_needed(participants, sd_participant, sd_stimulus, rate, margin=0.05,
     return None
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m analysis.power", description=__doc__.split("\n\n")[0])
     parser.add_argument("--participants", type=int, required=True)
     parser.add_argument("--stimuli", type=int, required=True, help="stimuli (pairs) per task, each seen by everyone")
@@ -95,7 +114,8 @@ def main(argv=None):
         needed = stimuli_needed(args.participants, args.sd_participant, args.sd_stimulus, args.rate, args.margin,
                                 args.alpha, which=which)
         print(f"stimuli needed for 80% power, {label}: {needed if needed else 'more than 2000'}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

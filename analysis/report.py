@@ -1,269 +1,194 @@
-"""The whole analysis of one export, and its report: results.json, report.md, report.html, rates.png, stimuli.png."""
-import html
+"""Writing a ``Results`` as a report: results.json, report.md, report.html (the Markdown through the ``markdown``
+package), rates.png, stimuli.png, participants.png. Everything is made in memory first, so a failure writes nothing."""
 import json
 from pathlib import Path
 
-import matplotlib
+import markdown
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from . import figures
+from .results import TASK_NAMES, Results
 
-from . import stats  # noqa: E402
-from .data import apply_exclusions  # noqa: E402
-
-TASK_NAMES = {"turing": "task 1 (generated taken for real)", "match": "task 2 (matched motion chosen)"}
-
-
-def _row(task, speaker, method, estimate, ci, pvalue, frame, decision="", **extra):
-    return {"task": task, "speaker": speaker, "method": method, "estimate": estimate, "ci_low": ci[0],
-            "ci_high": ci[1], "pvalue": pvalue, "n_responses": len(frame),
-            "n_participants": int(frame.participant.nunique()), "n_stimuli": int(frame.pair.nunique()),
-            "decision": decision, **extra}
+FILES = ("report.html", "report.md", "results.json", "rates.png", "stimuli.png", "participants.png")
+TEST_COLUMNS = ["task", "speaker", "method", "estimate", "ci_low", "ci_high", "pvalue", "n_responses",
+                "n_participants", "n_stimuli", "decision"]
+STYLE = ("body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em}"
+         "table{border-collapse:collapse;font-size:.85em}td,th{border:1px solid #ccc;padding:3px 6px}"
+         "img{max-width:100%}")
 
 
-def _significance(pvalue, alpha):
-    return "significant" if pvalue < alpha else "not significant"
-
-
-def _task_tests(task, speaker, frame, alpha, margin):
-    rows, headline = [], None
-    pooled = stats.pooled_binomial(frame.outcome)
-    rows.append(_row(task, speaker, pooled.method, pooled.estimate, pooled.confidence_interval(), pooled.pvalue,
-                     frame, _significance(pooled.pvalue, alpha), wilson=pooled.confidence_interval(method="wilson")))
-    try:
-        headline = stats.clustered_logit(frame)
-        components = stats.variance_components(frame)
-    except stats.TooFewClusters as error:
-        rows.append(_row(task, speaker, "two-way cluster-robust logistic", pooled.estimate, (None, None), None, frame,
-                         f"not computed: {error}"))
-        return rows, None, None
-    rows.append(_row(task, speaker, headline.method, headline.estimate, headline.confidence_interval(),
-                     headline.pvalue, frame, _significance(headline.pvalue, alpha), df=headline.df,
-                     side_effect_logit=headline.side_effect, side_pvalue=headline.side_pvalue, headline=True))
-    rows.append(_row(task, speaker, components.method, components.estimate, components.confidence_interval(),
-                     components.pvalue, frame, _significance(components.pvalue, alpha), df=components.df,
-                     sd_participant=components.sd_participant, sd_stimulus=components.sd_stimulus))
-    if task == "turing":
-        tost = stats.equivalence(headline, margin, alpha)
-        rows.append(_row(task, speaker, tost.method, tost.estimate, tost.confidence_interval(), tost.pvalue, frame,
-                         f"equivalent within ±{margin:g}" if tost.equivalent else "cannot tell", margin=margin,
-                         ci_level=1 - 2 * alpha))
-    return rows, headline, components
-
-
-def analyse(frame, margin=0.05, alpha=0.05):
-    """Every number of the report, as a JSON-ready dict."""
-    kept, exclusions = apply_exclusions(frame)
-    tests, rates, stimuli, decisions, side = [], [], {}, {}, []
-    for task in ("turing", "match"):
-        data = kept[kept.task == task]
-        if data.empty:
-            continue
-        speakers = sorted(data.speaker.unique())
-        headline_rows = []
-        for speaker in ["all"] + speakers:
-            subset = data if speaker == "all" else data[data.speaker == speaker]
-            rows, headline, components = _task_tests(task, speaker, subset, alpha, margin)
-            tests += rows
-            if speaker != "all":
-                headline_rows += [r for r in rows if r.get("headline")]
-            else:
-                decisions[task] = _decision(task, rows, headline, components, alpha, margin)
-            rates.append({"task": task, "speaker": speaker, "rate": float(subset.outcome.mean()),
-                          "spread_participants": stats.participant_spread(subset), "n_responses": len(subset)})
-        for row, adjusted in zip(headline_rows, stats.holm(r["pvalue"] for r in headline_rows)):
-            row["pvalue_holm"] = adjusted
-            row["decision"] = _significance(adjusted, alpha) + " (Holm across speakers)"
-        table = stats.per_stimulus(data)
-        stimuli[task] = table.to_dict(orient="records")
-        try:
-            bias = stats.clustered_logit(data.assign(left=data.chose_left.astype(int)), outcome="left",
-                                         side_covariate=None)
-            side.append(_row(task, "all", "side bias: chose left vs 0.5, two-way cluster-robust", bias.estimate,
-                             bias.confidence_interval(), bias.pvalue, data, _significance(bias.pvalue, alpha)))
-        except stats.TooFewClusters:
-            pass
-    return {"alpha": alpha, "margin": margin, "exclusions": vars(exclusions), "tests": tests, "rates": rates,
-            "side_bias": side, "stimuli": stimuli, "decisions": decisions}
-
-
-def _percent(x):
-    return f"{100 * x:.1f}%"
-
-
-def _decision(task, rows, headline, components, alpha, margin):
-    pooled = rows[0]
-    if headline is None:
-        return [f"Too few participants or stimuli for the headline test ({rows[1]['decision']})."]
-    low, high = headline.confidence_interval()
-    summary = f"{_percent(headline.estimate)} (95% CI {_percent(low)}–{_percent(high)}, p = {headline.pvalue:.3g})"
-    sentences = []
-    if task == "turing":
-        if headline.pvalue < alpha:
-            sentences.append(f"Participants told generated from real motion apart: the generated motion was taken "
-                             f"for real {summary}.")
-        else:
-            sentences.append(f"The data show no significant difference between generated and real motion: the "
-                             f"generated motion was taken for real {summary}. Not significant is not the same as "
-                             f"indistinguishable.")
-        tost = next(r for r in rows if r["method"].startswith("TOST"))
-        interval = f"{100 * (1 - 2 * alpha):.0f}% CI {_percent(tost['ci_low'])}–{_percent(tost['ci_high'])}"
-        if tost["decision"].startswith("equivalent"):
-            sentences.append(f"Generated motion is indistinguishable from real motion within ±{margin:g}: the "
-                             f"{interval} lies inside {_percent(0.5 - margin)}–{_percent(0.5 + margin)} "
-                             f"(TOST p = {tost['pvalue']:.3g}).")
-        else:
-            sentences.append(f"The data cannot tell whether generated motion is indistinguishable within ±{margin:g}: "
-                             f"the {interval} reaches beyond {_percent(0.5 - margin)}–{_percent(0.5 + margin)} "
-                             f"(TOST p = {tost['pvalue']:.3g}).")
-    elif headline.pvalue < alpha and headline.estimate > 0.5:
-        sentences.append(f"The generated motion fits its speech: participants chose the motion made for the speech "
-                         f"they heard {summary}.")
-    else:
-        sentences.append(f"The data do not show that the generated motion fits its speech: the matched motion was "
-                         f"chosen {summary}.")
-    if (headline.pvalue < alpha) != (components.pvalue < alpha):
-        sentences.append(f"The two-way cluster-robust test and the variance-components estimate disagree "
-                         f"(p = {headline.pvalue:.3g} vs {components.pvalue:.3g}): treat the result as borderline.")
-    if (pooled["pvalue"] < alpha) != (headline.pvalue < alpha):
-        sentences.append(f"The paper's pooled binomial test, which assumes every response independent, gives "
-                         f"p = {pooled['pvalue']:.3g}; it ignores that answers to one stimulus, and by one "
-                         f"participant, are correlated.")
-    return sentences
-
-
-def write_report(results, out_dir, source=""):
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps(results, indent=2, default=float))
-    _rates_figure(results, out / "rates.png")
-    _stimuli_figure(results, out / "stimuli.png")
-    markdown = _markdown(results, source)
-    (out / "report.md").write_text(markdown)
-    (out / "report.html").write_text(_html(results, source))
-    return out
-
-
-def _rates_figure(results, path):
-    bars = [r for r in results["rates"] if r["speaker"] != "all"] or results["rates"]
-    fig, ax = plt.subplots(figsize=(max(4, 1.3 * len(bars)), 3.6))
-    labels = [f"{r['speaker']}\n{'task 1' if r['task'] == 'turing' else 'task 2'}" for r in bars]
-    ax.bar(labels, [r["rate"] for r in bars], yerr=[r["spread_participants"] for r in bars], capsize=4,
-           color=["#5b8fd1" if r["task"] == "turing" else "#d1905b" for r in bars])
-    ax.axhline(0.5, color="#444", lw=1, ls="--")
-    ax.set_ylim(0, 1)
-    ax.set_ylabel("rate (bars: SD across participants)")
-    ax.set_title("Task 1: generated taken for real · Task 2: matched chosen", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-def _stimuli_figure(results, path):
-    tasks = [t for t in ("turing", "match") if results["stimuli"].get(t)]
-    tall = max([len(results["stimuli"][t]) for t in tasks] + [10])
-    fig, axes = plt.subplots(1, max(1, len(tasks)), figsize=(6 * max(1, len(tasks)), 1 + 0.14 * tall), squeeze=False)
-    fig.subplots_adjust(left=0.12, right=0.98, top=0.92, bottom=0.08, wspace=0.35)
-    for ax, task in zip(axes[0], tasks):
-        rows = sorted(results["stimuli"][task], key=lambda r: r["rate"])
-        y = range(len(rows))
-        ax.errorbar([r["rate"] for r in rows], y, fmt="o", ms=3,
-                    xerr=[[r["rate"] - r["wilson_low"] for r in rows], [r["wilson_high"] - r["rate"] for r in rows]])
-        ax.axvline(0.5, color="#444", lw=1, ls="--")
-        ax.set_yticks(list(y), [r["pair"] for r in rows], fontsize=6)
-        ax.set_xlim(0, 1)
-        ax.set_title(f"{TASK_NAMES[task]}: per stimulus, 95% Wilson intervals", fontsize=9)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def _fmt(value):
+def _fmt(value: object) -> str:
     if value is None:
         return "–"
     if isinstance(value, float):
         return f"{value:.4g}"
-    return str(value)
+    return str(value).replace("|", "\\|")
 
 
-TEST_COLUMNS = ["task", "speaker", "method", "estimate", "ci_low", "ci_high", "pvalue", "n_responses",
-                "n_participants", "n_stimuli", "decision"]
+def _percent(x: float | None) -> str:
+    return "–" if x is None else f"{100 * x:.1f}%"
 
 
-def _markdown(results, source):
-    e = results["exclusions"]
-    lines = [f"# Analysis{' of ' + source if source else ''}", "",
-             f"α = {results['alpha']}, equivalence margin ±{results['margin']}.", "", "## Decisions", ""]
-    for task, sentences in results["decisions"].items():
-        lines += [f"**{TASK_NAMES[task]}.** " + " ".join(sentences), ""]
-    lines += ["## Exclusions (before any test; never by performance)", "",
-              f"- responses in the export: {e['responses']}",
-              f"- training trials: {e['training']}",
-              f"- attention-check trials: {e['attention_trials']}",
-              f"- participants who failed an attention check: {e['failed_participants']} "
-              f"({e['failed_participant_responses']} responses)",
-              f"- interrupted trials: {e['interrupted']}",
-              f"- responses analysed: {e['kept']}", "", "## Tests", "",
-              "| " + " | ".join(TEST_COLUMNS + ["Holm p"]) + " |", "|" + "---|" * (len(TEST_COLUMNS) + 1)]
-    for row in results["tests"]:
-        lines.append("| " + " | ".join(_fmt(row.get(c)) for c in TEST_COLUMNS + ["pvalue_holm"]) + " |")
-    lines += ["", "## Side bias", ""]
-    for row in results["side_bias"]:
-        lines.append(f"- {TASK_NAMES[row['task']]}: chose left {_percent(row['estimate'])} "
-                     f"(95% CI {_percent(row['ci_low'])}–{_percent(row['ci_high'])}, p = {row['pvalue']:.3g}); "
+def _speaker(value: str | None) -> str:
+    return "*all speakers*" if value is None else _fmt(value)
+
+
+def _ci(row: dict, low: str = "ci_low", high: str = "ci_high") -> str:
+    if row.get(low) is None:
+        return "no CI"
+    return f"95% CI {_percent(row[low])}–{_percent(row[high])}"
+
+
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + \
+        ["| " + " | ".join(cells) + " |" for cells in rows] + [""]
+
+
+def _flow(results: Results) -> list[str]:
+    f, e = results.flow, results.exclusions
+    lines = ["## Participant flow", ""]
+    if f.recruited is None:
+        lines += ["participants.csv was not given, so who was recruited, consented and completed is not known here.",
+                  ""]
+    else:
+        lines += [f"- recruited (opened the study): {f.recruited}",
+                  f"- declined consent: {f.declined}",
+                  f"- consented: {f.consented}",
+                  f"- left before the end: {f.left_early}",
+                  f"- stopped after failing two attention checks: {f.stopped_by_attention_checks}",
+                  f"- completed: {f.completed}"]
+    lines += [f"- with at least one answer in the export: {f.with_responses}",
+              f"- excluded, failed an attention check: {f.excluded_attention}",
+              f"- excluded, no test responses left (e.g. only training or interrupted trials): "
+              f"{f.without_test_responses}",
+              f"- **analysed: {f.analysed}**", "",
+              "### Exclusions (before any test; never by performance)", "",
+              f"- responses in the export: {e.responses}",
+              f"- training trials: {e.training}",
+              f"- attention-check trials: {e.attention_trials}",
+              f"- participants who failed an attention check: {e.failed_participants} "
+              f"({e.failed_participant_responses} responses)",
+              f"- interrupted trials: {e.interrupted}",
+              f"- responses analysed: {e.kept}", ""]
+    return lines
+
+
+def _margin(results: Results) -> list[str]:
+    s = results.settings
+    lines = [f"α = {s.alpha}; equivalence margin ±{s.margin:g} ({100 * s.margin:g} percentage points around 50%), "
+             f"{s.margin_source}."]
+    if s.margin_note:
+        lines.append(f"Why this margin: {s.margin_note}")
+    else:
+        lines.append("No justification for the margin was recorded with the study. An equivalence claim needs a "
+                     "margin fixed before data collection; say in the paper why ±"
+                     f"{100 * s.margin:g} pp is negligible.")
+    return [" ".join(lines), ""]
+
+
+def _mixed(results: Results) -> list[str]:
+    lines = ["## Sensitivity analysis: crossed random-effects model (GLMM)", "",
+             "A logistic model with random intercepts for participants and stimuli, as lme4's `glmer(outcome ~ side + "
+             "(1|participant) + (1|stimulus), family = binomial)`, fitted here by the Laplace approximation "
+             "(numpy/scipy, `analysis/glmm.py`), with Wald z tests. Its estimate is the rate for a typical participant "
+             "on a typical stimulus (conditional), a little further from 50% than the headline's population average. "
+             "statsmodels' `BinomialBayesMixedGLM` was not used for inference: its posterior intervals run 2–5× "
+             "too narrow. ICC: the share of the latent logit-scale variance (σp² + σs² + π²/3) due to each.", ""]
+    if not results.mixed_models:
+        return lines + ["Not run for this report.", ""]
+    rows = []
+    for m in results.mixed_models:
+        if m.get("estimate") is None:
+            rows.append([TASK_NAMES[m["task"]], m["decision"], "", "", "", "", "", ""])
+            continue
+        rows.append([TASK_NAMES[m["task"]], _percent(m["estimate"]), _ci(m), f"{m['pvalue']:.3g}",
+                     f"{m['odds_ratio']:.3f} ({m['odds_ratio_ci'][0]:.3f}–{m['odds_ratio_ci'][1]:.3f})",
+                     f"{m['sd_participant']:.3f} / {m['sd_stimulus']:.3f}",
+                     f"{m['icc_participant']:.3f} / {m['icc_stimulus']:.3f}",
+                     "yes" if m["converged"] else "**no**"])
+    return lines + _table(["task", "estimate", "95% CI (Wald)", "p", "odds ratio (95% CI)",
+                           "SD participant / stimulus (logit)", "ICC participant / stimulus", "converged"], rows)
+
+
+def _markdown(results: Results, source: str) -> str:
+    lines = [f"# Analysis{' of ' + source if source else ''}", ""] + _margin(results) + ["## Decisions", ""]
+    for task, decision in results.decisions.items():
+        lines += [f"**{TASK_NAMES[task]}** (hypothesis: {decision.hypothesis}; decided by {decision.decided_by}). "
+                  + " ".join(decision.sentences), ""]
+    if results.notes:
+        lines += ["**Cautions.**", ""] + [f"- {note}" for note in results.notes] + [""]
+    lines += _flow(results)
+    lines += ["## Tests", "", "Speaker *all speakers* is every speaker pooled. The headline test is the two-way "
+              "cluster-robust logistic model; its df count clusters by Kish's effective number (Σn)²/Σn².", ""]
+    lines += _table(TEST_COLUMNS + ["Holm p"], [[_speaker(row.get(c)) if c == "speaker" else _fmt(row.get(c))
+                                                 for c in TEST_COLUMNS + ["pvalue_holm"]] for row in results.tests])
+    lines += ["## Odds ratios (headline test)", "", "The odds of the outcome against even odds (1 = a rate of 50%).",
+              ""]
+    lines += _table(["task", "speaker", "odds ratio", "95% CI"],
+                    [[TASK_NAMES[r["task"]], _speaker(r["speaker"]), f"{r['odds_ratio']:.3f}",
+                      f"{r['odds_ratio_ci'][0]:.3f}–{r['odds_ratio_ci'][1]:.3f}"]
+                     for r in results.tests if r.get("odds_ratio") is not None])
+    lines += _mixed(results)
+    lines += ["## Sensitivity analysis: exclusions relaxed", "",
+              "The headline test again, keeping participants who failed an attention check and interrupted trials.", ""]
+    lines += _table(["task", "participants", "responses", "estimate", "95% CI", "p", "decision", "same as main"],
+                    [[TASK_NAMES[r["task"]], str(r["n_participants"]), str(r["n_responses"]), _percent(r["estimate"]),
+                      _ci(r), _fmt(r["pvalue"]), r["outcome"], "yes" if r["same_outcome"] else "**no**"]
+                     for r in results.sensitivity])
+    lines += ["## Side bias", ""]
+    for row in results.side_bias:
+        tested = f"{_ci(row)}, p = {row['pvalue']:.3g}" if row["pvalue"] is not None else row["decision"]
+        lines.append(f"- {TASK_NAMES[row['task']]}: chose left {_percent(row['estimate'])} ({tested}); "
                      "the side is also a covariate of the headline model.")
-    lines += ["", "## Rates", "", "| task | speaker | rate | SD across participants | responses |", "|---|---|---|---|---|"]
-    for r in results["rates"]:
-        lines.append(f"| {r['task']} | {r['speaker']} | {r['rate']:.3f} | {r['spread_participants']:.3f} | "
-                     f"{r['n_responses']} |")
-    for task, rows in results["stimuli"].items():
-        lines += ["", f"## Per stimulus: {TASK_NAMES[task]}", "",
-                  "| stimulus | speaker | fragment | n | rate | Wilson 95% | Clopper–Pearson 95% | p | Holm p |",
-                  "|---|---|---|---|---|---|---|---|---|"]
-        for r in rows:
-            lines.append(f"| {r['pair']} | {r['speaker']} | {r['fragment']} | {r['n']} | {r['rate']:.2f} | "
-                         f"{r['wilson_low']:.2f}–{r['wilson_high']:.2f} | {r['exact_low']:.2f}–{r['exact_high']:.2f} "
-                         f"| {r['pvalue']:.3g} | {r['pvalue_holm']:.3g} |")
-    lines += ["", "![rates](rates.png)", "", "![stimuli](stimuli.png)", ""]
+    lines += ["", "## Rates", "", "The headline estimate with its 95% CI; the raw share and the SD across participants "
+              "(the paper's error bars) beside it.", ""]
+    lines += _table(["task", "speaker", "estimate", "95% CI", "raw rate", "SD across participants", "responses",
+                     "participants"],
+                    [[r["task"], _speaker(r["speaker"]), _percent(r["estimate"]), _ci(r), f"{r['rate']:.3f}",
+                      f"{r['spread_participants']:.3f}", str(r["n_responses"]), str(r["n_participants"])]
+                     for r in results.rates])
+    lines += ["## Per-participant rates", ""]
+    lines += _table(["task", "participants", "min", "quartiles", "max", "at 0%", "at 100%", "responses each (median)"],
+                    [[TASK_NAMES[task], str(p["n"]), f"{p['min']:.2f}", f"{p['q1']:.2f} / {p['median']:.2f} / "
+                      f"{p['q3']:.2f}", f"{p['max']:.2f}", str(p["all_zero"]), str(p["all_one"]),
+                      f"{p['responses_median']:g}"] for task, p in results.participants.items()])
+    lines += ["![per-participant rates](participants.png)", "", "## Allocation: responses per stimulus", "",
+              "Effective stimuli = (Σn)²/Σn² (Kish): equal to the stimuli shown when each has as many responses.", ""]
+    lines += _table(["task", "speaker", "stimuli", "responses per stimulus", "effective stimuli", "balance"],
+                    [[r["task"], _speaker(r["speaker"]), str(r["stimuli"]),
+                      f"{r['responses_min']}–{r['responses_max']}",
+                      f"{r['effective_stimuli']:.1f}", f"{r['stimulus_ratio']:.2f}"] for r in results.balance])
+    for task, rows in results.stimuli.items():
+        lines += [f"## Per stimulus: {TASK_NAMES[task]}", ""]
+        lines += _table(["stimulus", "speaker", "fragment", "n", "rate", "Wilson 95%", "Clopper–Pearson 95%", "p",
+                         "Holm p"],
+                        [[_fmt(r["pair"]), _fmt(r["speaker"]), _fmt(r["fragment"]), str(r["n"]), f"{r['rate']:.2f}",
+                          f"{r['wilson_low']:.2f}–{r['wilson_high']:.2f}",
+                          f"{r['exact_low']:.2f}–{r['exact_high']:.2f}",
+                          f"{r['pvalue']:.3g}", f"{r['pvalue_holm']:.3g}"] for r in rows])
+    lines += ["![rates](rates.png)", "", "![stimuli](stimuli.png)", "", "## Software", "",
+              ", ".join(f"{name} {version or 'unknown'}" for name, version in results.software.items()), ""]
     return "\n".join(lines)
 
 
-def _html(results, source):
-    """The same content as the Markdown, as a self-contained page (figures beside it)."""
-    body = []
-    for line in _markdown(results, source).splitlines():
-        if line.startswith("# "):
-            body.append(f"<h1>{html.escape(line[2:])}</h1>")
-        elif line.startswith("## "):
-            body.append(f"<h2>{html.escape(line[3:])}</h2>")
-        elif line.startswith("|---"):
-            continue
-        elif line.startswith("| "):
-            cells = [html.escape(c.strip()) for c in line.strip("|").split("|")]
-            tag = "th" if not body or not body[-1].startswith("<tr") else "td"
-            body.append("<tr>" + "".join(f"<{tag}>{c}</{tag}>" for c in cells) + "</tr>")
-        elif line.startswith("!["):
-            name = line[line.index("(") + 1:-1]
-            body.append(f'<p><img src="{name}" alt="{name}"></p>')
-        elif line.startswith("- "):
-            body.append(f"<li>{html.escape(line[2:])}</li>")
-        elif line.startswith("**"):
-            head, rest = line[2:].split("**", 1)
-            body.append(f"<p><strong>{html.escape(head)}</strong>{html.escape(rest)}</p>")
-        elif line:
-            body.append(f"<p>{html.escape(line)}</p>")
-    page, in_table = [], False
-    for item in body:
-        if item.startswith("<tr") and not in_table:
-            page.append("<table>")
-            in_table = True
-        if not item.startswith("<tr") and in_table:
-            page.append("</table>")
-            in_table = False
-        page.append(item)
-    if in_table:
-        page.append("</table>")
-    style = ("body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em}"
-             "table{border-collapse:collapse;font-size:.85em}td,th{border:1px solid #ccc;padding:3px 6px}"
-             "img{max-width:100%}")
-    return (f"<!doctype html><html><head><meta charset='utf-8'><title>Analysis</title><style>{style}</style>"
-            f"</head><body>{''.join(page)}</body></html>")
+def render(results: Results, source: str = "") -> dict[str, bytes]:
+    """Every file of the report, by name, as bytes."""
+    data = results.to_json()
+    text = _markdown(results, source)
+    body = markdown.markdown(text, extensions=["tables"], output_format="html")
+    page = (f"<!doctype html><html><head><meta charset='utf-8'><title>Analysis</title><style>{STYLE}</style>"
+            f"</head><body>{body}</body></html>")
+    overall = {r["task"]: r["estimate"] for r in results.rates if r["speaker"] is None}
+    return {"results.json": json.dumps(data, indent=2, allow_nan=False, ensure_ascii=False).encode("utf-8"),
+            "report.md": text.encode("utf-8"), "report.html": page.encode("utf-8"),
+            "rates.png": figures.rates(results.rates),
+            "stimuli.png": figures.stimuli(results.stimuli, overall),
+            "participants.png": figures.participants(results.participants)}
+
+
+def write_report(results: Results, out_dir: str | Path, source: str = "") -> Path:
+    files = render(results, source)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, content in files.items():
+        (out / name).write_bytes(content)
+    return out

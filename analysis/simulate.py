@@ -1,16 +1,23 @@
 """Simulated participants, written in the export's exact schema.
 
-Each participant sees every test stimulus of both tasks (in both speakers' halves),
-3 + 3 training trials and 2 attention checks, with the target's side random. The
-chance of the outcome (task 1: taking the generated motion for real; task 2: choosing
-the matched one) is logit⁻¹(logit(rate) + u_participant + v_stimulus) with normal u, v.
-Inattentive participants are half random clickers and half always-left; attentive
-ones pass every attention check.
+By default each participant sees every test stimulus of both tasks (in both speakers'
+halves), 3 + 3 training trials and 2 attention checks, with the target's side random.
+With ``per_participant`` each sees that many stimuli of each task, half per speaker,
+allocated least-shown-first (``allocation="balanced"``, as the server does) or with
+fixed unequal weights (``"skewed"``: the most-shown stimulus drawn ~6× as often as the
+least). The chance of the outcome (task 1: taking the generated motion for real; task 2:
+choosing the matched one) is logit⁻¹(logit(rate) + u_participant + v_stimulus) with
+normal u, v, plus ``side_bias`` on the logit of choosing the left option. Inattentive
+participants are half random clickers and half always-left; attentive ones pass every
+attention check; whoever fails two checks is stopped there, as the server does.
+``interrupted`` marks a share of test trials interrupted; ``dropout`` makes a share
+of participants leave at a random trial.
 
     python -m analysis.simulate --participants 100 --stimuli-per-task 20 --turing-rate 0.525 \
         --match-rate 0.65 --sd-participant 0.4 --sd-stimulus 0.4 --seed 1 --out responses.csv
 """
 import argparse
+import sys
 
 import numpy as np
 import pandas as pd
@@ -20,14 +27,44 @@ from .data import COLUMNS
 
 SPEAKERS = ("JO", "JG")
 START = np.datetime64("2026-01-01T00:00:00", "s")
+ALLOCATIONS = ("balanced", "skewed")
 
 
-def simulate(participants, stimuli_per_task, turing_rate, match_rate, sd_participant=0.0, sd_stimulus=0.0,
-             inattentive=0.0, seed=0, match_stimuli=None, training=3, attention=2):
-    """A DataFrame of responses with the export's columns."""
+def _allocate(rng: np.random.Generator, count: int, per_participant: int | None, shown: np.ndarray,
+              weights: np.ndarray | None) -> np.ndarray:
+    """The stimuli (indices < count) one participant sees, half from each speaker (index parity)."""
+    if per_participant is None or per_participant >= count:
+        return rng.permutation(count)
+    chosen = []
+    for speaker in range(2):
+        pool = np.arange(speaker, count, 2)
+        take = min(len(pool), per_participant // 2 + (speaker < per_participant % 2))
+        if weights is None:
+            order = np.lexsort((rng.random(len(pool)), shown[pool]))
+            chosen += list(pool[order[:take]])
+        else:
+            chosen += list(rng.choice(pool, take, replace=False, p=weights[pool] / weights[pool].sum()))
+    chosen_array = np.array(chosen, dtype=int)
+    shown[chosen_array] += 1
+    return rng.permutation(chosen_array)
+
+
+def simulate(participants: int, stimuli_per_task: int, turing_rate: float, match_rate: float,
+             sd_participant: float = 0.0, sd_stimulus: float = 0.0, inattentive: float = 0.0, seed: int = 0,
+             match_stimuli: int | None = None, training: int = 3, attention: int = 2,
+             per_participant: int | None = None, allocation: str = "balanced", side_bias: float = 0.0,
+             interrupted: float = 0.0, dropout: float = 0.0) -> pd.DataFrame:
+    """A DataFrame of responses (strings, as read from a file) with the export's columns."""
+    if allocation not in ALLOCATIONS:
+        raise ValueError(f"allocation must be one of {', '.join(ALLOCATIONS)}, not {allocation!r}")
     rng = np.random.default_rng(seed)
+    extra = np.random.default_rng([seed, 1])  # draws for the options, so the defaults reproduce earlier studies
     counts = {"turing": stimuli_per_task, "match": match_stimuli or stimuli_per_task}
-    effects = {"turing": rng.normal(0, sd_stimulus, counts["turing"]), "match": rng.normal(0, sd_stimulus, counts["match"])}
+    effects = {"turing": rng.normal(0, sd_stimulus, counts["turing"]),
+               "match": rng.normal(0, sd_stimulus, counts["match"])}
+    shown = {task: np.zeros(n, dtype=int) for task, n in counts.items()}
+    weights = {task: extra.permutation(np.geomspace(1, 6, n)) if allocation == "skewed" else None
+               for task, n in counts.items()}
     parts = []
     for p in range(participants):
         u = rng.normal(0, sd_participant)
@@ -35,13 +72,18 @@ def simulate(participants, stimuli_per_task, turing_rate, match_rate, sd_partici
         if rng.random() < inattentive:
             kind = "random" if rng.random() < 0.5 else "left"
         plan = [("turing", True, k) for k in range(training)] + [("match", True, k) for k in range(training)]
-        plan += [("turing", False, k) for k in rng.permutation(counts["turing"])]
-        plan += [("match", False, k) for k in rng.permutation(counts["match"])]
+        if per_participant is None:
+            plan += [("turing", False, k) for k in rng.permutation(counts["turing"])]
+            plan += [("match", False, k) for k in rng.permutation(counts["match"])]
+        else:
+            for name in ("turing", "match"):
+                plan += [(name, False, k) for k in _allocate(extra, counts[name], per_participant, shown[name],
+                                                             weights[name])]
         for k in range(attention):
             plan.insert(2 * training + int(rng.integers(0, len(plan) - 2 * training + 1)), ("attention", False, k))
         task = np.array([t for t, _, _ in plan])
         is_training = np.array([tr for _, tr, _ in plan])
-        k = np.array([kk for _, _, kk in plan])
+        index = np.array([kk for _, _, kk in plan])
         target_left = rng.random(len(plan)) < 0.5
         coin = rng.random(len(plan)) < 0.5
         if kind == "random":
@@ -52,14 +94,27 @@ def simulate(participants, stimuli_per_task, turing_rate, match_rate, sd_partici
             effect = np.zeros(len(plan))
             for name in ("turing", "match"):
                 test = (task == name) & ~is_training
-                effect[test] = effects[name][k[test]]
+                effect[test] = effects[name][index[test]]
             rate = np.where(task == "turing", logit(turing_rate), logit(match_rate))
+            if side_bias:
+                # The outcome's option is the other one in task 1; a left bias favours whichever is on the left.
+                outcome_left = np.where(task == "turing", ~target_left, target_left)
+                rate = rate + np.where(outcome_left, side_bias, -side_bias)
             outcome = rng.random(len(plan)) < expit(rate + u + effect)
             chose_target = np.where(task == "turing", ~outcome, outcome)
             chose_target[task == "attention"] = True
-        parts.append({"participant": np.full(len(plan), f"p{p:04d}"), "trial_index": np.arange(len(plan)),
-                      "task": task, "is_training": is_training, "k": k, "target_left": target_left,
-                      "chose_target": chose_target, "order": np.full(len(plan), p)})
+        length = len(plan)
+        failures = np.flatnonzero((task == "attention") & ~chose_target)
+        if len(failures) >= 2:
+            length = failures[1] + 1
+        if dropout and extra.random() < dropout:
+            length = min(length, int(extra.integers(1, len(plan))))
+        cut = extra.random(len(plan)) < interrupted if interrupted else np.zeros(len(plan), dtype=bool)
+        parts.append({"participant": np.full(length, f"p{p:04d}"), "trial_index": np.arange(length),
+                      "task": task[:length], "is_training": is_training[:length], "k": index[:length],
+                      "target_left": target_left[:length], "chose_target": chose_target[:length],
+                      "interrupted": (cut & (task != "attention") & ~is_training)[:length],
+                      "order": np.full(length, p)})
     frame = pd.DataFrame({name: np.concatenate([part[name] for part in parts]) for name in parts[0]})
     failed = frame[(frame.task == "attention") & ~frame.chose_target].participant.unique()
     pair = np.where(frame.is_training, "train-", "") + frame.task + "-" + frame.k.map("{:03d}".format)
@@ -70,7 +125,7 @@ def simulate(participants, stimuli_per_task, turing_rate, match_rate, sd_partici
     other_condition = frame.task.map({t: c[1] for t, c in conditions.items()})
     served = START + (1200 * frame.order.to_numpy() + 20 * frame.trial_index.to_numpy()).astype("timedelta64[s]")
 
-    def iso(times):
+    def iso(times: np.ndarray) -> np.ndarray:
         return np.char.add(np.datetime_as_string(times, unit="s"), "+00:00")
 
     out = pd.DataFrame({
@@ -85,12 +140,13 @@ def simulate(participants, stimuli_per_task, turing_rate, match_rate, sd_partici
         "served_at": iso(served), "started_at": iso(served + np.timedelta64(1, "s")),
         "ended_at": iso(served + np.timedelta64(13, "s")), "answered_at": iso(served + np.timedelta64(15, "s")),
         "response_ms": 2000,
-        "interrupted": "false", "attention_failed": np.where(frame.participant.isin(failed), "true", "false"),
+        "interrupted": np.where(frame.interrupted, "true", "false"),
+        "attention_failed": np.where(frame.participant.isin(failed), "true", "false"),
     })
-    return out[COLUMNS]
+    return out[COLUMNS].astype(str)
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m analysis.simulate", description=__doc__.split("\n\n")[0])
     parser.add_argument("--participants", type=int, required=True)
     parser.add_argument("--stimuli-per-task", type=int, required=True)
@@ -99,18 +155,30 @@ def main(argv=None):
     parser.add_argument("--sd-participant", type=float, default=0.0, help="SD of participant effects (logit)")
     parser.add_argument("--sd-stimulus", type=float, default=0.0, help="SD of stimulus effects (logit)")
     parser.add_argument("--inattentive", type=float, default=0.0, help="share of inattentive participants")
+    parser.add_argument("--per-participant", type=int, default=None,
+                        help="stimuli of each task each participant sees (default: all)")
+    parser.add_argument("--allocation", choices=ALLOCATIONS, default="balanced")
+    parser.add_argument("--side-bias", type=float, default=0.0, help="logit added to choosing the left option")
+    parser.add_argument("--interrupted", type=float, default=0.0, help="share of test trials interrupted")
+    parser.add_argument("--dropout", type=float, default=0.0, help="share of participants who leave early")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", required=True)
     args = parser.parse_args(argv)
-    for name in ("turing_rate", "match_rate", "inattentive"):
+    for name in ("turing_rate", "match_rate", "inattentive", "interrupted", "dropout"):
         value = getattr(args, name)
-        if not 0 <= value <= 1 or (name != "inattentive" and value in (0, 1)):
+        if not 0 <= value <= 1 or (name.endswith("rate") and value in (0, 1)):
             parser.error(f"--{name.replace('_', '-')} must lie between 0 and 1, not {value}")
+    if args.participants < 1 or args.stimuli_per_task < 1 or (args.per_participant is not None
+                                                              and args.per_participant < 1):
+        parser.error("--participants, --stimuli-per-task and --per-participant must be at least 1")
     frame = simulate(args.participants, args.stimuli_per_task, args.turing_rate, args.match_rate,
-                     args.sd_participant, args.sd_stimulus, args.inattentive, args.seed)
-    frame.to_csv(args.out, index=False)
+                     args.sd_participant, args.sd_stimulus, args.inattentive, args.seed,
+                     per_participant=args.per_participant, allocation=args.allocation, side_bias=args.side_bias,
+                     interrupted=args.interrupted, dropout=args.dropout)
+    frame.to_csv(args.out, index=False, encoding="utf-8")
     print(f"{len(frame)} responses of {args.participants} simulated participants to {args.out}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

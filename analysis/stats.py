@@ -5,17 +5,34 @@ motions, and the side is a covariate of its own.
 """
 import warnings
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy import linalg, stats
 from scipy.special import expit, logit
 from statsmodels.genmod import families
-from statsmodels.genmod.generalized_linear_model import GLM
-from statsmodels.regression.linear_model import OLS
-from statsmodels.stats.multitest import multipletests
+from statsmodels.genmod.generalized_linear_model import GLM, GLMResults
 from statsmodels.stats.proportion import proportion_confint
-from statsmodels.tools.sm_exceptions import PerfectSeparationWarning, SingularMatrixWarning
+from statsmodels.stats.sandwich_covariance import cov_cluster_2groups
+from statsmodels.tools.sm_exceptions import PerfectSeparationWarning
+
+
+class ConfidenceInterval(NamedTuple):
+    low: float
+    high: float
+
+
+class NotComputable(ValueError):
+    """A test that cannot be computed on these data; the message says why, in words."""
+
+
+class TooFewClusters(NotComputable):
+    pass
+
+
+class AllSameAnswer(NotComputable):
+    """Every response has the same outcome: a rate of 0 or 1 has no sampling variance to test with."""
 
 
 @dataclass(frozen=True)
@@ -28,16 +45,17 @@ class BinomialTest:
     method: str = "exact binomial, responses pooled (assumes independent responses)"
 
     @property
-    def estimate(self):
+    def estimate(self) -> float:
         return self.successes / self.trials
 
-    def confidence_interval(self, confidence_level=0.95, method="exact"):
+    def confidence_interval(self, confidence_level: float = 0.95, method: str = "exact") -> ConfidenceInterval:
         """method: 'exact' (Clopper–Pearson) or 'wilson'."""
         ci = stats.binomtest(self.successes, self.trials, 0.5).proportion_ci(confidence_level, method=method)
-        return float(ci.low), float(ci.high)
+        return ConfidenceInterval(float(ci.low), float(ci.high))
 
 
-def pooled_binomial(outcomes):
+def pooled_binomial(outcomes: np.ndarray | pd.Series) -> BinomialTest:
+    """outcomes : (n,) 0/1."""
     outcomes = np.asarray(outcomes, dtype=int)
     k, n = int(outcomes.sum()), len(outcomes)
     return BinomialTest(k, n, float(stats.binomtest(k, n, 0.5).pvalue))
@@ -45,43 +63,81 @@ def pooled_binomial(outcomes):
 
 @dataclass(frozen=True)
 class ClusteredLogit:
-    """Logistic model, errors clustered two ways (participant and stimulus), t with (fewest clusters − 1) df.
+    """Logistic model, errors clustered two ways (participant and stimulus), t with (fewest clusters − 1) df,
+    clusters counted by Kish's effective number (the plain count when allocation is balanced).
 
     ``logit_estimate`` is the intercept: the log-odds at the average side, when the side is a covariate.
+    ``variance_note`` says when the two-way variance was not positive and a one-way one was used instead.
     """
 
     logit_estimate: float
     logit_se: float
-    df: int
+    df: float
     pvalue: float
     side_effect: float | None
     side_pvalue: float | None
-    method: str = "logistic, two-way cluster-robust (participant, stimulus), t(df = fewest clusters - 1)"
+    variance_note: str | None = None
+    method: str = "logistic, two-way cluster-robust (participant, stimulus), t(df = fewest effective clusters - 1)"
 
     @property
-    def estimate(self):
+    def estimate(self) -> float:
         return float(expit(self.logit_estimate))
 
-    def confidence_interval(self, confidence_level=0.95):
-        half = stats.t.ppf(0.5 + confidence_level / 2, self.df) * self.logit_se
-        return float(expit(self.logit_estimate - half)), float(expit(self.logit_estimate + half))
+    def _half(self, confidence_level: float) -> float:
+        return float(stats.t.ppf(0.5 + confidence_level / 2, self.df) * self.logit_se)
+
+    def confidence_interval(self, confidence_level: float = 0.95) -> ConfidenceInterval:
+        half = self._half(confidence_level)
+        return ConfidenceInterval(float(expit(self.logit_estimate - half)), float(expit(self.logit_estimate + half)))
+
+    @property
+    def odds_ratio(self) -> float:
+        """The odds of the outcome against even odds (1 at a rate of 50 %)."""
+        return float(np.exp(self.logit_estimate))
+
+    def odds_ratio_interval(self, confidence_level: float = 0.95) -> ConfidenceInterval:
+        half = self._half(confidence_level)
+        return ConfidenceInterval(float(np.exp(self.logit_estimate - half)), float(np.exp(self.logit_estimate + half)))
 
 
-class TooFewClusters(ValueError):
-    pass
-
-
-def _codes(series):
+def _codes(series: pd.Series) -> np.ndarray:
     return pd.factorize(series)[0]
 
 
-def clustered_logit(frame, outcome="outcome", side_covariate="outcome_side"):
+def _effective(codes: np.ndarray) -> float:
+    """Kish's effective number of clusters, (Σn)²/Σn², from cluster codes (n,) int."""
+    n = np.bincount(codes).astype(float)
+    return round(float(n.sum() ** 2 / (n ** 2).sum()), 6)
+
+
+def _check_variation(y: np.ndarray) -> None:
+    if y.min() == y.max():
+        raise AllSameAnswer(f"every one of the {len(y)} responses has the same outcome (a rate of {y[0]:.0%}), so "
+                            "there is no variation to test with")
+
+
+def _two_way_covariance(fit: GLMResults, groups: np.ndarray) -> tuple[np.ndarray, str | None]:
+    """V_participant + V_stimulus − V_both (Cameron, Gelbach & Miller 2011); when that is not positive definite
+    (it can go negative with few stimuli), the larger of the two one-way variances, as they suggest."""
+    both, by_participant, by_stimulus = cov_cluster_2groups(fit, groups)
+    if np.all(np.linalg.eigvalsh(both) > 0):
+        return both, None
+    participant_larger = by_participant[0, 0] >= by_stimulus[0, 0]
+    larger, name = (by_participant, "participant") if participant_larger else (by_stimulus, "stimulus")
+    return larger, (f"the two-way variance was not positive definite, so the larger one-way ({name}-clustered) "
+                    "variance is used (Cameron, Gelbach & Miller 2011)")
+
+
+def clustered_logit(frame: pd.DataFrame, outcome: str = "outcome",
+                    side_covariate: str | None = "outcome_side") -> ClusteredLogit:
+    """The headline test on one task's kept responses (columns participant, pair, outcome, the side covariate)."""
     participants, pairs = _codes(frame.participant), _codes(frame.pair)
-    clusters = min(participants.max() + 1, pairs.max() + 1)
+    n_participants, n_pairs = len(np.unique(participants)), len(np.unique(pairs))
+    clusters = min(n_participants, n_pairs)
     if clusters < 3:
-        raise TooFewClusters(f"needs at least 3 participants and 3 stimuli, has {participants.max() + 1} and "
-                             f"{pairs.max() + 1}")
+        raise TooFewClusters(f"needs at least 3 participants and 3 stimuli, has {n_participants} and {n_pairs}")
     y = frame[outcome].to_numpy(dtype=float)
+    _check_variation(y)
     columns = [np.ones(len(frame))]
     if side_covariate:
         side = frame[side_covariate].to_numpy(dtype=float)
@@ -89,26 +145,31 @@ def clustered_logit(frame, outcome="outcome", side_covariate="outcome_side"):
             columns.append(side - side.mean())
     groups = np.column_stack([participants, pairs])
 
-    def fit(X):
+    def fitted(X: np.ndarray) -> GLMResults:
         with warnings.catch_warnings():
             warnings.simplefilter("error", PerfectSeparationWarning)
-            return GLM(y, X, family=families.Binomial()).fit(cov_type="cluster", cov_kwds={"groups": groups},
-                                                            use_t=True)
+            return GLM(y, X, family=families.Binomial()).fit()
 
     X = np.column_stack(columns)
     try:
-        fit = fit(X)
+        fit = fitted(X)
     except PerfectSeparationWarning:
         # The side alone predicts every answer (someone always picking one side): no side effect can be
         # estimated, but the rate still can.
         X = X[:, :1]
-        try:
-            fit = fit(X)
-        except PerfectSeparationWarning:
-            raise TooFewClusters("every answer is the same; the rate is 0 or 1") from None
-    df = int(clusters - 1)
-    side = (float(fit.params[1]), float(fit.pvalues[1])) if X.shape[1] > 1 else (None, None)
-    return ClusteredLogit(float(fit.params[0]), float(fit.bse[0]), df, float(fit.pvalues[0]), *side)
+        fit = fitted(X)
+    covariance, note = _two_way_covariance(fit, groups)
+    se = np.sqrt(np.diag(covariance))
+    params = np.asarray(fit.params)
+    # Fewest clusters − 1, counting clusters by Kish's effective number: the same when every stimulus and every
+    # participant has as many responses, fewer when allocation is unbalanced, where the count alone runs liberal
+    # (per speaker with 8 stimuli, 3 a participant, skewed: 6.3 % false positives, 5.2 % with this rule).
+    df = max(1.0, min(_effective(participants), _effective(pairs)) - 1)
+    pvalues = 2 * stats.t.sf(np.abs(params / se), df)
+    has_side = X.shape[1] > 1
+    return ClusteredLogit(float(params[0]), float(se[0]), df, float(pvalues[0]),
+                          side_effect=float(params[1]) if has_side else None,
+                          side_pvalue=float(pvalues[1]) if has_side else None, variance_note=note)
 
 
 @dataclass(frozen=True)
@@ -123,29 +184,38 @@ class VarianceComponents:
     sd_stimulus: float
     method: str = "two-way variance components (participant, stimulus), Satterthwaite df"
 
-    def confidence_interval(self, confidence_level=0.95):
+    def confidence_interval(self, confidence_level: float = 0.95) -> ConfidenceInterval:
         half = stats.t.ppf(0.5 + confidence_level / 2, self.df) * self.se
-        return float(self.estimate - half), float(self.estimate + half)
+        return ConfidenceInterval(float(self.estimate - half), float(self.estimate + half))
 
 
-def variance_components(frame, outcome="outcome"):
+def variance_components(frame: pd.DataFrame, outcome: str = "outcome") -> VarianceComponents:
     data = pd.DataFrame({"y": frame[outcome].astype(float), "p": frame.participant, "s": frame.pair})
     n = len(data)
-    dummies_p = pd.get_dummies(data.p, drop_first=True, dtype=float).to_numpy()
-    dummies_s = pd.get_dummies(data.s, drop_first=True, dtype=float).to_numpy()
-    ones = np.ones((n, 1))
-
-    def rss(*blocks):
-        with warnings.catch_warnings():  # crossed designs are often rank-deficient; the residuals are still unique
-            warnings.simplefilter("ignore", SingularMatrixWarning)
-            return OLS(data.y.to_numpy(), np.hstack((ones,) + blocks)).fit().ssr
-
-    # Type-II sums of squares of the additive two-way model: each factor after the other.
-    full = rss(dummies_p, dummies_s)
-    df_p, df_s = dummies_p.shape[1], dummies_s.shape[1]
+    n_participants, n_stimuli = data.p.nunique(), data.s.nunique()
+    if min(n_participants, n_stimuli) < 3:
+        raise TooFewClusters(f"needs at least 3 participants and 3 stimuli, has {n_participants} and {n_stimuli}")
+    _check_variation(data.y.to_numpy())
+    p, s = _codes(data.p), _codes(data.s)
+    y = data.y.to_numpy()
+    n_p, n_s = np.bincount(p).astype(float), np.bincount(s).astype(float)
+    y_p, y_s = np.bincount(p, y), np.bincount(s, y)
+    counts = np.zeros((len(n_p), len(n_s)))
+    np.add.at(counts, (p, s), 1.0)
+    total = float(y @ y)
+    # Residual sums of squares of each one-way model, and of the additive two-way one with the participants
+    # absorbed (an S × S system instead of the n × (P + S) design).
+    rss_p, rss_s = total - float(y_p ** 2 @ (1 / n_p)), total - float(y_s ** 2 @ (1 / n_s))
+    reduced = np.diag(n_s) - counts.T @ (counts / n_p[:, None])
+    right = y_s - counts.T @ (y_p / n_p)
+    full = max(0.0, rss_p - float(right @ linalg.lstsq(reduced, right, lapack_driver="gelsy")[0]))
+    df_p, df_s = len(n_p) - 1, len(n_s) - 1
     df_e = n - 1 - df_p - df_s
-    ms_p, ms_s, ms_e = (rss(dummies_s) - full) / df_p, (rss(dummies_p) - full) / df_s, full / df_e
-    n_p, n_s = data.p.value_counts().to_numpy(), data.s.value_counts().to_numpy()
+    if df_e < 1:
+        raise TooFewClusters(f"{n} responses leave no residual degrees of freedom after {n_participants} "
+                             f"participants and {n_stimuli} stimuli")
+    # Type-II sums of squares of the additive two-way model: each factor after the other.
+    ms_p, ms_s, ms_e = (rss_s - full) / df_p, (rss_p - full) / df_s, full / df_e
     # Expected-mean-square coefficients for unbalanced data: the average cluster size, corrected.
     k_p = (n - (n_p ** 2).sum() / n) / df_p
     k_s = (n - (n_s ** 2).sum() / n) / df_s
@@ -156,16 +226,26 @@ def variance_components(frame, outcome="outcome"):
     c_e = 1 / n - (c_p if var_p > 0 else 0.0) - (c_s if var_s > 0 else 0.0)
     terms.append((c_e * ms_e, df_e))
     variance = sum(t for t, _ in terms)
+    if not variance > 0:
+        # The mean-square combination can cancel; fall back to the larger single-factor variance of the mean.
+        variance = max(c_p * ms_p, c_s * ms_s, ms_e / n)
+        terms = [(variance, df_p if variance == c_p * ms_p else df_s if variance == c_s * ms_s else df_e)]
     df = variance ** 2 / sum(t ** 2 / d for t, d in terms if t)
     mean = data.y.mean()
-    se = float(np.sqrt(max(variance, 1e-12)))
+    se = float(np.sqrt(variance))
     pvalue = float(2 * stats.t.sf(abs(mean - 0.5) / se, df))
     return VarianceComponents(float(mean), se, float(df), pvalue, float(np.sqrt(var_p)), float(np.sqrt(var_s)))
 
 
+EQUIVALENT, NOT_EQUIVALENT, CANNOT_TELL = "equivalent", "not equivalent", "cannot tell"
+
+
 @dataclass(frozen=True)
 class Equivalence:
-    """TOST: is the rate within 0.5 ± margin? Uses the headline model's standard error and df."""
+    """TOST: is the rate within 0.5 ± margin? Uses the headline model's standard error and df.
+
+    Three outcomes, read off the (1 − 2α) interval: equivalent (inside ±margin), not equivalent (wholly outside:
+    the data show a difference larger than the margin), cannot tell (it straddles a bound)."""
 
     margin: float
     p_lower: float
@@ -175,23 +255,37 @@ class Equivalence:
     method: str = "TOST against 0.5 ± margin, two-way cluster-robust standard error"
 
     @property
-    def pvalue(self):
+    def pvalue(self) -> float:
         return max(self.p_lower, self.p_upper)
 
     @property
-    def estimate(self):
+    def estimate(self) -> float:
         return self.headline.estimate
 
     @property
-    def equivalent(self):
+    def level(self) -> float:
+        """The level of the interval TOST at α is read from: 1 − 2α."""
+        return 1 - 2 * self.alpha
+
+    @property
+    def equivalent(self) -> bool:
         return self.pvalue < self.alpha
 
-    def confidence_interval(self, confidence_level=None):
-        """The (1 − 2α) interval, which lies inside the bounds exactly when TOST holds."""
-        return self.headline.confidence_interval(1 - 2 * self.alpha if confidence_level is None else confidence_level)
+    @property
+    def outcome(self) -> str:
+        low, high = self.confidence_interval(self.level)
+        if self.equivalent:
+            return EQUIVALENT
+        if low > 0.5 + self.margin or high < 0.5 - self.margin:
+            return NOT_EQUIVALENT
+        return CANNOT_TELL
+
+    def confidence_interval(self, confidence_level: float = 0.95) -> ConfidenceInterval:
+        """The headline interval; at ``self.level`` (1 − 2α) it lies inside the bounds exactly when TOST holds."""
+        return self.headline.confidence_interval(confidence_level)
 
 
-def equivalence(headline, margin, alpha=0.05):
+def equivalence(headline: ClusteredLogit, margin: float, alpha: float = 0.05) -> Equivalence:
     low, high = logit(0.5 - margin), logit(0.5 + margin)
     t_low = (headline.logit_estimate - low) / headline.logit_se
     t_high = (headline.logit_estimate - high) / headline.logit_se
@@ -199,27 +293,68 @@ def equivalence(headline, margin, alpha=0.05):
                        alpha, headline)
 
 
-def holm(pvalues):
-    pvalues = list(pvalues)
-    if not pvalues:
+def holm(pvalues: "list[float] | np.ndarray | pd.Series") -> list[float]:
+    """Holm's step-down adjusted p-values, as statsmodels' ``multipletests(method="holm")`` gives them (which also
+    runs gc.collect() on every call: 0.1-0.2 s each here)."""
+    values = np.array(list(pvalues), dtype=np.float64)
+    if not len(values):
         return []
-    return [float(p) for p in multipletests(pvalues, method="holm")[1]]
+    order = np.argsort(values)
+    adjusted = np.minimum(1.0, np.maximum.accumulate(values[order] * np.arange(len(values), 0, -1, dtype=np.float64)))
+    result = np.empty_like(adjusted)
+    result[order] = adjusted
+    return [float(p) for p in result]
 
 
-def per_stimulus(frame, outcome="outcome"):
+def per_stimulus(frame: pd.DataFrame, outcome: str = "outcome") -> pd.DataFrame:
     """Per stimulus (pair): responses, rate, Wilson and Clopper–Pearson intervals, binomial p with Holm."""
     table = (frame.groupby(["pair", "speaker"], sort=True)
              .agg(fragment=("fragment", "first"), k=(outcome, "sum"), n=(outcome, "size")).reset_index())
     k, n = table.k.to_numpy(), table.n.to_numpy()
-    table["rate"] = k / n
-    table["wilson_low"], table["wilson_high"] = proportion_confint(k, n, method="wilson")
-    table["exact_low"], table["exact_high"] = proportion_confint(k, n, method="beta")  # Clopper–Pearson
+    rate = k / n
+    table["rate"] = rate
+    # Rounding puts a bound a hair inside a rate of 0 or 1 (0.9999999999999999 < 1): an interval holds its estimate.
+    for name, method in (("wilson", "wilson"), ("exact", "beta")):  # beta: Clopper–Pearson
+        low, high = proportion_confint(k, n, method=method)
+        table[f"{name}_low"], table[f"{name}_high"] = np.minimum(low, rate), np.maximum(high, rate)
     table["pvalue"] = [stats.binomtest(int(a), int(b), 0.5).pvalue for a, b in zip(k, n)]
     table["pvalue_holm"] = holm(table.pvalue)
     return table.drop(columns="k")
 
 
-def participant_spread(frame, outcome="outcome"):
+def participant_rates(frame: pd.DataFrame, outcome: str = "outcome") -> pd.Series:
+    """Each participant's own rate (their share of outcomes), indexed by participant."""
+    return frame.groupby("participant")[outcome].mean()
+
+
+def participant_spread(frame: pd.DataFrame, outcome: str = "outcome") -> float:
     """The standard deviation across participants of their own rates (the paper's error bars)."""
-    rates = frame.groupby("participant")[outcome].mean()
+    rates = participant_rates(frame, outcome)
     return float(rates.std(ddof=1)) if len(rates) > 1 else 0.0
+
+
+@dataclass(frozen=True)
+class Balance:
+    """How evenly the responses fell on stimuli and participants; Kish's effective number n_eff = (Σn)²/Σn²."""
+
+    stimuli: int
+    responses_min: int
+    responses_max: int
+    effective_stimuli: float
+    participants: int
+    effective_participants: float
+
+    @property
+    def stimulus_ratio(self) -> float:
+        """effective_stimuli / stimuli: 1 when every stimulus has as many responses."""
+        return self.effective_stimuli / self.stimuli
+
+
+def balance(frame: pd.DataFrame) -> Balance:
+    by_stimulus, by_participant = frame.pair.value_counts().to_numpy(), frame.participant.value_counts().to_numpy()
+
+    def effective(n: np.ndarray) -> float:
+        return float(n.sum() ** 2 / (n ** 2).sum())
+
+    return Balance(len(by_stimulus), int(by_stimulus.min()), int(by_stimulus.max()), effective(by_stimulus),
+                   len(by_participant), effective(by_participant))

@@ -15,12 +15,12 @@ def test_the_command_line_writes_the_whole_report(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "turing:" in out and "match:" in out
     report = tmp_path / "report"
-    for name in ("report.html", "report.md", "results.json", "rates.png", "stimuli.png"):
+    for name in ("report.html", "report.md", "results.json", "rates.png", "stimuli.png", "participants.png"):
         assert (report / name).stat().st_size > 500, name
     results = json.loads((report / "results.json").read_text())
     assert all(REQUIRED <= set(t) for t in results["tests"])
     speakers = {t["speaker"] for t in results["tests"]}
-    assert speakers == {"all", "JO", "JG"}
+    assert speakers == {None, "JO", "JG"}  # None: every speaker pooled (a speaker may be named "all")
     methods = {t["method"].split(",")[0] for t in results["tests"] if t["task"] == "turing"}
     assert {"exact binomial", "logistic", "two-way variance components (participant", "TOST against 0.5 ± margin"} \
         <= methods
@@ -40,11 +40,12 @@ def test_a_malformed_file_gives_one_message(tmp_path, capsys):
 
 def test_it_says_indistinguishable_only_when_equivalence_holds(tmp_path):
     from analysis.data import parse
-    from analysis.report import analyse
+    from analysis.results import analyse
+    from analysis.settings import Settings
     from analysis.simulate import simulate
 
-    close = analyse(parse(simulate(200, 60, 0.5, 0.6, 0.1, 0.1, seed=3)), margin=0.1)
-    assert "is indistinguishable from real motion within ±0.1" in " ".join(close["decisions"]["turing"])
-    small = analyse(parse(simulate(30, 8, 0.5, 0.6, 0.4, 0.4, seed=3)), margin=0.05)
-    text = " ".join(small["decisions"]["turing"])
+    close = analyse(parse(simulate(200, 60, 0.5, 0.6, 0.1, 0.1, seed=3)), Settings(margin=0.1), mixed_models=False)
+    assert "is indistinguishable from real motion within ±0.1" in " ".join(close.decisions["turing"].sentences)
+    small = analyse(parse(simulate(30, 8, 0.5, 0.6, 0.4, 0.4, seed=3)), Settings(margin=0.05), mixed_models=False)
+    text = " ".join(small.decisions["turing"].sentences)
     assert "cannot tell" in text and "Generated motion is indistinguishable from real motion" not in text

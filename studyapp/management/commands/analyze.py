@@ -10,21 +10,21 @@ class Command(BaseCommand):
     def add_arguments(self, parser):
         parser.add_argument("study")
         parser.add_argument("--out", required=True)
-        parser.add_argument("--margin", type=float, default=0.05)
-        parser.add_argument("--alpha", type=float, default=0.05)
+        parser.add_argument("--margin", type=float, default=None,
+                            help="equivalence margin (default: the study's recorded margin, else 0.05)")
+        parser.add_argument("--margin-note", default=None, help="why the margin was chosen (default: the study's)")
+        parser.add_argument("--alpha", type=float, default=None)
 
     def handle(self, *args, **options):
-        from analysis.data import AnalysisError, read_responses
-        from analysis.report import analyse, write_report
+        from analysis.data import AnalysisError
+        from analysis.run import run, summary
 
         out = Path(options["out"])
         responses = out / "responses.csv"
         call_command("export_responses", options["study"], "--out", str(responses), stdout=self.stdout)
         try:
-            results = analyse(read_responses(responses), margin=options["margin"], alpha=options["alpha"])
+            results = run(responses, out, options["margin"], options["alpha"], options["margin_note"])
         except AnalysisError as error:
             raise CommandError(str(error)) from None
-        write_report(results, out, source=str(responses))
-        for task, sentences in results["decisions"].items():
-            self.stdout.write(f"{task}: {sentences[0]}")
-        self.stdout.write(f"report: {out / 'report.html'}")
+        for line in summary(results, out):
+            self.stdout.write(line)

@@ -1,0 +1,30 @@
+"""One analysis run from files to a report, shared by ``python -m analysis`` and ``manage.py analyze``."""
+from pathlib import Path
+
+from .data import read_participants, read_responses
+from .report import write_report
+from .results import TASK_NAMES, Results, analyse
+from .settings import STUDY_FILE, resolve
+
+
+def run(responses: str | Path, out: str | Path, margin: float | None = None, alpha: float | None = None,
+        margin_note: str | None = None, participants: str | Path | None = None,
+        study_file: str | Path | None = None) -> Results:
+    """Reads responses.csv (and participants.csv and study.json beside it, when there), analyses, writes the report
+    into ``out``. Raises AnalysisError, before writing anything, for bad input or nothing to analyse."""
+    responses = Path(responses)
+    settings = resolve(study_file or responses.with_name(STUDY_FILE), margin, alpha, margin_note)
+    frame = read_responses(responses)
+    beside = responses.with_name("participants.csv")
+    table = read_participants(participants) if participants else read_participants(beside) if beside.is_file() \
+        else None
+    results = analyse(frame, settings, table)
+    write_report(results, out, source=str(responses))
+    return results
+
+
+def summary(results: Results, out: str | Path) -> list[str]:
+    """The lines a command prints: each hypothesis's decision, and where the report is."""
+    lines = [f"{task}: {d.outcome} ({TASK_NAMES[task]}). {d.sentences[0]}" for task, d in results.decisions.items()]
+    return lines + [f"report: {Path(out) / 'report.html'} (and report.md, results.json, rates.png, stimuli.png, "
+                    "participants.png)"]
