@@ -15,7 +15,7 @@ import pandas as pd
 from scipy import optimize, stats
 from scipy.special import expit
 
-from .stats import ConfidenceInterval, TooFewClusters, _check_variation, _codes
+from .stats import ConfidenceInterval, NotComputable, TooFewClusters, _check_variation, _codes, design
 
 LOGISTIC_VARIANCE = np.pi ** 2 / 3
 
@@ -141,12 +141,7 @@ def mixed_logit(frame: pd.DataFrame, outcome: str = "outcome",
         raise TooFewClusters("needs at least 3 participants and 3 stimuli")
     y = frame[outcome].to_numpy(dtype=float)
     _check_variation(y)
-    columns = [np.ones(len(frame))]
-    if side_covariate:
-        side = frame[side_covariate].to_numpy(dtype=float)
-        if side.std() > 0:
-            columns.append(side - side.mean())
-    X = np.column_stack(columns)
+    X = design(frame, y, side_covariate)
     problem = _Laplace(y, X, participant, stimulus)
     rate = float(np.clip(y.mean(), 0.01, 0.99))
     start = np.concatenate([[np.log(rate / (1 - rate))], np.zeros(X.shape[1] - 1), [0.5, 0.5]])
@@ -157,6 +152,9 @@ def mixed_logit(frame: pd.DataFrame, outcome: str = "outcome",
     covariance = problem.covariance(params)
     se = float(np.sqrt(covariance[0, 0]))
     estimate = float(params[0])
+    if not np.isfinite(se) or se > 10 or abs(estimate) > 15:
+        raise NotComputable(f"the model did not converge to a finite estimate (logit {estimate:.3g}, SE {se:.3g}): "
+                            "the answers are (nearly) separated")
     pvalue = float(2 * stats.norm.sf(abs(estimate / se)))
     return MixedLogit(estimate, se, pvalue, float(params[-2]), float(params[-1]), float(result.fun),
                       bool(result.success))

@@ -110,6 +110,21 @@ def _effective(codes: np.ndarray) -> float:
     return round(float(n.sum() ** 2 / (n ** 2).sum()), 6)
 
 
+SEPARATED_LOGIT = 15.0  # a coefficient this large (odds of 3 million to 1) means the data are separated
+
+
+def design(frame: pd.DataFrame, y: np.ndarray, side_covariate: str | None) -> np.ndarray:
+    """The fixed-effects design (n, 1 or 2): the intercept, and the centred side unless it is constant or alone
+    predicts every answer."""
+    columns = [np.ones(len(frame))]
+    if side_covariate:
+        side = frame[side_covariate].to_numpy(dtype=float)
+        separated = all(y[side == value].min() == y[side == value].max() for value in np.unique(side))
+        if side.std() > 0 and not separated:
+            columns.append(side - side.mean())
+    return np.column_stack(columns)
+
+
 def _check_variation(y: np.ndarray) -> None:
     if y.min() == y.max():
         raise AllSameAnswer(f"every one of the {len(y)} responses has the same outcome (a rate of {y[0]:.0%}), so "
@@ -138,11 +153,6 @@ def clustered_logit(frame: pd.DataFrame, outcome: str = "outcome",
         raise TooFewClusters(f"needs at least 3 participants and 3 stimuli, has {n_participants} and {n_pairs}")
     y = frame[outcome].to_numpy(dtype=float)
     _check_variation(y)
-    columns = [np.ones(len(frame))]
-    if side_covariate:
-        side = frame[side_covariate].to_numpy(dtype=float)
-        if side.std() > 0:
-            columns.append(side - side.mean())
     groups = np.column_stack([participants, pairs])
 
     def fitted(X: np.ndarray) -> GLMResults:
@@ -150,15 +160,19 @@ def clustered_logit(frame: pd.DataFrame, outcome: str = "outcome",
             warnings.simplefilter("error", PerfectSeparationWarning)
             return GLM(y, X, family=families.Binomial()).fit()
 
-    X = np.column_stack(columns)
+    X = design(frame, y, side_covariate)
     try:
         fit = fitted(X)
     except PerfectSeparationWarning:
-        # The side alone predicts every answer (someone always picking one side): no side effect can be
+        fit = None
+    if X.shape[1] > 1 and (fit is None or abs(fit.params[1]) > SEPARATED_LOGIT):
+        # The side (nearly) alone predicts the answers (someone always picking one side): no side effect can be
         # estimated, but the rate still can.
         X = X[:, :1]
         fit = fitted(X)
     covariance, note = _two_way_covariance(fit, groups)
+    if not np.all(np.diag(covariance) > 0):
+        raise NotComputable("its variance could not be estimated (no variation left within the clusters)")
     se = np.sqrt(np.diag(covariance))
     params = np.asarray(fit.params)
     # Fewest clusters − 1, counting clusters by Kish's effective number: the same when every stimulus and every

@@ -1,6 +1,7 @@
+import pandas as pd
 import pytest
 
-from analysis.data import AnalysisError, apply_exclusions, parse, read_responses
+from analysis.data import AnalysisError, apply_exclusions, parse, participant_flow, read_participants, read_responses
 from analysis.simulate import simulate
 
 
@@ -53,3 +54,55 @@ def test_the_outcome_is_generated_taken_for_real_in_task_1_and_matched_chosen_in
     turing, match = kept[kept.task == "turing"], kept[kept.task == "match"]
     assert ((turing.outcome == 1) == ~turing.chose_target).all()
     assert ((match.outcome == 1) == match.chose_target).all()
+
+
+def test_it_refuses_a_duplicated_row_naming_both_lines(tmp_path):
+    frame = simulate(4, 3, 0.5, 0.5, seed=0)
+    doubled = pd.concat([frame, frame.iloc[[5]]], ignore_index=True)
+    with pytest.raises(AnalysisError, match=rf"lines 7, {len(doubled) + 1}: participant p0000 answers trial 5 more "
+                                            "than once"):
+        parse(doubled)
+
+
+def test_it_refuses_a_chose_target_the_sides_contradict():
+    frame = simulate(4, 3, 0.5, 0.5, seed=0)
+    frame.loc[3, "chose_target"] = "false" if frame.loc[3, "chose_target"] == "true" else "true"
+    with pytest.raises(AnalysisError, match="line 5: chose_target is .* but chosen_side .* say otherwise"):
+        parse(frame)
+
+
+@pytest.mark.parametrize("separator", [";", "\t"])
+def test_a_semicolon_or_tab_separated_file_reads_as_the_comma_one(tmp_path, separator):
+    frame = simulate(6, 4, 0.5, 0.5, seed=1)
+    frame.to_csv(tmp_path / "comma.csv", index=False)
+    frame.to_csv(tmp_path / "other.csv", index=False, sep=separator)
+    pd.testing.assert_frame_equal(read_responses(tmp_path / "other.csv"), read_responses(tmp_path / "comma.csv"))
+
+
+def test_a_header_in_one_column_gets_a_hint(tmp_path):
+    frame = simulate(4, 3, 0.5, 0.5, seed=0)
+    frame.to_csv(tmp_path / "r.csv", index=False, sep="|")
+    with pytest.raises(AnalysisError, match="the header is one column.*is the file comma-separated"):
+        read_responses(tmp_path / "r.csv")
+
+
+def test_the_participant_flow_counts_each_step(tmp_path):
+    frame = parse(simulate(30, 6, 0.5, 0.5, inattentive=0.4, seed=3))
+    kept, exclusions = apply_exclusions(frame)
+    statuses = ["completed"] * 20 + ["submitted"] * 5 + ["flagged"] * 3 + ["started"] * 2 + ["declined"] * 4
+    table = pd.DataFrame({"participant": [f"x{k}" for k in range(len(statuses))], "status": statuses})
+    table.to_csv(tmp_path / "participants.csv", index=False)
+    flow = participant_flow(frame, exclusions, read_participants(tmp_path / "participants.csv"))
+    assert (flow.recruited, flow.declined, flow.consented, flow.completed) == (34, 4, 30, 25)
+    assert (flow.stopped_by_attention_checks, flow.left_early) == (3, 2)
+    assert flow.analysed == kept.participant.nunique() == 30 - exclusions.failed_participants
+    assert flow.excluded_attention == exclusions.failed_participants > 0
+
+
+def test_relaxed_exclusions_keep_attention_failures_and_interrupted_trials():
+    frame = parse(simulate(30, 6, 0.5, 0.5, inattentive=0.4, interrupted=0.1, seed=3))
+    strict, _ = apply_exclusions(frame)
+    relaxed, exclusions = apply_exclusions(frame, relaxed=True)
+    assert exclusions.interrupted == exclusions.failed_participant_responses == 0
+    assert relaxed.interrupted.any() and len(relaxed) > len(strict)
+    assert not relaxed.training.any() and "attention" not in set(relaxed.task)

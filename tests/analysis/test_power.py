@@ -20,3 +20,20 @@ def test_the_command_prints_both_powers_and_the_stimuli_needed(capsys):
     out = capsys.readouterr().out
     assert "headline test" in out and "equivalence test" in out and "checked by 20 simulated studies" in out
     assert "stimuli needed for 80% power" in out
+
+
+def test_the_equivalence_formula_counts_the_estimated_se_and_agrees_with_simulation():
+    # Treating the SE as known gave 0.069 at the paper's setting; the reviewer's simulation 0.160.
+    by_formula = formula(100, 20, 0.4, 0.4, 0.5, margin=0.05)
+    by_simulation = simulated(100, 20, 0.4, 0.4, 0.5, margin=0.05, simulations=150)
+    assert 0.12 < by_formula.equivalence < 0.25
+    assert abs(by_formula.equivalence - by_simulation.equivalence) < 0.1
+
+
+def test_the_commands_return_their_exit_status(tmp_path):
+    from analysis.simulate import main as simulate_main
+
+    assert simulate_main(["--participants", "5", "--stimuli-per-task", "4", "--turing-rate", "0.5", "--match-rate",
+                          "0.6", "--out", str(tmp_path / "r.csv")]) == 0
+    assert main(["--participants", "20", "--stimuli", "6", "--sd-participant", "0.4", "--sd-stimulus", "0.4",
+                 "--rate", "0.6", "--simulations", "0"]) == 0

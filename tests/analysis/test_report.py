@@ -2,6 +2,7 @@ import json
 
 from analysis.__main__ import main
 from analysis.simulate import main as simulate_main
+from analysis.simulate import simulate
 
 REQUIRED = {"task", "speaker", "method", "estimate", "ci_low", "ci_high", "pvalue", "n_responses", "n_participants",
             "n_stimuli", "decision"}
@@ -49,3 +50,139 @@ def test_it_says_indistinguishable_only_when_equivalence_holds(tmp_path):
     small = analyse(parse(simulate(30, 8, 0.5, 0.6, 0.4, 0.4, seed=3)), Settings(margin=0.05), mixed_models=False)
     text = " ".join(small.decisions["turing"].sentences)
     assert "cannot tell" in text and "Generated motion is indistinguishable from real motion" not in text
+
+
+def strict_json(path):
+    def refuse(constant):
+        raise AssertionError(f"{path} holds {constant}, which is not JSON")
+    return json.loads(path.read_text(encoding="utf-8"), parse_constant=refuse)
+
+
+def analysed(frame, margin=0.05, **kwargs):
+    from analysis.data import parse
+    from analysis.results import analyse
+    from analysis.settings import Settings
+
+    return analyse(parse(frame), Settings(margin=margin), mixed_models=False, **kwargs)
+
+
+def decision(results, task):
+    return " ".join(results.decisions[task].sentences)
+
+
+def test_a_stimulus_with_identical_answers_still_gets_a_report(tmp_path):
+    # The reviewer's reproduction: Wilson's upper bound 0.9999999999999999 drew a negative error bar and crashed.
+    simulate_main(["--participants", "7", "--stimuli-per-task", "30", "--turing-rate", "0.5", "--match-rate", "0.65",
+                   "--sd-stimulus", "1.5", "--seed", "1", "--out", str(tmp_path / "p7.csv")])
+    assert main([str(tmp_path / "p7.csv"), "--out", str(tmp_path / "o")]) == 0
+    assert (tmp_path / "o" / "stimuli.png").stat().st_size > 500
+
+
+def test_a_total_side_bias_is_said_in_words_and_nothing_is_nan(tmp_path):
+    frame = simulate(30, 10, 0.5, 0.6, 0.3, 0.3, seed=5)
+    frame.loc[frame.task == "attention", "target_side"] = "left"
+    frame["chosen_side"] = "left"
+    frame["chose_target"] = (frame.target_side == "left").map({True: "true", False: "false"})
+    frame["attention_failed"] = "false"
+    frame.to_csv(tmp_path / "left.csv", index=False)
+    assert main([str(tmp_path / "left.csv"), "--out", str(tmp_path / "o")]) == 0
+    results = strict_json(tmp_path / "o" / "results.json")
+    text = (tmp_path / "o" / "report.md").read_text(encoding="utf-8")
+    assert "nan" not in text.lower().replace("nanc", "")
+    assert all("total side bias" in row["decision"] for row in results["side_bias"])
+    assert "every response chose the left option" in text
+
+
+def test_tost_outside_the_margin_says_not_equivalent():
+    results = analysed(simulate(100, 40, 0.27, 0.5, 0.2, 0.2, seed=4))
+    assert results.decisions["turing"].outcome == "told apart"
+    text = decision(results, "turing")
+    assert "lies wholly outside" in text and "not equivalent" in text and "cannot tell" not in text
+
+
+def test_every_decision_names_its_direction_and_test():
+    small = analysed(simulate(300, 60, 0.53, 0.5, 0.1, 0.1, seed=6, match_stimuli=4))
+    assert small.decisions["turing"].outcome == "different but within the margin"
+    text = decision(small, "turing")
+    assert "more often than the real motion" in text and "within ±0.05" in text and "headline test" in text
+    assert "indistinguishable" not in text
+    judged_real = analysed(simulate(100, 30, 0.65, 0.35, 0.2, 0.2, seed=7))
+    assert "judged more real than the real one" in decision(judged_real, "turing")
+    assert judged_real.decisions["match"].outcome == "mismatched preferred"
+    assert "Participants preferred the mismatched motion" in decision(judged_real, "match")
+    assert all(d.decided_by.startswith("the headline test") for d in judged_real.decisions.values())
+
+
+def test_everyone_excluded_is_an_error_and_writes_nothing(tmp_path, capsys):
+    frame = simulate(10, 4, 0.5, 0.5, seed=1)
+    attention = frame.task == "attention"
+    frame.loc[attention, "chose_target"] = "false"
+    frame.loc[attention, "chosen_side"] = frame.loc[attention, "target_side"].map({"left": "right", "right": "left"})
+    frame.to_csv(tmp_path / "r.csv", index=False)
+    assert main([str(tmp_path / "r.csv"), "--out", str(tmp_path / "o")]) == 2
+    assert "no test responses are left after the exclusions" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_speaker_named_all_stays_apart_from_the_pooled_rows():
+    frame = simulate(20, 6, 0.5, 0.6, seed=2)
+    frame["speaker"] = frame.speaker.replace({"JO": "all"})
+    results = analysed(frame).to_json()
+    pooled = [t for t in results["tests"] if t["speaker"] is None and t["method"].startswith("logistic")]
+    named = [t for t in results["tests"] if t["speaker"] == "all" and t["method"].startswith("logistic")]
+    assert len(pooled) == len(named) == 2
+    assert all(p["n_responses"] > n["n_responses"] for p, n in zip(pooled, named))
+
+
+def test_it_writes_utf8_under_a_c_locale(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    simulate(20, 6, 0.5, 0.6, seed=2).to_csv(tmp_path / "r.csv", index=False)
+    env = {**os.environ, "LC_ALL": "C", "LANG": "C", "PYTHONUTF8": "0", "PYTHONCOERCECLOCALE": "0",
+           "PYTHONIOENCODING": ""}
+    done = subprocess.run([sys.executable, "-m", "analysis", str(tmp_path / "r.csv"), "--out", str(tmp_path / "o")],
+                          env=env, capture_output=True)
+    assert done.returncode == 0, done.stderr.decode(errors="replace")
+    assert "±" in (tmp_path / "o" / "report.md").read_text(encoding="utf-8")
+    assert "α" in (tmp_path / "o" / "report.html").read_text(encoding="utf-8")
+
+
+def test_the_report_quotes_the_margins_justification_from_the_study_file(tmp_path):
+    simulate(20, 6, 0.5, 0.6, seed=2).to_csv(tmp_path / "responses.csv", index=False)
+    (tmp_path / "study.json").write_text(json.dumps({
+        "study": "s", "equivalence_margin": 0.08,
+        "margin_justification": "±8 pp was chosen before data collection, from the pilot's spread."}))
+    assert main([str(tmp_path / "responses.csv"), "--out", str(tmp_path / "o")]) == 0
+    text = (tmp_path / "o" / "report.md").read_text(encoding="utf-8")
+    assert "±0.08" in text and "recorded with the study (study.json)" in text
+    assert "Why this margin: ±8 pp was chosen before data collection, from the pilot's spread." in text
+    assert main([str(tmp_path / "responses.csv"), "--out", str(tmp_path / "p"), "--margin", "0.1"]) == 0
+    results = strict_json(tmp_path / "p" / "results.json")
+    assert results["margin"] == 0.1 and results["margin_source"] == "given on the command line"
+    (tmp_path / "study.json").write_text('{"equivalence_margin": "five"}')
+    assert main([str(tmp_path / "responses.csv"), "--out", str(tmp_path / "q")]) == 2
+
+
+def test_the_report_has_flow_mixed_model_odds_ratios_sensitivity_and_versions(tmp_path):
+    frame = simulate(40, 12, 0.55, 0.7, 0.4, 0.4, inattentive=0.15, interrupted=0.05, seed=8)
+    frame.to_csv(tmp_path / "responses.csv", index=False)
+    statuses = ["completed"] * 40 + ["declined"] * 3
+    (tmp_path / "participants.csv").write_text(
+        "participant,status\n" + "".join(f"x{k},{s}\n" for k, s in enumerate(statuses)))
+    assert main([str(tmp_path / "responses.csv"), "--out", str(tmp_path / "o")]) == 0
+    text = (tmp_path / "o" / "report.md").read_text(encoding="utf-8")
+    results = strict_json(tmp_path / "o" / "results.json")
+    assert "- recruited (opened the study): 43" in text and "- declined consent: 3" in text
+    assert len(results["mixed_models"]) == 2 and all(m["sd_stimulus"] is not None for m in results["mixed_models"])
+    assert "ICC participant / stimulus" in text and "Laplace" in text and "BinomialBayesMixedGLM" in text
+    assert "## Odds ratios" in text and all(t["odds_ratio_ci"][0] < t["odds_ratio"] < t["odds_ratio_ci"][1]
+                                            for t in results["tests"] if t.get("odds_ratio"))
+    assert {s["task"] for s in results["sensitivity"]} == {"turing", "match"}
+    assert results["sensitivity"][0]["n_participants"] == 40
+    assert results["participants"]["turing"]["n"] == results["participant_flow"]["analysed"]
+    assert "effective stimuli" in text and "responses per stimulus" in text
+    software = results["software"]
+    assert software["python"] and software["statsmodels"] and software["numpy"] and "commit" in software
+    assert "<table>" in (tmp_path / "o" / "report.html").read_text(encoding="utf-8")

@@ -30,3 +30,65 @@ def test_at_the_papers_rates_the_headline_test_finds_task_2_but_not_task_1():
     # The notes: 52.5% with 20 clips is undetectable once clips vary (power 12-26%); 65% with 10 clips 84-98%.
     assert task1 / studies < 0.35 and task2 / studies > 0.75
     assert pooled1 > task1
+
+
+def test_per_speaker_tests_hold_their_rate_under_skewed_allocation():
+    # 8 stimuli per speaker, 3 per participant, skewed: the plain cluster count gave 6.3 % (300 studies), the
+    # effective count 5.2 %.
+    rejected = tests = 0
+    for seed in range(300):
+        data = kept(simulate(60, 16, 0.5, 0.5, 0.4, 0.4, seed=seed, per_participant=6, allocation="skewed",
+                             training=0, attention=0))
+        turing = data[data.task == "turing"]
+        for speaker in ("JO", "JG"):
+            rejected += clustered_logit(turing[turing.speaker == speaker]).pvalue < 0.05
+            tests += 1
+    assert 0.03 <= rejected / tests <= 0.06
+
+
+DESIGNS = [  # participants, stimuli per task, per participant, allocation
+    (60, 16, 6, "skewed"), (40, 40, 10, "skewed"), (30, 10, None, "balanced"), (100, 20, None, "balanced"),
+    (50, 24, 8, "balanced"), (12, 6, None, "balanced"), (25, 8, 4, "skewed"),
+]
+OUTCOMES = {"turing": {"indistinguishable", "different but within the margin", "told apart", "cannot tell",
+                       "not tested"},
+            "match": {"fits", "mismatched preferred", "not shown", "not tested"}}
+
+
+def test_the_full_report_runs_on_100_simulated_studies():
+    """Skewed and balanced designs, side bias, training, attention checks with the two-failure stop, interrupted
+    trials, dropouts: no traceback, no NaN in the JSON, one decision per hypothesis. The mixed model (the slowest
+    part) and the figures and HTML each on every tenth study."""
+    import json
+
+    import numpy as np
+
+    from analysis.data import AnalysisError, parse
+    from analysis.report import render
+    from analysis.results import analyse
+
+    rng = np.random.default_rng(2026)
+    refused = 0
+    for k in range(100):
+        participants, stimuli, per_participant, allocation = DESIGNS[k % len(DESIGNS)]
+        frame = simulate(participants, stimuli, float(rng.choice([0.3, 0.5, 0.52, 0.65])),
+                         float(rng.choice([0.35, 0.5, 0.65, 0.8])), float(rng.uniform(0, 0.8)),
+                         float(rng.uniform(0, 1.5)), inattentive=float(rng.uniform(0, 0.3)), seed=k,
+                         per_participant=per_participant, allocation=allocation,
+                         side_bias=float(rng.choice([0.0, 0.5, 3.0])), interrupted=float(rng.uniform(0, 0.1)),
+                         dropout=float(rng.uniform(0, 0.3)))
+        try:
+            results = analyse(parse(frame), mixed_models=k % 10 == 0)
+        except AnalysisError as error:
+            assert "no test responses are left" in str(error)
+            refused += 1
+            continue
+        text = json.dumps(results.to_json(), allow_nan=False)
+        assert "NaN" not in text
+        assert set(results.decisions) == {"turing", "match"}
+        for task, decision in results.decisions.items():
+            assert decision.outcome in OUTCOMES[task] and decision.sentences and "nan" not in decision.sentences[0]
+        if k % 10 == 5:
+            files = render(results, "simulated")
+            assert all(len(content) > 500 for content in files.values())
+    assert refused < 5

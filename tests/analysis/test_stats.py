@@ -1,4 +1,5 @@
 import numpy as np
+import pandas as pd
 import pytest
 
 from analysis import stats
@@ -104,3 +105,66 @@ def test_answers_the_side_alone_predicts_still_give_a_rate():
     always_left = left_only.groupby("participant").chose_left.transform("all")
     result = stats.clustered_logit(left_only[always_left])
     assert result.side_effect is None and 0.3 < result.estimate < 0.7
+
+
+@pytest.mark.parametrize("n", [7, 9, 12, 14, 20])
+def test_an_interval_holds_a_rate_of_0_or_1(n):
+    # Wilson's upper bound at k = n comes out as 0.9999999999999999 for these n; the figure then drew a negative bar.
+    frame = pd.DataFrame({"pair": ["a"] * n + ["b"] * n, "speaker": "JO", "fragment": "f",
+                          "outcome": [1] * n + [0] * n})
+    table = stats.per_stimulus(frame)
+    assert (table.wilson_low <= table.rate).all() and (table.rate <= table.wilson_high).all()
+    assert (table.exact_low <= table.rate).all() and (table.rate <= table.exact_high).all()
+
+
+def test_intervals_are_named_and_the_equivalence_level_is_explicit():
+    data = kept(simulate(60, 12, 0.5, 0.5, 0.3, 0.3, seed=3))
+    headline = stats.clustered_logit(data[data.task == "turing"])
+    interval = headline.confidence_interval(confidence_level=0.9)
+    assert isinstance(interval, stats.ConfidenceInterval) and interval.low < interval.high
+    tost = stats.equivalence(headline, 0.1, alpha=0.05)
+    assert tost.level == pytest.approx(0.9)
+    assert tost.confidence_interval() == headline.confidence_interval(0.95)
+    assert tost.confidence_interval(tost.level) == interval
+
+
+def test_every_answer_the_same_is_its_own_error_not_too_few_clusters():
+    data = kept(simulate(20, 6, 0.5, 0.5, seed=1))
+    turing = data[data.task == "turing"].assign(outcome=1)
+    with pytest.raises(stats.AllSameAnswer, match="same outcome"):
+        stats.clustered_logit(turing)
+    with pytest.raises(stats.AllSameAnswer):
+        stats.variance_components(turing)
+    assert not issubclass(stats.AllSameAnswer, stats.TooFewClusters)
+
+
+def test_a_two_way_variance_that_is_not_positive_falls_back_to_the_larger_one_way():
+    # 4 stimuli per speaker: V_participant + V_stimulus − V_both often goes negative (it gave "CI nan, p nan").
+    fallbacks = 0
+    for seed in range(30):
+        data = kept(simulate(30, 8, 0.5, 0.5, 0.1, 0.0, seed=seed))
+        for speaker in ("JO", "JG"):
+            result = stats.clustered_logit(data[(data.task == "turing") & (data.speaker == speaker)])
+            assert np.isfinite(result.logit_se) and result.logit_se > 0 and np.isfinite(result.pvalue)
+            fallbacks += result.variance_note is not None
+    assert fallbacks > 0
+
+
+def test_tost_has_three_outcomes():
+    far = kept(simulate(100, 40, 0.27, 0.5, 0.2, 0.2, seed=4))
+    outside = stats.equivalence(stats.clustered_logit(far[far.task == "turing"]), margin=0.05)
+    assert outside.outcome == stats.NOT_EQUIVALENT and outside.pvalue > 0.5
+    close = kept(simulate(200, 60, 0.5, 0.5, 0.1, 0.1, seed=9))
+    assert stats.equivalence(stats.clustered_logit(close[close.task == "turing"]), 0.1).outcome == stats.EQUIVALENT
+    small = kept(simulate(20, 6, 0.5, 0.5, 0.4, 0.4, seed=9))
+    assert stats.equivalence(stats.clustered_logit(small[small.task == "turing"]), 0.05).outcome == stats.CANNOT_TELL
+
+
+def test_the_df_count_effective_clusters_under_unbalanced_allocation():
+    balanced = kept(simulate(60, 12, 0.5, 0.5, 0.3, 0.3, seed=3))
+    assert stats.clustered_logit(balanced[balanced.task == "turing"]).df == 11
+    skewed = kept(simulate(60, 16, 0.5, 0.5, 0.3, 0.3, seed=3, per_participant=6, allocation="skewed"))
+    turing = skewed[skewed.task == "turing"]
+    result, balance = stats.clustered_logit(turing), stats.balance(turing)
+    assert result.df == pytest.approx(balance.effective_stimuli - 1) and result.df < 15
+    assert balance.responses_min < balance.responses_max and balance.stimulus_ratio < 1
