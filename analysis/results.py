@@ -351,6 +351,12 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
         side.append(_side_bias(task, data, settings.alpha))
         if mixed_models:
             models.append(_mixed(task, data, settings.alpha))
+            mixed = models[-1]
+            if fit.headline and mixed.get("pvalue") is not None and \
+                    (mixed["pvalue"] < settings.alpha) != (fit.headline.pvalue < settings.alpha):
+                notes.append(f"{TASK_NAMES[task]}: the crossed random-effects model (sensitivity analysis) is "
+                             f"{mixed['decision']} (p = {mixed['pvalue']:.3g}) where the headline test is "
+                             f"{_significance(fit.headline.pvalue, settings.alpha)} (p = {fit.headline.pvalue:.3g}).")
     return Results(settings, exclusions, flow, tests, rates, side, stimuli, balance, accuracy, models,
                    _sensitivity(frame, settings, fits), decisions, notes, software())
 

@@ -1,6 +1,8 @@
 import json
 
+import pytest
 from django.core.management import call_command
+from django.core.management.base import CommandError
 
 from tests.studyapp.conftest import Walker, attentive
 
@@ -8,9 +10,16 @@ from tests.studyapp.conftest import Walker, attentive
 def test_it_exports_and_analyses_a_study(study, tmp_path, capsys):
     for k in range(4):
         Walker(study, worker=f"W{k}", assignment=f"A{k}").run(attentive)
-    call_command("analyze", "demo", "--out", str(tmp_path / "analysis"))
+    call_command("analyze", "demo", "--out", str(tmp_path / "analysis"), "--margin-note", "fixed before the pilot")
     out = capsys.readouterr().out
-    assert "report:" in out
-    results = json.loads((tmp_path / "analysis" / "results.json").read_text())
+    assert "report:" in out and "turing: " in out and "match: " in out
+    results = json.loads((tmp_path / "analysis" / "results.json").read_text(encoding="utf-8"))
     assert results["exclusions"]["responses"] == 28 and results["tests"]
+    assert results["margin_justification"] == "fixed before the pilot"
+    assert results["participant_flow"]["recruited"] == 4  # participants.csv, exported beside the responses
     assert (tmp_path / "analysis" / "responses.csv").is_file()
+
+
+def test_a_study_with_nothing_to_analyse_is_a_command_error(study, tmp_path):
+    with pytest.raises(CommandError):
+        call_command("analyze", "demo", "--out", str(tmp_path / "analysis"))
