@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy import optimize, stats
+from scipy import linalg, optimize, stats
 from scipy.special import expit
 
 from .stats import ConfidenceInterval, NotComputable, TooFewClusters, _check_variation, _codes, design
@@ -60,6 +60,29 @@ class MixedLogit:
         return self.sd_stimulus ** 2 / (self.sd_participant ** 2 + self.sd_stimulus ** 2 + LOGISTIC_VARIANCE)
 
 
+class _Penalised:
+    """H = ΛZᵀWZΛ + I, (P + S, P + S), kept as its blocks: the participant block is diagonal, so H is solved and its
+    determinant taken through the S × S Schur complement (Cholesky) instead of the whole matrix."""
+
+    def __init__(self, cross: np.ndarray, sd_p: float, sd_s: float):
+        """cross : (P, S) float, the sum of the weights W of each participant's responses to each stimulus."""
+        self.P = cross.shape[0]
+        self.a = cross.sum(axis=1) * sd_p ** 2 + 1.0
+        self.B = cross * (sd_p * sd_s)
+        schur = np.diag(cross.sum(axis=0) * sd_s ** 2 + 1.0) - self.B.T @ (self.B / self.a[:, None])
+        self.factor = linalg.cho_factor(schur, check_finite=False)
+
+    def solve(self, right: np.ndarray) -> np.ndarray:
+        """H⁻¹ right, for right (P + S,) or (P + S, k)."""
+        r_p, r_s = right[:self.P], right[self.P:]
+        a = self.a if right.ndim == 1 else self.a[:, None]
+        x_s = linalg.cho_solve(self.factor, r_s - self.B.T @ (r_p / a), check_finite=False)
+        return np.concatenate([(r_p - self.B @ x_s) / a, x_s])
+
+    def logdet(self) -> float:
+        return float(np.log(self.a).sum() + 2 * np.log(np.diag(self.factor[0])).sum())
+
+
 class _Laplace:
     """The Laplace deviance of one data set, with the conditional modes kept between calls as a warm start."""
 
@@ -69,17 +92,9 @@ class _Laplace:
         self.P, self.S = int(participant.max()) + 1, int(stimulus.max()) + 1
         self.z = np.zeros(self.P + self.S)
 
-    def _penalised(self, W: np.ndarray, sd_p: float, sd_s: float) -> np.ndarray:
-        """ΛZᵀWZΛ + I, (P + S, P + S)."""
-        P, S = self.P, self.S
-        cross = np.bincount(self.p * S + self.s, weights=W, minlength=P * S).reshape(P, S)
-        H = np.empty((P + S, P + S))
-        H[:P, :P] = np.diag(cross.sum(axis=1)) * sd_p ** 2
-        H[P:, P:] = np.diag(cross.sum(axis=0)) * sd_s ** 2
-        H[:P, P:] = cross * sd_p * sd_s
-        H[P:, :P] = H[:P, P:].T
-        H[np.diag_indices_from(H)] += 1.0
-        return H
+    def _penalised(self, W: np.ndarray, sd_p: float, sd_s: float) -> "_Penalised":
+        cross = np.bincount(self.p * self.S + self.s, weights=W, minlength=self.P * self.S).reshape(self.P, self.S)
+        return _Penalised(cross, sd_p, sd_s)
 
     def _eta(self, beta: np.ndarray, z: np.ndarray, sd_p: float, sd_s: float) -> np.ndarray:
         return self.X @ beta + sd_p * z[:self.P][self.p] + sd_s * z[self.P:][self.s]
@@ -98,7 +113,7 @@ class _Laplace:
             residual = self.y - mu
             gradient = np.concatenate([sd_p * np.bincount(self.p, residual, self.P),
                                        sd_s * np.bincount(self.s, residual, self.S)]) - z
-            step = np.linalg.solve(self._penalised(W, sd_p, sd_s), gradient)
+            step = self._penalised(W, sd_p, sd_s).solve(gradient)
             for _ in range(30):
                 trial = z + step
                 eta_trial = self._eta(beta, trial, sd_p, sd_s)
@@ -116,8 +131,7 @@ class _Laplace:
     def deviance(self, params: np.ndarray) -> float:
         beta, sd_p, sd_s = params[:-2], abs(params[-2]), abs(params[-1])
         _, W, loglik = self.mode(beta, sd_p, sd_s)
-        sign, logdet = np.linalg.slogdet(self._penalised(W, sd_p, sd_s))
-        return float(-2 * loglik + logdet)
+        return float(-2 * loglik + self._penalised(W, sd_p, sd_s).logdet())
 
     def covariance(self, params: np.ndarray) -> np.ndarray:
         """The fixed effects' covariance: the β block of the inverse penalised information."""
@@ -129,7 +143,7 @@ class _Laplace:
         ZL[np.arange(len(self.y)), self.P + self.s] = sd_s
         XtW = self.X.T * W
         cross = XtW @ ZL
-        information = XtW @ self.X - cross @ np.linalg.solve(H, cross.T)
+        information = XtW @ self.X - cross @ H.solve(cross.T)
         return np.linalg.inv(information)
 
 

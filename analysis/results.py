@@ -17,8 +17,9 @@ TASKS = ("turing", "match")
 TASK_NAMES = {"turing": "task 1 (generated taken for real)", "match": "task 2 (matched motion chosen)"}
 HYPOTHESES = {"turing": "generated motion cannot be told from real motion",
               "match": "the generated motion fits the speech it was made for"}
-# Per-speaker tests hold their error rate down to about this many effective stimuli per speaker (simulated).
-FEW_EFFECTIVE_STIMULI = 8
+# The smallest design whose per-speaker error rate was checked by simulation: 60 participants, 8 stimuli per speaker,
+# 3 per participant, skewed: 5.7-8 effective stimuli, 5.2 % false positives per test, 6 % family-wise after Holm.
+FEW_EFFECTIVE_STIMULI = 6
 SOFTWARE = ("numpy", "scipy", "pandas", "statsmodels", "matplotlib", "markdown")
 
 
@@ -341,8 +342,10 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
             if balance[-1]["effective_stimuli"] < FEW_EFFECTIVE_STIMULI:
                 notes.append(f"{TASK_NAMES[task]}, speaker {speaker}: only {balance[-1]['effective_stimuli']:.1f} "
                              f"effective stimuli ({balance[-1]['stimuli']} shown, {balance[-1]['responses_min']}–"
-                             f"{balance[-1]['responses_max']} responses each): too few, or too unevenly allocated, "
-                             "for the per-speaker test to hold its error rate; read it as descriptive.")
+                             f"{balance[-1]['responses_max']} responses each), fewer than in any design whose "
+                             "per-speaker error rate was checked by simulation: too few, or too unevenly allocated, "
+                             "to rely on "
+                             "the per-speaker test; read it as descriptive.")
         for row, adjusted in zip(speaker_rows, stats.holm([r["pvalue"] for r in speaker_rows])):
             row["pvalue_holm"] = adjusted
             row["decision"] = _significance(adjusted, settings.alpha) + " (Holm across speakers)"

@@ -186,3 +186,10 @@ def test_the_report_has_flow_mixed_model_odds_ratios_sensitivity_and_versions(tm
     software = results["software"]
     assert software["python"] and software["statsmodels"] and software["numpy"] and "commit" in software
     assert "<table>" in (tmp_path / "o" / "report.html").read_text(encoding="utf-8")
+
+
+def test_it_cautions_when_too_few_effective_stimuli_per_speaker_remain():
+    sparse = analysed(simulate(40, 8, 0.5, 0.6, 0.3, 0.3, seed=3, per_participant=4, allocation="skewed"))
+    assert any("effective stimuli" in note and "read it as descriptive" in note for note in sparse.notes)
+    plenty = analysed(simulate(40, 24, 0.5, 0.6, 0.3, 0.3, seed=3))
+    assert not any("effective stimuli" in note for note in plenty.notes)
