@@ -33,7 +33,7 @@ def main():
         for label, webm, runs in (("first clip, MP4+WebM+poster", True, 1), ("MP4+WebM+poster", True, 3),
                                   ("MP4+poster only", False, 3)):
             ratios = []
-            for run in range(runs):
+            for _ in range(runs):
                 t0 = time.perf_counter()
                 result = render_clip(stage, spec, settings, Path(out) / "clip.mp4",
                                      Path(out) / "clip.webm" if webm else None)

@@ -16,7 +16,6 @@ CHIN_HEIGHT = HEAD_CENTRE[1] - HEAD_RADII[1]
 CLAVICLE = 0.19
 UPPER_ARM = 0.285
 FOREARM = 0.255
-HAND = 0.088
 
 # Rest direction of the right clavicle (the left one mirrors x): from the neck keypoint
 # down to the shoulder joint, about 6 cm lower, as in pose-estimation skeletons.
@@ -59,11 +58,6 @@ CLAVICLE_MAX_SWING = 15.0
 
 MIRROR_X = np.diag([-1.0, 1.0, 1.0])
 MIRROR_Z = np.diag([1.0, 1.0, -1.0])
-
-
-def side_sign(side):
-    """+1 for the right side, -1 for the left: the sign of the palm along a hand's +z."""
-    return 1.0 if side == "right" else -1.0
 
 
 def finger_base_frame(side, finger):

@@ -15,11 +15,12 @@ from . import motion
 from .audio import read_audio_info
 from .contact import sample_frames
 from .encode import ClipEncoder, EncodeSettings
-from .errors import InputError
+from .errors import InputError, RenderError
 from .overlay import attention_overlay, blend
 from .readers import read_poses
-from .retarget import retarget, standing_still
-from .scene import FrameCheck, Framing, top_down_rgb
+from .retarget import AvatarPose, retarget, standing_still
+from .scene import FrameCheck, Framing, Stage, check_avatar, top_down_rgb
+from .skeleton import PoseSequence
 
 AUDIO_TOLERANCE_S = 0.5
 
@@ -47,16 +48,20 @@ class RenderSettings:
     fps: int = 30
     seconds: float = 12.0
     webm: bool = True
-    avatar: str = "mannequin"
+    avatar: str = "human"
     encode: EncodeSettings = EncodeSettings()
 
+    def __post_init__(self):
+        check_avatar(self.avatar)
+
     @property
-    def frame_count(self):
+    def frame_count(self) -> int:
         return int(round(self.seconds * self.fps))
 
     @property
-    def framing(self):
-        return Framing(width=self.width, height=self.height)
+    def framing(self) -> Framing:
+        """What a Stage for these settings is built with: picture size and avatar."""
+        return Framing(width=self.width, height=self.height, avatar=self.avatar)
 
 
 @dataclass(frozen=True)
@@ -77,20 +82,20 @@ def _load(path, mtime_ns):
     return read_poses(path)
 
 
-def load_motion(path):
+def load_motion(path: str | Path) -> PoseSequence:
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "pose file not found")
     return _load(str(path), path.stat().st_mtime_ns)
 
 
-def check_motion_covers(sequence, start_s, seconds):
+def check_motion_covers(sequence: PoseSequence, start_s: float, seconds: float) -> None:
     if start_s + seconds > sequence.duration_s + 1e-6:
         raise InputError(sequence.source, f"has {sequence.duration_s:.2f} s of motion ({sequence.frame_count} frames "
                          f"at {sequence.fps:g} fps); the clip needs {start_s + seconds:.2f} s")
 
 
-def pose_for(side_motion, settings):
+def pose_for(side_motion: Excerpt | None, settings: RenderSettings) -> AvatarPose:
     """AvatarPose for one side at the video rate, or the still stance for None."""
     if side_motion is None:
         return standing_still()
@@ -101,8 +106,14 @@ def pose_for(side_motion, settings):
     return retarget(keypoints)
 
 
-def render_clip(stage, spec, settings, mp4, webm=None, poster=None):
-    """Renders spec into the given paths (webm and poster optional); returns a ClipResult."""
+def render_clip(stage: Stage, spec: ClipSpec, settings: RenderSettings, mp4: str | Path,
+                webm: str | Path | None = None, poster: str | Path | None = None) -> ClipResult:
+    """Renders spec into the given paths (webm and poster optional); returns a ClipResult.
+
+    The stage must have been built for these settings: ``Stage(settings.framing)``.
+    """
+    if stage.framing != settings.framing:
+        raise ValueError(f"the stage was built for {stage.framing}, the settings need {settings.framing}")
     mp4 = Path(mp4)
     poster = Path(poster) if poster else mp4.with_suffix(".jpg")
     webm = Path(webm) if webm else None
@@ -141,7 +152,7 @@ def render_clip(stage, spec, settings, mp4, webm=None, poster=None):
         encoder.close()
         encode_s += time.perf_counter() - t1
         if check.head_visible:
-            raise AssertionError(f"the head entered the picture in frames {check.head_visible[:5]}")
+            raise RenderError(f"the head entered the picture in frames {check.head_visible[:5]}")
         Image.fromarray(contact[0]).save(temps[-1], format="JPEG", quality=88)
         for temp, final in zip(temps, finals):
             os.replace(temp, final)

@@ -5,11 +5,13 @@ vertex array posed on the CPU each frame, because on llvmpipe every extra draw c
 costs more than moving a few thousand vertices in numpy.
 """
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import trimesh
 
 from . import body
+from .retarget import AvatarPose
 from .skeleton import FINGERS, SIDES
 
 Z_TO_Y = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, -1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
@@ -73,7 +75,7 @@ def _mirror(mesh, matrix):
     return mesh
 
 
-def part_meshes():
+def part_meshes() -> dict:
     """{part name: trimesh in the part's own frame}."""
     parts = {}
     pelvis = [loft([
@@ -139,7 +141,8 @@ class Mannequin:
     head_rows: slice
 
     @classmethod
-    def build(cls):
+    @lru_cache(maxsize=1)
+    def build(cls) -> "Mannequin":
         meshes = part_meshes()
         vertices, normals, faces, parts, start = [], [], [], [], 0
         head_rows = None
@@ -155,11 +158,24 @@ class Mannequin:
                    np.concatenate(faces), tuple(parts), head_rows)
 
     @property
-    def triangle_count(self):
+    def triangle_count(self) -> int:
         return len(self.faces)
 
-    def pose(self, pose, frame, offset):
-        """Vertices and normals (V, 3) in the world for one frame, the avatar moved by offset."""
+    def visible_faces(self, lowest: float) -> np.ndarray:
+        return self.faces
+
+    @property
+    def chin_height(self) -> float:
+        return float(body.CHIN_HEIGHT)
+
+    @property
+    def hand_rows(self) -> np.ndarray:
+        """(K,) int: the vertices of both hands and their fingers."""
+        return np.concatenate([np.arange(lo, hi) for name, lo, hi in self.parts
+                               if name.split("_")[1:2] in (["hand"],) + tuple([f] for f in FINGERS)])
+
+    def pose(self, pose: AvatarPose, frame: int, offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Vertices and normals (V, 3) float32 in the world for one frame, the avatar moved by offset."""
         positions = np.empty_like(self.vertices)
         normals = np.empty_like(self.normals)
         for name, lo, hi in self.parts:

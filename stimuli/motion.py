@@ -16,7 +16,6 @@ from .skeleton import JOINT_INDEX
 
 SMOOTH_WINDOW_S = 0.4
 SMOOTH_ORDER = 3
-MAX_YAW_DEG = 30.0
 
 
 def shoulder_yaw(keypoints):

@@ -26,7 +26,7 @@ class AvatarPose:
     finger_angles: dict
 
     @property
-    def frame_count(self):
+    def frame_count(self) -> int:
         return len(next(iter(self.origins.values())))
 
 
@@ -100,7 +100,7 @@ def _joint(keypoints, name):
     return keypoints[:, JOINT_INDEX[name]]
 
 
-def retarget(keypoints):
+def retarget(keypoints: np.ndarray) -> AvatarPose:
     """keypoints : (N, 49, 3) metres, faced and smoothed (``motion.prepare``) -> AvatarPose."""
     n = len(keypoints)
     rotations, origins, angles = {}, {}, {}
@@ -116,12 +116,16 @@ def retarget(keypoints):
     neck = body.LUMBAR + np.einsum("nij,j->ni", chest, body.NECK - body.LUMBAR)
 
     for side in SIDES:
-        _arm(keypoints, side, chest, neck, rotations, origins, angles)
+        arm_rotations, arm_origins, finger_angles = _arm(keypoints, side, chest, neck)
+        rotations |= arm_rotations
+        origins |= arm_origins
+        angles |= finger_angles
     return AvatarPose(rotations=rotations, origins=origins, finger_angles=angles)
 
 
-def _arm(keypoints, side, chest, neck, rotations, origins, angles):
-    sign = body.side_sign(side)
+def _arm(keypoints, side, chest, neck):
+    """One arm's part rotations and origins, and its finger angles (degrees), keyed by part name."""
+    rotations, origins, angles = {}, {}, {}
     rest = body.CLAVICLE_REST if side == "right" else body.MIRROR_X @ body.CLAVICLE_REST
 
     # Clavicle: the source's shrug and reach as a turn away from its own mean, in the chest's frame.
@@ -175,6 +179,7 @@ def _arm(keypoints, side, chest, neck, rotations, origins, angles):
             name = f"{side}_{finger}_{k + 1}"
             rotations[name], origins[name] = world, position
             position = position + length * world[:, :, 1]
+    return rotations, origins, angles
 
 
 def _hand_frame(keypoints, side):
@@ -211,7 +216,7 @@ def _finger_angles(keypoints, side, finger, hand, base_frame):
     return sideways, flexions
 
 
-def standing_still():
+def standing_still() -> AvatarPose:
     """A one-frame AvatarPose: upright, arms hanging relaxed, thumbs forward."""
     keypoints = np.full((1, len(JOINT_INDEX), 3), np.nan)
     for side, x in (("right", -1.0), ("left", 1.0)):

@@ -1,4 +1,4 @@
-"""The stimulus scene: two identical mannequins 1.5 m apart facing a camera 3 m in front.
+"""The stimulus scene: two identical avatars 1.5 m apart facing a camera 3 m in front.
 
 The camera looks straight ahead from just below the chin, with its principal point on
 the picture's top row (a shift lens). The top edge of the picture is then the
@@ -9,16 +9,34 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import body, gl
+from . import gl
+from .human import CHIN_MARGIN, Human
 from .mannequin import Mannequin
-from .skeleton import FINGERS
+from .retarget import AvatarPose
 
 pyrender = gl.pyrender
 
+AVATARS = ("human", "mannequin")
+DEEPEST = 0.5  # m behind the avatars' plane: their still legs reach no further back
 BACKGROUND = (0.56, 0.58, 0.60)
 SKIN = (0.80, 0.77, 0.73, 1.0)
 KEY_LIGHT = np.array([-0.35, 0.55, 1.0])
 FILL_LIGHT = np.array([0.6, 0.1, 1.0])
+
+
+def check_avatar(avatar: str) -> str:
+    if avatar not in AVATARS:
+        raise ValueError(f"avatar must be one of {', '.join(AVATARS)}, not {avatar!r}")
+    return avatar
+
+
+def build_body(avatar: str) -> Human | Mannequin:
+    """The chosen body, in one vertex array per avatar: Human (the default) or the old Mannequin."""
+    return Human.build() if check_avatar(avatar) == "human" else Mannequin.build()
+
+
+def chin_height(avatar: str) -> float:
+    return build_body(avatar).chin_height
 
 
 @dataclass(frozen=True)
@@ -27,26 +45,39 @@ class Framing:
     height: int = 360
     spacing: float = 1.5
     camera_distance: float = 3.0
-    top: float = body.CHIN_HEIGHT - 0.02
     min_view_width: float = 3.0
     min_view_height: float = 0.85
+    avatar: str = "human"
+
+    def __post_init__(self):
+        check_avatar(self.avatar)
 
     @property
-    def focal(self):
+    def top(self) -> float:
+        """Height of the picture's top edge (m): just below the avatar's chin."""
+        return chin_height(self.avatar) - CHIN_MARGIN
+
+    @property
+    def lowest_visible(self) -> float:
+        """Height (m) below which nothing up to ``DEEPEST`` behind the avatars can be in the picture."""
+        return self.top - self.height / self.focal * (self.camera_distance + DEEPEST)
+
+    @property
+    def focal(self) -> float:
         """Pixels per metre-at-1-m: wide enough for both avatars' reach, tall enough for the hips."""
         return min(self.width * self.camera_distance / self.min_view_width,
                    self.height * self.camera_distance / self.min_view_height)
 
     @property
-    def offsets(self):
+    def offsets(self) -> tuple[np.ndarray, np.ndarray]:
         """World offsets of the left and right avatar (as the viewer sees them)."""
         return (np.array([-self.spacing / 2, 0.0, 0.0]), np.array([self.spacing / 2, 0.0, 0.0]))
 
     @property
-    def camera_position(self):
+    def camera_position(self) -> np.ndarray:
         return np.array([0.0, self.top, self.camera_distance])
 
-    def project(self, points):
+    def project(self, points: np.ndarray) -> np.ndarray:
         """(N, 3) world points -> (N, 2) pixel columns and rows (row 0 at the top)."""
         relative = points - self.camera_position
         depth = -relative[:, 2]
@@ -64,52 +95,57 @@ class FrameCheck:
 
 
 class Stage:
-    """One GL context with the two-avatar scene; renders posed frames."""
+    """One GL context with the two-avatar scene (the body ``framing.avatar`` names); renders posed frames."""
 
-    def __init__(self, framing=Framing()):
+    def __init__(self, framing: Framing = Framing(), antialias: str = "msaa4"):
         self.framing = framing
-        self.mannequin = Mannequin.build()
+        self.body = build_body(framing.avatar)
         key, fill = (v / np.linalg.norm(v) for v in (KEY_LIGHT, FILL_LIGHT))
         self.renderer = gl.FrameRenderer(framing.width, framing.height, {
             "base_color": np.array(SKIN), "key_dir": key, "fill_dir": fill,
             "cam_pos": framing.camera_position,
-        })
+        }, antialias=antialias)
         self.scene = pyrender.Scene(bg_color=list(BACKGROUND) + [1.0], ambient_light=[0, 0, 0])
-        faces = np.concatenate([self.mannequin.faces, self.mannequin.faces + len(self.mannequin.vertices)])
-        vertices = np.concatenate([self.mannequin.vertices] * 2)
-        normals = np.concatenate([self.mannequin.normals] * 2)
-        self.primitive = pyrender.Primitive(positions=vertices, normals=normals, indices=faces, mode=4)
+        count = len(self.body.vertices)
+        faces = self.body.visible_faces(framing.lowest_visible)
+        colors = getattr(self.body, "colors", None)
+        self.primitive = pyrender.Primitive(
+            positions=np.concatenate([self.body.vertices] * 2), normals=np.concatenate([self.body.normals] * 2),
+            color_0=None if colors is None else np.concatenate([colors] * 2),
+            indices=np.concatenate([faces, faces + count]), mode=4)
         self.scene.add(pyrender.Mesh([self.primitive]))
-        f = framing.focal
-        camera = pyrender.IntrinsicsCamera(fx=f, fy=f, cx=framing.width / 2, cy=0.0, znear=0.5, zfar=20.0)
+        f = framing.focal * self.renderer.scale
+        camera = pyrender.IntrinsicsCamera(fx=f, fy=f, cx=framing.width * self.renderer.scale / 2, cy=0.0,
+                                           znear=0.5, zfar=20.0)
         pose = np.eye(4)
         pose[:3, 3] = framing.camera_position
         self.scene.add(camera, pose=pose)
         self.renderer.render_bottom_up(self.scene)  # uploads the mesh, so its buffer can be rewritten
-        self._hand_rows = np.concatenate([np.arange(lo, hi) for name, lo, hi in self.mannequin.parts
-                                          if name.split("_")[1:2] in (["hand"],) + tuple([f] for f in FINGERS)])
 
-    def render(self, poses, frame, check=None):
-        """Bottom-up RGBA pixels of one frame (a view valid until the next render).
+    def pose_both(self, poses: tuple[AvatarPose, AvatarPose], frame: int) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per avatar (left, right): world vertices and normals (V, 3) at the frame; a one-frame pose holds still."""
+        return [self.body.pose(pose, frame if pose.frame_count > 1 else 0, offset)
+                for pose, offset in zip(poses, self.framing.offsets)]
 
-        poses : (left AvatarPose or None, right AvatarPose or None); None stands still.
+    def render(self, poses: tuple[AvatarPose, AvatarPose], frame: int, check: FrameCheck | None = None) -> np.ndarray:
+        """(H, W, 4) uint8 bottom-up RGBA pixels of one frame (a view valid until the next render).
+
+        poses : (left, right) AvatarPose; a one-frame pose (``standing_still``) stands still.
         """
-        positions, normals = [], []
-        for pose, offset in zip(poses, self.framing.offsets):
-            p, n = self.mannequin.pose(pose, frame if pose.frame_count > 1 else 0, offset)
-            positions.append(p)
-            normals.append(n)
-            if check is not None:
-                self._check(p, frame, check)
-        self.renderer.update_vertices(self.primitive, np.concatenate(positions), np.concatenate(normals))
+        posed = self.pose_both(poses, frame)
+        if check is not None:
+            for positions, _ in posed:
+                self._check(positions, frame, check)
+        self.renderer.update_vertices(self.primitive, np.concatenate([p for p, _ in posed]),
+                                      np.concatenate([n for _, n in posed]))
         return self.renderer.render_bottom_up(self.scene)
 
     def _check(self, positions, frame, check):
         framing = self.framing
-        head = framing.project(positions[self.mannequin.head_rows])
+        head = framing.project(positions[self.body.head_rows])
         if (head[:, 1] >= 0).any():
             check.head_visible.append(frame)
-        hands = framing.project(positions[self._hand_rows])
+        hands = framing.project(positions[self.body.hand_rows])
         if ((hands[:, 0] < 0) | (hands[:, 0] >= framing.width) | (hands[:, 1] < 0)
                 | (hands[:, 1] >= framing.height)).any():
             check.hand_outside.append(frame)
@@ -118,6 +154,6 @@ class Stage:
         self.renderer.close()
 
 
-def top_down_rgb(bottom_up_rgba):
+def top_down_rgb(bottom_up_rgba: np.ndarray) -> np.ndarray:
     """(H, W, 3) uint8 copy, top row first, of what ``Stage.render`` returned."""
     return np.ascontiguousarray(bottom_up_rgba[::-1, :, :3])

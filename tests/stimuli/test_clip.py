@@ -132,6 +132,7 @@ def test_a_failed_encode_leaves_nothing_behind(tmp_path, stage):
 def test_motion_shorter_than_the_clip_is_refused_before_anything_is_written(tmp_path, stage):
     short = truncated_text(tmp_path / "short.txt", gt(), 100)
     spec = ClipSpec(Excerpt(str(short)), Excerpt(str(prediction())), Excerpt(str(speech())))
-    with pytest.raises(InputError, match=r"short.txt: has 6.67 s of motion \(100 frames at 15 fps\); the clip needs 12.00 s"):
+    message = r"short.txt: has 6.67 s of motion \(100 frames at 15 fps\); the clip needs 12.00 s"
+    with pytest.raises(InputError, match=message):
         render_clip(stage, spec, RenderSettings(), tmp_path / "x.mp4")
     assert [p.name for p in tmp_path.iterdir()] == ["short.txt"]

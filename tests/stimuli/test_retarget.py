@@ -75,7 +75,8 @@ def finger_joint_angles(pose, side, finger):
         # The base joint turns sideways first, then flexes out of the palm's plane; hinges flex in their plane.
         flex = np.arcsin(np.clip(local[:, 2], -1, 1)) if k == 0 else np.arctan2(local[:, 2], local[:, 1])
         flexion.append(np.degrees(flex))
-        sideways.append(np.degrees(np.arctan2(local[:, 0], local[:, 1]) if k == 0 else np.arcsin(np.clip(local[:, 0], -1, 1))))
+        side = np.arctan2(local[:, 0], local[:, 1]) if k == 0 else np.arcsin(np.clip(local[:, 0], -1, 1))
+        sideways.append(np.degrees(side))
     return flexion, sideways
 
 
@@ -113,4 +114,5 @@ def test_a_source_without_hands_gets_relaxed_hands_that_follow_the_forearm(keypo
 def test_standing_still_is_one_upright_frame():
     pose = standing_still()
     assert pose.frame_count == 1
-    assert pose.origins["right_hand"][0, 1] < 1.0 and pose.origins["right_hand"][0, 0] < 0 < pose.origins["left_hand"][0, 0]
+    right, left = pose.origins["right_hand"][0], pose.origins["left_hand"][0]
+    assert right[1] < 1.0 and right[0] < 0 < left[0]

@@ -25,11 +25,11 @@ def foreground(rgb):
 @pytest.mark.parametrize("path", all_sequences(), ids=lambda p: p.stem)
 def test_the_head_never_enters_the_picture(stage, path):
     pose = pose_of(path)
-    framing, mannequin = stage.framing, stage.mannequin
+    framing, avatar = stage.framing, stage.body
     for frame in range(pose.frame_count):
         for offset in framing.offsets:
-            vertices, _ = mannequin.pose(pose, frame, offset)
-            rows = framing.project(vertices[mannequin.head_rows])[:, 1]
+            vertices, _ = avatar.pose(pose, frame, offset)
+            rows = framing.project(vertices[avatar.head_rows])[:, 1]
             assert rows.max() < 0, f"head visible in frame {frame}"
 
 

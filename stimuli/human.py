@@ -1,0 +1,298 @@
+"""The human avatar: the MakeHuman body skinned on the CPU (linear blend) from the retargeted motion.
+
+Retargeting (``retarget.py``) gives each part of the avatar a rotation per frame. The same
+code run on the rest body's own joints gives each part's rest rotation, so a part's
+change from rest is ``rotation @ rest_rotation.T`` in one convention; ``PART_BONES``
+says which rig bones take it. Twist about a limb is spread over the rig's two bones
+per limb segment (half on the upper one), so a turned wrist does not collapse the
+forearm; the chest's turn is spread over three spine bones. Every other bone follows
+its nearest driven ancestor. Per frame the bones' transforms are one palette
+(S, 3, 4), blended per vertex by one sparse product with the weights.
+"""
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from . import makehuman
+from .retarget import AvatarPose, retarget
+from .skeleton import FINGER_JOINTS, FINGERS, JOINT_NAMES, SIDES
+
+RIG_SIDE = {"right": "R", "left": "L"}
+RIG_FINGER = {"thumb": 1, "index": 2, "middle": 3, "ring": 4, "little": 5}
+
+# Colours (linear-ish RGB before the shader's gamma): a shirt, trousers, shoes and skin.
+SHIRT = (0.42, 0.50, 0.60)
+TROUSERS = (0.25, 0.26, 0.29)
+SHOES = (0.16, 0.15, 0.15)
+SKIN = (0.80, 0.66, 0.56)
+CUFF = 0.9  # sleeves end this far along the forearm, elbow to wrist
+WAIST_BONE = "spine04"  # trousers reach up to this bone's head
+SHOE_HEIGHT = 0.075
+CHIN_MARGIN = 0.02
+
+
+def _keypoint_table():
+    """Where each skeleton keypoint sits on the rig: (bone, "head" or "tail")."""
+    table = {"neck": ("neck01", "head")}
+    for side in SIDES:
+        s = RIG_SIDE[side]
+        table[f"{side}_shoulder"] = (f"upperarm01.{s}", "head")
+        table[f"{side}_elbow"] = (f"lowerarm01.{s}", "head")
+        table[f"{side}_wrist"] = (f"wrist.{s}", "head")
+        table[f"{side}_hand"] = (f"wrist.{s}", "head")
+        for finger in FINGERS:
+            n = RIG_FINGER[finger]
+            joints = FINGER_JOINTS[finger]
+            for k, joint in enumerate(joints[:3]):
+                table[f"{side}_{finger}_{joint}"] = (f"finger{n}-{k + 1}.{s}", "head")
+            table[f"{side}_{finger}_{joints[3]}"] = (f"finger{n}-3.{s}", "tail")
+    return table
+
+
+def _part_table():
+    """Which rig bones each retargeted part drives, with the share of the part's turn they take.
+
+    ("spread", f): that fraction of the part's whole turn; ("twist", f): all of its swing and
+    that fraction of its twist about the bone.
+    """
+    table = {"chest": [("spine03", ("spread", 1 / 3)), ("spine02", ("spread", 2 / 3)),
+                       ("spine01", ("spread", 1.0))]}
+    for side in SIDES:
+        s = RIG_SIDE[side]
+        table[f"{side}_clavicle"] = [(f"clavicle.{s}", ("spread", 1.0)), (f"shoulder01.{s}", ("spread", 1.0))]
+        table[f"{side}_upper_arm"] = [(f"upperarm01.{s}", ("twist", 0.5)), (f"upperarm02.{s}", ("twist", 1.0))]
+        table[f"{side}_forearm"] = [(f"lowerarm01.{s}", ("twist", 0.5)), (f"lowerarm02.{s}", ("twist", 1.0))]
+        table[f"{side}_hand"] = [(f"wrist.{s}", ("spread", 1.0))]
+        for finger in FINGERS:
+            for k in (1, 2, 3):
+                table[f"{side}_{finger}_{k}"] = [(f"finger{RIG_FINGER[finger]}-{k}.{s}", ("spread", 1.0))]
+    return table
+
+
+KEYPOINT_BONES = _keypoint_table()
+PART_BONES = _part_table()
+
+
+def _axis_angle(axis, angle):
+    """(N, 3, 3) rotations by angle (N,) about unit axis (N, 3)."""
+    k = np.zeros(axis.shape[:-1] + (3, 3))
+    k[..., 0, 1], k[..., 0, 2], k[..., 1, 2] = -axis[..., 2], axis[..., 1], -axis[..., 0]
+    k[..., 1, 0], k[..., 2, 0], k[..., 2, 1] = axis[..., 2], -axis[..., 1], axis[..., 0]
+    s, c = np.sin(angle)[..., None, None], np.cos(angle)[..., None, None]
+    return np.eye(3) + s * k + (1 - c) * (k @ k)
+
+
+def _axis_and_angle(rotation):
+    """Unit axes (N, 3) and angles (N,) of rotations (N, 3, 3); any axis where the angle is 0."""
+    vee = np.stack([rotation[:, 2, 1] - rotation[:, 1, 2], rotation[:, 0, 2] - rotation[:, 2, 0],
+                    rotation[:, 1, 0] - rotation[:, 0, 1]], axis=1)
+    norm = np.linalg.norm(vee, axis=1)
+    angle = np.arctan2(norm, np.trace(rotation, axis1=1, axis2=2) - 1.0)
+    axis = np.where(norm[:, None] > 1e-9, vee / np.where(norm > 1e-9, norm, 1.0)[:, None], [1.0, 0.0, 0.0])
+    return axis, angle
+
+
+def _spread(delta, fraction):
+    """That fraction of each turn, about the same axis."""
+    if fraction == 1.0:
+        return delta
+    axis, angle = _axis_and_angle(delta)
+    return _axis_angle(axis, fraction * angle)
+
+
+def _twist(delta, rest_direction, fraction):
+    """All of each turn's swing of the bone's rest direction, and a fraction of its twist about it."""
+    if fraction == 1.0:
+        return delta
+    posed = delta @ rest_direction
+    axis = np.cross(rest_direction, posed)
+    sin = np.linalg.norm(axis, axis=1)
+    axis = np.where(sin[:, None] > 1e-9, axis / np.where(sin > 1e-9, sin, 1.0)[:, None], [1.0, 0.0, 0.0])
+    swing = _axis_angle(axis, np.arctan2(sin, posed @ rest_direction))
+    twist = delta @ np.transpose(swing, (0, 2, 1))
+    twist_axis, angle = _axis_and_angle(twist)
+    angle = np.where(np.sum(twist_axis * posed, axis=1) < 0, -angle, angle)
+    return _axis_angle(posed, fraction * angle) @ swing
+
+
+@dataclass(frozen=True)
+class Human:
+    """The rest body (one avatar) and what skinning it needs.
+
+    vertices, normals : (V, 3) float32, metres, rest pose
+    faces : (F, 3) int
+    colors : (V, 4) float32, RGBA
+    head_rows, hand_rows : (K,) int, vertices of the head and of both hands
+    still_rows : (K,) int, vertices that never move (the legs)
+    """
+
+    vertices: np.ndarray
+    normals: np.ndarray
+    faces: np.ndarray
+    colors: np.ndarray
+    head_rows: np.ndarray
+    hand_rows: np.ndarray
+    still_rows: np.ndarray
+    chin_height: float
+    rest_pose: AvatarPose
+    slot_weights: object  # (V, S) sparse: weights summed per driven bone
+    slot_bones: tuple  # (bone, parent slot, part, rule) per driven slot, slot 0 being the still pelvis
+    slot_heads: np.ndarray  # (S, 3)
+    slot_directions: np.ndarray  # (S, 3) unit rest directions
+    incidence: object  # (V, F) sparse: faces around each vertex
+    _palettes: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @classmethod
+    @lru_cache(maxsize=1)
+    def build(cls) -> "Human":
+        from scipy import sparse
+
+        data = makehuman.load()
+        driven = {bone: (part, rule) for part, bones in PART_BONES.items() for bone, rule in bones}
+        slot_of, slots = {}, [(None, None, None, None)]
+        for name, bone in data.bones.items():  # parents come first
+            parent_slot = slot_of.get(bone.parent, 0)
+            if name in driven:
+                slot_of[name] = len(slots)
+                slots.append((name, parent_slot) + driven[name])
+            else:
+                slot_of[name] = parent_slot
+        to_slot = sparse.csr_matrix((np.ones(len(data.bone_names)), ([slot_of[n] for n in data.bone_names],
+                                     np.arange(len(data.bone_names)))), shape=(len(slots), len(data.bone_names)))
+        slot_weights = (data.weights @ to_slot.T).tocsr().astype(np.float32)
+        heads = np.array([np.zeros(3) if b is None else data.bones[b].head for b, *_ in slots])
+        directions = np.array([[0.0, 1.0, 0.0] if b is None else _unit(data.bones[b].tail - data.bones[b].head)
+                               for b, *_ in slots])
+
+        faces = data.faces
+        vertices = data.vertices.astype(np.float32)
+        incidence = sparse.csr_matrix((np.ones(faces.size, np.float32), (faces.ravel(), np.repeat(
+            np.arange(len(faces)), 3))), shape=(len(vertices), len(faces)))
+        normals = _vertex_normals(vertices, faces, incidence)
+
+        subtree = _descendants(data.bones, "head")
+        head_share = np.asarray(data.weights[:, [data.bone_names.index(n) for n in subtree]].sum(axis=1)).ravel()
+        head_rows = np.flatnonzero(head_share > 0.5)
+        hand_bones = set()
+        for side in SIDES:
+            hand_bones |= _descendants(data.bones, f"wrist.{RIG_SIDE[side]}")
+        hand_share = np.asarray(data.weights[:, [data.bone_names.index(n) for n in hand_bones]].sum(axis=1)).ravel()
+        hand_rows = np.flatnonzero(hand_share > 0.5)
+        rest_keypoints = np.array([_bone_point(data, name) for name in JOINT_NAMES])[None]
+        chin = float(data.vertices[head_rows, 1].min())
+        still_rows = np.flatnonzero(np.asarray(slot_weights[:, 1:].sum(axis=1)).ravel() < 1e-6)
+        return cls(vertices, normals, faces, _colors(data), head_rows, hand_rows, still_rows, chin,
+                   retarget(rest_keypoints), slot_weights, tuple(slots), heads, directions, incidence)
+
+    @property
+    def triangle_count(self) -> int:
+        return len(self.faces)
+
+    def visible_faces(self, lowest: float) -> np.ndarray:
+        """(G, 3) the faces that can be in a picture whose bottom edge is above ``lowest`` (m) everywhere:
+        not the head (kept above the top edge, checked every frame), nor still legs below ``lowest``."""
+        hidden = np.zeros(len(self.vertices), bool)
+        hidden[self.head_rows] = True
+        low = np.zeros(len(self.vertices), bool)
+        low[self.still_rows] = self.vertices[self.still_rows, 1] < lowest
+        return self.faces[~(hidden | low)[self.faces].all(axis=1)]
+
+    def palettes(self, pose: AvatarPose) -> np.ndarray:
+        """(N, S, 3, 4) float32 per frame and driven slot: rotation and translation from rest to the pose.
+
+        Computed once per pose for all its frames (the last few poses are kept).
+        """
+        cached = self._palettes.get(id(pose))
+        if cached is not None and cached[0] is pose:
+            return cached[1]
+        n = pose.frame_count
+        rotations = np.empty((n, len(self.slot_bones), 3, 3))
+        translations = np.empty((n, len(self.slot_bones), 3))
+        rotations[:, 0], translations[:, 0] = np.eye(3), 0.0
+        for slot, (_, parent, part, (rule, fraction)) in enumerate(self.slot_bones[1:], start=1):
+            delta = pose.rotations[part] @ self.rest_pose.rotations[part][0].T
+            if rule == "spread":
+                rotation = _spread(delta, fraction)
+            else:
+                rotation = _twist(delta, self.slot_directions[slot], fraction)
+            rest_head = self.slot_heads[slot]
+            head = rotations[:, parent] @ rest_head + translations[:, parent]
+            rotations[:, slot] = rotation
+            translations[:, slot] = head - rotation @ rest_head
+        palettes = np.concatenate([rotations, translations[..., None]], axis=3).astype(np.float32)
+        if len(self._palettes) >= 4:
+            self._palettes.pop(next(iter(self._palettes)))
+        self._palettes[id(pose)] = (pose, palettes)
+        return palettes
+
+    def pose(self, pose: AvatarPose, frame: int, offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Vertices and normals (V, 3) float32 in the world for one frame, the avatar moved by offset."""
+        palette = self.palettes(pose)[frame]
+        blended = (self.slot_weights @ palette.reshape(len(palette), 12)).reshape(-1, 3, 4)
+        positions = np.einsum("vij,vj->vi", blended[:, :, :3], self.vertices) + blended[:, :, 3]
+        positions += offset.astype(np.float32)
+        return positions, _vertex_normals(positions, self.faces, self.incidence)
+
+    def joints(self, pose: AvatarPose, frame: int, offset: np.ndarray | None = None) -> np.ndarray:
+        """(49, 3) the posed rig's joints at the skeleton's keypoints (``skeleton.JOINT_NAMES``), metres."""
+        palette = self.palettes(pose)[frame].astype(float)
+        rotations, translations = palette[:, :, :3], palette[:, :, 3] + (0.0 if offset is None else offset)
+        data = makehuman.load()
+        slot_index = {b: i for i, (b, *_) in enumerate(self.slot_bones)}
+        points = []
+        for name in JOINT_NAMES:
+            bone, end = KEYPOINT_BONES[name]
+            slot = slot_index[bone]
+            rest = getattr(data.bones[bone], end)
+            points.append(rotations[slot] @ rest + translations[slot])
+        return np.array(points)
+
+
+def _unit(v):
+    return v / np.linalg.norm(v)
+
+
+def _descendants(bones, root):
+    out = {root}
+    for name, bone in bones.items():  # parents come first
+        if bone.parent in out:
+            out.add(name)
+    return out
+
+
+def _bone_point(data, keypoint):
+    bone, end = KEYPOINT_BONES[keypoint]
+    return getattr(data.bones[bone], end)
+
+
+def _vertex_normals(vertices, faces, incidence):
+    a, b, c = (vertices[faces[:, k]] for k in range(3))
+    normals = incidence @ np.cross(b - a, c - a)  # area-weighted
+    return (normals / np.linalg.norm(normals, axis=1, keepdims=True).clip(1e-12)).astype(np.float32)
+
+
+def _colors(data):
+    """Per vertex: skin on the head, neck and hands, a long-sleeved shirt, trousers, shoes."""
+    names = data.bone_names
+    dominant = np.asarray(data.weights.argmax(axis=1)).ravel()
+    bone = np.array(names)[dominant]
+    colors = np.tile(np.array(SHIRT + (1.0,), np.float32), (len(data.vertices), 1))
+    y = data.vertices[:, 1]
+    skin = np.zeros(len(y), bool)
+    for name in _descendants(data.bones, "neck01"):
+        skin |= bone == name
+    arm = np.zeros(len(y), bool)
+    for side in SIDES:
+        s = RIG_SIDE[side]
+        for name in _descendants(data.bones, f"upperarm01.{s}"):
+            arm |= bone == name
+        elbow, wrist = data.bones[f"lowerarm01.{s}"].head, data.bones[f"wrist.{s}"].head
+        along = (data.vertices - elbow) @ (wrist - elbow) / np.sum((wrist - elbow) ** 2)
+        on_side = np.sign(data.vertices[:, 0]) == np.sign(wrist[0])
+        skin |= on_side & (along > CUFF) & arm
+    trousers = ~arm & ~skin & (y < data.bones[WAIST_BONE].head[1])
+    colors[skin, :3] = SKIN
+    colors[trousers, :3] = TROUSERS
+    colors[trousers & (y < SHOE_HEIGHT), :3] = SHOES
+    return colors
