@@ -26,7 +26,9 @@ SHIRT = (0.42, 0.50, 0.60)
 TROUSERS = (0.25, 0.26, 0.29)
 SHOES = (0.16, 0.15, 0.15)
 SKIN = (0.80, 0.66, 0.56)
-CUFF = 0.9  # sleeves end this far along the forearm, elbow to wrist
+CUFF = 0.88  # sleeves end this far along the forearm, elbow to wrist
+COLLAR = 1.405  # m: the shirt's neckline
+BORDER = 0.012  # m: half-width of the blend at a border
 WAIST_BONE = "spine04"  # trousers reach up to this bone's head
 SHOE_HEIGHT = 0.075
 CHIN_MARGIN = 0.02
@@ -101,10 +103,12 @@ def _spread(delta, fraction):
     return _axis_angle(axis, fraction * angle)
 
 
-def _twist(delta, rest_direction, fraction):
-    """All of each turn's swing of the bone's rest direction, and a fraction of its twist about it."""
+def _twist(delta, parent, rest_direction, fraction):
+    """All of each turn's swing of the bone's rest direction, and a fraction of its twist about it,
+    both relative to the parent bone's turn (so a half-twisted bone sits between its neighbours)."""
     if fraction == 1.0:
         return delta
+    delta = np.transpose(parent, (0, 2, 1)) @ delta
     posed = delta @ rest_direction
     axis = np.cross(rest_direction, posed)
     sin = np.linalg.norm(axis, axis=1)
@@ -113,7 +117,7 @@ def _twist(delta, rest_direction, fraction):
     twist = delta @ np.transpose(swing, (0, 2, 1))
     twist_axis, angle = _axis_and_angle(twist)
     angle = np.where(np.sum(twist_axis * posed, axis=1) < 0, -angle, angle)
-    return _axis_angle(posed, fraction * angle) @ swing
+    return parent @ _axis_angle(posed, fraction * angle) @ swing
 
 
 @dataclass(frozen=True)
@@ -141,6 +145,7 @@ class Human:
     slot_heads: np.ndarray  # (S, 3)
     slot_directions: np.ndarray  # (S, 3) unit rest directions
     incidence: object  # (V, F) sparse: faces around each vertex
+    bone_slots: dict  # every rig bone's slot: its own, or its nearest driven ancestor's
     _palettes: dict = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
@@ -183,7 +188,7 @@ class Human:
         chin = float(data.vertices[head_rows, 1].min())
         still_rows = np.flatnonzero(np.asarray(slot_weights[:, 1:].sum(axis=1)).ravel() < 1e-6)
         return cls(vertices, normals, faces, _colors(data), head_rows, hand_rows, still_rows, chin,
-                   retarget(rest_keypoints), slot_weights, tuple(slots), heads, directions, incidence)
+                   retarget(rest_keypoints), slot_weights, tuple(slots), heads, directions, incidence, slot_of)
 
     @property
     def triangle_count(self) -> int:
@@ -215,7 +220,7 @@ class Human:
             if rule == "spread":
                 rotation = _spread(delta, fraction)
             else:
-                rotation = _twist(delta, self.slot_directions[slot], fraction)
+                rotation = _twist(delta, rotations[:, parent], self.slot_directions[slot], fraction)
             rest_head = self.slot_heads[slot]
             head = rotations[:, parent] @ rest_head + translations[:, parent]
             rotations[:, slot] = rotation
@@ -239,11 +244,10 @@ class Human:
         palette = self.palettes(pose)[frame].astype(float)
         rotations, translations = palette[:, :, :3], palette[:, :, 3] + (0.0 if offset is None else offset)
         data = makehuman.load()
-        slot_index = {b: i for i, (b, *_) in enumerate(self.slot_bones)}
         points = []
         for name in JOINT_NAMES:
             bone, end = KEYPOINT_BONES[name]
-            slot = slot_index[bone]
+            slot = self.bone_slots[bone]
             rest = getattr(data.bones[bone], end)
             points.append(rotations[slot] @ rest + translations[slot])
         return np.array(points)
@@ -272,27 +276,32 @@ def _vertex_normals(vertices, faces, incidence):
     return (normals / np.linalg.norm(normals, axis=1, keepdims=True).clip(1e-12)).astype(np.float32)
 
 
+def _smoothstep(edge0, edge1, x):
+    t = np.clip((x - edge0) / (edge1 - edge0), 0.0, 1.0)
+    return t * t * (3 - 2 * t)
+
+
 def _colors(data):
-    """Per vertex: skin on the head, neck and hands, a long-sleeved shirt, trousers, shoes."""
-    names = data.bone_names
-    dominant = np.asarray(data.weights.argmax(axis=1)).ravel()
-    bone = np.array(names)[dominant]
-    colors = np.tile(np.array(SHIRT + (1.0,), np.float32), (len(data.vertices), 1))
+    """Per vertex: skin on the neck and hands, a long-sleeved shirt, trousers, shoes.
+
+    Each border is a smooth blend a few centimetres wide, across the mesh's own triangles.
+    """
+    dominant = np.array(data.bone_names)[np.asarray(data.weights.argmax(axis=1)).ravel()]
     y = data.vertices[:, 1]
-    skin = np.zeros(len(y), bool)
-    for name in _descendants(data.bones, "neck01"):
-        skin |= bone == name
-    arm = np.zeros(len(y), bool)
+    arm = np.isin(dominant, [n for side in SIDES for n in _descendants(data.bones, f"upperarm01.{RIG_SIDE[side]}")])
+    neck = np.isin(dominant, list(_descendants(data.bones, "neck01")))
+    skin = _smoothstep(COLLAR - BORDER, COLLAR + BORDER, y) * ~arm
+    skin = np.maximum(skin, neck & (y > COLLAR + BORDER))
     for side in SIDES:
         s = RIG_SIDE[side]
-        for name in _descendants(data.bones, f"upperarm01.{s}"):
-            arm |= bone == name
         elbow, wrist = data.bones[f"lowerarm01.{s}"].head, data.bones[f"wrist.{s}"].head
         along = (data.vertices - elbow) @ (wrist - elbow) / np.sum((wrist - elbow) ** 2)
-        on_side = np.sign(data.vertices[:, 0]) == np.sign(wrist[0])
-        skin |= on_side & (along > CUFF) & arm
-    trousers = ~arm & ~skin & (y < data.bones[WAIST_BONE].head[1])
-    colors[skin, :3] = SKIN
-    colors[trousers, :3] = TROUSERS
-    colors[trousers & (y < SHOE_HEIGHT), :3] = SHOES
-    return colors
+        on_side = arm & (np.sign(data.vertices[:, 0]) == np.sign(wrist[0]))
+        skin = np.where(on_side, _smoothstep(CUFF - 0.04, CUFF + 0.04, along), skin)
+    waist = data.bones[WAIST_BONE].head[1]
+    trousers = _smoothstep(waist + BORDER, waist - BORDER, y) * ~arm
+    shoes = _smoothstep(SHOE_HEIGHT + BORDER, SHOE_HEIGHT - BORDER, y)
+    rgb = np.array(SHIRT)[None] * (1 - trousers)[:, None] + np.array(TROUSERS)[None] * trousers[:, None]
+    rgb = rgb * (1 - shoes)[:, None] + np.array(SHOES)[None] * shoes[:, None]
+    rgb = rgb * (1 - skin)[:, None] + np.array(SKIN)[None] * skin[:, None]
+    return np.concatenate([rgb, np.ones((len(y), 1))], axis=1).astype(np.float32)

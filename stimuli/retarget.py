@@ -4,7 +4,7 @@ The source's bone lengths are noisy (the forearm's varies by ~8 cm in the real d
 so only the direction of each bone is taken; the avatar keeps its own lengths. Each
 part's rotation is built from that direction plus a roll the positions alone don't
 give: the forearm's twist comes from the plane of wrist, index and little knuckle
-(the hand's radial axis), and the upper arm follows it. Fingers are reduced to joint
+(the hand's radial axis), and the upper arm's from the elbow's hinge. Fingers are reduced to joint
 angles in the hand's frame (a 2-DOF base joint, then hinges with no sideways bend)
 and clamped to the limits in ``body.py``.
 """
@@ -15,6 +15,8 @@ import numpy as np
 from . import body
 from .motion import shoulder_yaw
 from .skeleton import FINGERS, JOINT_INDEX, SIDES, finger_joint_names
+
+HINGE_FADE = (np.sin(np.radians(10.0)), np.sin(np.radians(30.0)))  # elbow bends over which its hinge takes over
 
 
 @dataclass(frozen=True)
@@ -153,7 +155,7 @@ def _arm(keypoints, side, chest, neck):
     forearm = _frame(fore, np.where(np.abs(np.sum(radial * fore, -1, keepdims=True)) > 0.98, forward, radial))
     if hand is None:
         hand = forearm
-    upper_arm = _frame(upper, forearm[:, :, 0])
+    upper_arm = _frame(upper, _elbow_hinge(upper, fore, forearm))
 
     elbow = shoulder + body.UPPER_ARM * upper
     wrist = elbow + body.FOREARM * fore
@@ -180,6 +182,18 @@ def _arm(keypoints, side, chest, neck):
             rotations[name], origins[name] = world, position
             position = position + length * world[:, :, 1]
     return rotations, origins, angles
+
+
+def _elbow_hinge(upper, fore, forearm):
+    """(N, 3) the upper arm's roll reference: the elbow's hinge axis, upper x fore, where the elbow is bent.
+
+    Near a straight elbow the hinge is undefined; there it fades into the axis the hinge has
+    when the forearm is half-turned (thumb up), which is minus the forearm frame's z.
+    """
+    hinge = np.cross(upper, fore)
+    bent = np.linalg.norm(hinge, axis=-1, keepdims=True)
+    weight = np.clip((bent - HINGE_FADE[0]) / (HINGE_FADE[1] - HINGE_FADE[0]), 0.0, 1.0)
+    return weight * _unit(hinge) + (1 - weight) * -forearm[:, :, 2]
 
 
 def _hand_frame(keypoints, side):

@@ -1,0 +1,171 @@
+import json
+import shutil
+
+import numpy as np
+import pytest
+import trimesh
+from scipy.spatial import ConvexHull
+
+from stimuli import makehuman
+from stimuli.avatar import main, pose_file, posed_avatar, read_ply_vertices
+from stimuli.errors import InputError
+from stimuli.human import Human
+from stimuli.motion import prepare
+from stimuli.readers import read_poses
+from stimuli.retarget import retarget
+from stimuli.skeleton import FINGERS, JOINT_INDEX, SIDES, finger_joint_names
+from tests.conftest import gt, prediction
+
+
+@pytest.fixture(scope="module")
+def human():
+    return Human.build()
+
+
+@pytest.fixture(scope="module")
+def clip():
+    """A real clip at the video rate: the input keypoints and their AvatarPose."""
+    sequence = read_poses(gt())
+    keypoints = prepare(sequence.keypoints, sequence.fps, 0.0, 12.0, 30)
+    return keypoints, retarget(keypoints)
+
+
+def unit(v):
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def angle(a, b):
+    return np.degrees(np.arccos(np.clip(np.sum(unit(a) * unit(b), axis=-1), -1, 1)))
+
+
+def arm_angles(points):
+    """(N, 49, 3) -> per side: elbow flexion, and the upper arm's angle from straight down (degrees)."""
+    out = {}
+    for side in SIDES:
+        shoulder, elbow, wrist = (points[:, JOINT_INDEX[f"{side}_{j}"]] for j in ("shoulder", "elbow", "wrist"))
+        out[side] = angle(elbow - shoulder, wrist - elbow), angle(elbow - shoulder, [0.0, -1.0, 0.0])
+    return out
+
+
+def test_the_posed_body_is_one_closed_surface_with_nothing_stretched_loose(human, clip):
+    _, pose = clip
+    rest_edges = trimesh.Trimesh(human.vertices, human.faces, process=False).edges_unique
+    rest_length = np.linalg.norm(np.diff(human.vertices[rest_edges], axis=1), axis=2).ravel()
+    assert len(human.vertices) >= 8000
+    for frame in (0, 100, 200, 359):
+        vertices, normals = human.pose(pose, frame, np.zeros(3))
+        mesh = trimesh.Trimesh(vertices, human.faces, process=False)
+        assert mesh.is_watertight and mesh.body_count == 1
+        stretch = np.linalg.norm(np.diff(vertices[rest_edges], axis=1), axis=2).ravel() / rest_length
+        assert stretch.max() < 4.0, frame  # armpits stretch to ~3x in linear blend skinning; a torn part far more
+        assert np.allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-3)
+
+
+def test_the_avatars_arm_angles_follow_the_input_in_every_frame(human, clip):
+    keypoints, pose = clip
+    joints = np.array([human.joints(pose, frame) for frame in range(pose.frame_count)])
+    source, avatar = arm_angles(keypoints), arm_angles(joints)
+    for side in SIDES:
+        for measure, source_angle, avatar_angle in zip(("elbow", "upper arm"), source[side], avatar[side]):
+            error = np.abs(source_angle - avatar_angle)
+            assert np.median(error) < 10.0, (side, measure, np.median(error), error.max())
+            assert source_angle.std() > 5.0  # the input does move these joints
+
+
+def curled_frame(keypoints, side="right", finger="index"):
+    """The frame where the input's finger is most curled, and its total flexion there (degrees)."""
+    points = [keypoints[:, JOINT_INDEX[name]] for name in [f"{side}_wrist"] + finger_joint_names(side, finger)]
+    bends = sum(angle(b - a, c - b) for a, b, c in zip(points, points[1:], points[2:]))
+    return int(np.argmax(bends)), float(bends.max())
+
+
+def test_a_curled_input_finger_brings_the_avatars_fingertip_towards_the_palm(human, clip):
+    keypoints, pose = clip
+    frame, bend = curled_frame(keypoints)
+    assert bend > 90
+
+    def tip_to_palm(joints):
+        palm = joints[[JOINT_INDEX[f"right_{f}_mcp"] for f in FINGERS[1:]] + [JOINT_INDEX["right_wrist"]]].mean(axis=0)
+        return np.linalg.norm(joints[JOINT_INDEX["right_index_tip"]] - palm)
+
+    rest = human.joints(human.rest_pose, 0)
+    assert tip_to_palm(human.joints(pose, frame)) < tip_to_palm(rest) - 0.01
+
+
+def twisted(keypoints, side, degrees):
+    """The input's hand turned about its forearm axis."""
+    out = keypoints.copy()
+    elbow, wrist = keypoints[:, JOINT_INDEX[f"{side}_elbow"]], keypoints[:, JOINT_INDEX[f"{side}_wrist"]]
+    axis = unit(wrist - elbow)
+    a = np.radians(degrees)
+    for name, j in JOINT_INDEX.items():
+        if name.startswith(f"{side}_") and name.split("_")[1] in FINGERS:
+            v = keypoints[:, j] - wrist
+            along = np.sum(v * axis, axis=1, keepdims=True) * axis
+            across = v - along
+            out[:, j] = wrist + along + np.cos(a) * across + np.sin(a) * np.cross(axis, across)
+    return out
+
+
+def forearm_section(vertices, joints, side):
+    """Area (m²) of the forearm's cross-section at mid-length: the hull of the vertices near that plane."""
+    elbow, wrist = joints[JOINT_INDEX[f"{side}_elbow"]], joints[JOINT_INDEX[f"{side}_wrist"]]
+    axis = unit(wrist - elbow)
+    middle = (elbow + wrist) / 2
+    offset = vertices - middle
+    near = (np.abs(offset @ axis) < 0.012) & (np.linalg.norm(offset, axis=1) < 0.07)
+    u = unit(np.cross(axis, [0.0, 0.0, 1.0]))
+    v = np.cross(axis, u)
+    flat = np.stack([offset[near] @ u, offset[near] @ v], axis=1)
+    return ConvexHull(flat).volume  # in 2-D, the hull's "volume" is its area
+
+
+def test_a_twisted_forearm_keeps_most_of_its_cross_section(human, clip):
+    keypoints, _ = clip
+    frame = 0
+    for degrees in (90, -90):
+        still = keypoints[frame:frame + 1]
+        straight, turned = retarget(still), retarget(twisted(still, "left", degrees))
+        sections = []
+        for pose in (straight, turned):
+            vertices, _ = human.pose(pose, 0, np.zeros(3))
+            sections.append(forearm_section(vertices, human.joints(pose, 0), "left"))
+        roll = np.degrees(np.arccos(np.clip(np.sum(straight.rotations["left_forearm"][0, :, 0]
+                                                   * turned.rotations["left_forearm"][0, :, 0]), -1, 1)))
+        assert roll > 60  # the forearm did turn
+        assert sections[1] > 0.7 * sections[0], (degrees, sections)
+
+
+def test_the_inspection_command_writes_the_posed_body_and_its_joints(tmp_path, human):
+    out, joints_path = tmp_path / "posed.ply", tmp_path / "joints.json"
+    assert main([str(prediction()), "--frame", "40", "--out", str(out), "--joints", str(joints_path)]) == 0
+    vertices = read_ply_vertices(out)
+    expected = posed_avatar(pose_file(prediction()), 40)
+    assert vertices.shape == (len(human.vertices), 3) and np.allclose(vertices, expected.vertices, atol=1e-5)
+    joints = json.loads(joints_path.read_text())["joints"]
+    assert set(joints) == set(JOINT_INDEX)
+    # Directions, not lengths, carry over: the avatar's forearm points where the input's does.
+    sequence = read_poses(prediction())
+    source = prepare(sequence.keypoints, sequence.fps, 0.0, sequence.duration_s, sequence.fps)[40]
+    for side in SIDES:
+        fore = np.subtract(joints[f"{side}_wrist"], joints[f"{side}_elbow"])
+        assert angle(fore, source[JOINT_INDEX[f"{side}_wrist"]] - source[JOINT_INDEX[f"{side}_elbow"]]) < 5
+
+
+def test_the_inspection_command_refuses_a_frame_outside_the_file(tmp_path, capsys):
+    assert main([str(gt()), "--frame", "100000", "--out", str(tmp_path / "x.ply")]) == 2
+    assert "--frame 100000 is outside its" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_body_data_file_that_differs_from_the_pinned_one_is_refused(tmp_path, monkeypatch):
+    copy = tmp_path / "mpfb2"
+    (copy / "rigs" / "standard").mkdir(parents=True)
+    source = makehuman.data_dir() / makehuman.RIG
+    shutil.copy(source, copy / makehuman.RIG)
+    (copy / makehuman.RIG).write_bytes(source.read_bytes().replace(b'"roll": 0.0', b'"roll": 0.1', 1))
+    monkeypatch.setattr(makehuman, "data_dir", lambda: copy)
+    with pytest.raises(InputError, match="rig.default.json: SHA-256 differs from the pinned anny==0.6.2 file"):
+        makehuman.read_checked(makehuman.RIG)
+    monkeypatch.undo()
+    assert makehuman.read_checked(makehuman.RIG) == source.read_bytes()
