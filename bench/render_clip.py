@@ -1,49 +1,114 @@
-"""Renders one 12-s 1000×360 30-fps side-by-side clip with audio from the real data.
+"""Renders one 12-s 1000×360 30-fps side-by-side clip with audio from the real data, for each avatar.
 
-Prints wall time as a ratio to the clip's 12 s (goal: <= 0.5), split into pose
-processing, rendering and encoding (time spent waiting on ffmpeg), for the full
-stimulus (MP4 + WebM + poster) and for the MP4 alone, plus the process's peak memory.
-Run: .venv/bin/python bench/render_clip.py [DATA_DIR]
+Prints, for the human body and the old mannequin side by side in one run, the wall time as a
+ratio to the clip's 12 s (goal: <= 0.5), split into pose processing, skinning (posing the
+vertices), rendering and encoding (time spent waiting on ffmpeg), for the full stimulus
+(MP4 + WebM + poster) and for the MP4 alone, plus the process's peak memory.
+With --antialias it instead compares the anti-aliasing options on one frame: milliseconds
+per frame and the error against a 4×4 supersampled reference.
+Run: .venv/bin/python bench/render_clip.py [--antialias] [--runs N] [DATA_DIR]
 """
+import argparse
 import resource
-import sys
 import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parent.parent
 
-from stimuli.clip import ClipSpec, Excerpt, RenderSettings, render_clip  # noqa: E402
-from stimuli.scene import Stage  # noqa: E402
+from stimuli.clip import ClipSpec, Excerpt, RenderSettings, pose_for, render_clip  # noqa: E402
+from stimuli.gl import ANTIALIAS  # noqa: E402
+from stimuli.scene import AVATARS, Stage, top_down_rgb  # noqa: E402
 
-DATA = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "demo" / "gestures-from-speech"
+
+def clip_spec(data):
+    clip = data / "gruber"
+    return ClipSpec(Excerpt(str(clip / "gt_interval_1845.txt"), 2.0),
+                    Excerpt(str(clip / "prediction_interval_1845.txt"), 2.0), Excerpt(str(clip / "1845.wav"), 2.0))
+
+
+def skinning_seconds(stage, poses, frames):
+    """CPU-side posing of both avatars for every frame, as Stage.render does it."""
+    started = time.perf_counter()
+    for frame in range(frames):
+        stage.pose_both(poses, frame)
+    return time.perf_counter() - started
+
+
+def speed(data, runs):
+    spec = clip_spec(data)
+    stages = {}
+    for avatar in AVATARS:
+        settings = RenderSettings(avatar=avatar)
+        started = time.perf_counter()
+        stages[avatar] = (settings, Stage(settings.framing))
+        print(f"{avatar:9s} set-up (GL context, body) {time.perf_counter() - started:.2f} s; "
+              f"{2 * stages[avatar][1].body.triangle_count} triangles posed, "
+              f"{len(stages[avatar][1].primitive.indices)} drawn; GL {stages[avatar][1].renderer.platform}, "
+              f"anti-aliasing {stages[avatar][1].renderer.antialias}")
+    with tempfile.TemporaryDirectory() as out:
+        for label, webm in (("MP4+WebM+poster", True), ("MP4+poster only", False)):
+            ratios = {avatar: [] for avatar in AVATARS}
+            for _ in range(runs):
+                for avatar, (settings, stage) in stages.items():  # interleaved, so both see the same load
+                    t0 = time.perf_counter()
+                    result = render_clip(stage, spec, settings, Path(out) / "clip.mp4",
+                                         Path(out) / "clip.webm" if webm else None)
+                    ratios[avatar].append(((time.perf_counter() - t0) / settings.seconds, result))
+            for avatar, (settings, stage) in stages.items():
+                poses = (pose_for(spec.left, settings), pose_for(spec.right, settings))
+                skin = skinning_seconds(stage, poses, settings.frame_count)
+                values = sorted(r for r, _ in ratios[avatar])
+                best = min(ratios[avatar], key=lambda item: item[0])[1]
+                print(f"{label:16s} {avatar:9s} ratio {values[0]:.2f}-{values[-1]:.2f} ({runs} runs: "
+                      f"{', '.join(f'{r:.2f}' for r, _ in ratios[avatar])})  best split: pose {best.pose_s:.2f} s, "
+                      f"skinning {skin:.2f} s, GL render {best.render_s - skin:.2f} s, "
+                      f"encode wait {best.encode_s:.2f} s")
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"peak memory of the rendering process: {peak:.0f} MB")
+    for _, stage in stages.values():
+        stage.close()
+
+
+def antialias_table(data, runs):
+    """Per option: ms per frame (CPU and wall, best of runs) and mean error on edge pixels against ssaa4."""
+    settings = RenderSettings()
+    spec = clip_spec(data)
+    poses = (pose_for(spec.left, settings), pose_for(spec.right, settings))
+    frames = {}
+    timings = {}
+    for option in ANTIALIAS:
+        stage = Stage(settings.framing, antialias=option)
+        stage.render(poses, 40)
+        best = []
+        for _ in range(runs):
+            wall, cpu = time.perf_counter(), time.process_time()
+            for frame in range(30):
+                stage.renderer.render_bottom_up(stage.scene)
+            best.append(((time.perf_counter() - wall) / 0.030, (time.process_time() - cpu) / 0.030))
+        timings[option] = min(best)
+        frames[option] = top_down_rgb(stage.render(poses, 40)).astype(float)
+        stage.close()
+    reference = frames["ssaa4"]
+    edges = np.abs(frames["none"] - reference).sum(axis=2) > 12
+    print(f"anti-aliasing on frame 40 ({edges.sum()} edge pixels); GL time per frame, best of {runs} x 30 frames")
+    for option, (wall, cpu) in timings.items():
+        error = np.abs(frames[option] - reference).sum(axis=2)[edges].mean()
+        print(f"{option:6s} wall {wall:5.1f} ms  cpu {cpu:5.1f} ms  mean |error| on edges {error:5.1f} (of 765)")
 
 
 def main():
-    settings = RenderSettings()
-    clip = DATA / "gruber"
-    spec = ClipSpec(Excerpt(str(clip / "gt_interval_1845.txt"), 2.0),
-                    Excerpt(str(clip / "prediction_interval_1845.txt"), 2.0), Excerpt(str(clip / "1845.wav"), 2.0))
-    started = time.perf_counter()
-    stage = Stage(settings.framing)
-    setup_s = time.perf_counter() - started
-    print(f"scene set-up (GL context, mannequin): {setup_s:.2f} s; "
-          f"{2 * stage.mannequin.triangle_count} triangles; GL platform {stage.renderer.platform}")
-    with tempfile.TemporaryDirectory() as out:
-        for label, webm, runs in (("first clip, MP4+WebM+poster", True, 1), ("MP4+WebM+poster", True, 3),
-                                  ("MP4+poster only", False, 3)):
-            ratios = []
-            for _ in range(runs):
-                t0 = time.perf_counter()
-                result = render_clip(stage, spec, settings, Path(out) / "clip.mp4",
-                                     Path(out) / "clip.webm" if webm else None)
-                wall = time.perf_counter() - t0
-                ratios.append(wall / settings.seconds)
-            print(f"{label:32s} wall {wall:5.2f} s  ratio {min(ratios):.2f} (best of {runs}; all "
-                  f"{', '.join(f'{r:.2f}' for r in ratios)})  split: pose {result.pose_s:.2f} s, "
-                  f"render {result.render_s:.2f} s, encode wait {result.encode_s:.2f} s")
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"peak memory of the rendering process: {peak:.0f} MB")
+    parser = argparse.ArgumentParser()
+    parser.add_argument("data", nargs="?", type=Path, default=ROOT / "demo" / "gestures-from-speech")
+    parser.add_argument("--antialias", action="store_true")
+    parser.add_argument("--runs", type=int, default=3)
+    args = parser.parse_args()
+    if args.antialias:
+        antialias_table(args.data, args.runs)
+    else:
+        speed(args.data, args.runs)
 
 
 if __name__ == "__main__":

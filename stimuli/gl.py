@@ -28,8 +28,8 @@ from OpenGL import GL  # noqa: E402
 from pyrender.shader_program import ShaderProgram  # noqa: E402
 
 SHADER_DIR = Path(__file__).with_name("shaders")
-# name: (multisamples, supersampling factor) of the framebuffer drawn into
-ANTIALIAS = {"msaa4": (4, 1), "msaa2": (2, 1), "ssaa2": (0, 2), "none": (0, 1)}
+# name: (multisamples, supersampling factor) of the framebuffer drawn into; fxaa is a post-process pass
+ANTIALIAS = {"edges": (0, 1), "fxaa": (0, 1), "msaa4": (4, 1), "msaa2": (2, 1), "ssaa2": (0, 2), "ssaa4": (0, 4), "none": (0, 1)}
 
 
 class AvatarShaderCache:
@@ -75,7 +75,7 @@ class AvatarShaderCache:
 class FrameRenderer:
     """Renders a pyrender scene to RGBA pixels with the avatar shader."""
 
-    def __init__(self, width: int, height: int, uniforms: dict, antialias: str = "msaa4"):
+    def __init__(self, width: int, height: int, uniforms: dict, antialias: str = "edges"):
         if antialias not in ANTIALIAS:
             raise ValueError(f"antialias must be one of {', '.join(ANTIALIAS)}, not {antialias!r}")
         self.width, self.height, self.antialias = width, height, antialias
@@ -86,10 +86,14 @@ class FrameRenderer:
         renderer._program_cache = self.shaders
         self._osmesa_buffer = getattr(self._offscreen._platform, "_buffer", None)
         self._vertex_data = None
-        self._msaa = None
-        if antialias != "none":
-            self._offscreen._platform.make_current()
+        self._msaa = self._fxaa = None
+        self._offscreen._platform.make_current()
+        if antialias == "fxaa":
+            self._msaa = _texture_framebuffer(width, height)
+            self._fxaa = _FxaaPass(width, height)
+        elif antialias != "none":
             self._msaa = _framebuffer(width * self.scale, height * self.scale, samples)
+        if self._msaa is not None:
             renderer._configure_forward_pass_viewport = self._bind_own_framebuffer
 
     def _bind_own_framebuffer(self, flags):
@@ -114,17 +118,23 @@ class FrameRenderer:
         renderer = self._offscreen._renderer
         renderer.viewport_width, renderer.viewport_height = self.width * self.scale, self.height * self.scale
         renderer.render(scene, pyrender.RenderFlags.FLAT)
-        if self._msaa is not None:
+        if self._fxaa is not None:
+            self._fxaa.draw(self._msaa[1])
+        elif self._msaa is not None:
             GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._msaa[0])
             GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, 0)
             GL.glBlitFramebuffer(0, 0, self.width * self.scale, self.height * self.scale, 0, 0, self.width,
                                  self.height, GL.GL_COLOR_BUFFER_BIT, GL.GL_LINEAR if self.scale > 1 else GL.GL_NEAREST)
         GL.glFinish()
         if self._osmesa_buffer is not None:
-            return np.asarray(self._osmesa_buffer)
-        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, 0)
-        pixels = GL.glReadPixels(0, 0, self.width, self.height, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE)
-        return np.frombuffer(pixels, np.uint8).reshape(self.height, self.width, 4)
+            pixels = np.asarray(self._osmesa_buffer)
+        else:
+            GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, 0)
+            raw = GL.glReadPixels(0, 0, self.width, self.height, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE)
+            pixels = np.frombuffer(raw, np.uint8).reshape(self.height, self.width, 4).copy()
+        if self.antialias == "edges":
+            soften_edges(pixels)
+        return pixels
 
     def update_vertices(self, primitive, positions: np.ndarray, normals: np.ndarray):
         """Overwrites a primitive's vertex buffer in place (pyrender interleaves position, normal, colour)."""
@@ -142,11 +152,16 @@ class FrameRenderer:
 
     def close(self):
         if self._offscreen is not None:
-            if self._msaa is not None:
-                self._offscreen._platform.make_current()
+            self._offscreen._platform.make_current()
+            if self._fxaa is not None:
+                self._fxaa.delete()
+                GL.glDeleteTextures(1, [self._msaa[1]])
+                GL.glDeleteRenderbuffers(1, [self._msaa[2]])
+                GL.glDeleteFramebuffers(1, [self._msaa[0]])
+            elif self._msaa is not None:
                 GL.glDeleteFramebuffers(1, [self._msaa[0]])
                 GL.glDeleteRenderbuffers(2, list(self._msaa[1:]))
-                self._msaa = None
+            self._msaa = self._fxaa = None
             self._offscreen.delete()
             self._offscreen = None
 
@@ -167,3 +182,74 @@ def _framebuffer(width, height, samples):
     if status != GL.GL_FRAMEBUFFER_COMPLETE:
         raise RuntimeError(f"multisample framebuffer incomplete (status {status:#x})")
     return framebuffer, colour, depth
+
+
+def _texture_framebuffer(width, height):
+    """A framebuffer whose colour is a texture a post-process pass can sample: (framebuffer, texture, depth)."""
+    texture = GL.glGenTextures(1)
+    GL.glBindTexture(GL.GL_TEXTURE_2D, texture)
+    GL.glTexImage2D(GL.GL_TEXTURE_2D, 0, GL.GL_RGBA8, width, height, 0, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, None)
+    for name, value in ((GL.GL_TEXTURE_MIN_FILTER, GL.GL_LINEAR), (GL.GL_TEXTURE_MAG_FILTER, GL.GL_LINEAR),
+                        (GL.GL_TEXTURE_WRAP_S, GL.GL_CLAMP_TO_EDGE), (GL.GL_TEXTURE_WRAP_T, GL.GL_CLAMP_TO_EDGE)):
+        GL.glTexParameteri(GL.GL_TEXTURE_2D, name, value)
+    depth = GL.glGenRenderbuffers(1)
+    GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, depth)
+    GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_DEPTH_COMPONENT24, width, height)
+    framebuffer = GL.glGenFramebuffers(1)
+    GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, framebuffer)
+    GL.glFramebufferTexture2D(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_TEXTURE_2D, texture, 0)
+    GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_DEPTH_ATTACHMENT, GL.GL_RENDERBUFFER, depth)
+    status = GL.glCheckFramebufferStatus(GL.GL_FRAMEBUFFER)
+    GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)
+    if status != GL.GL_FRAMEBUFFER_COMPLETE:
+        raise RuntimeError(f"post-process framebuffer incomplete (status {status:#x})")
+    return framebuffer, texture, depth
+
+
+class _FxaaPass:
+    """Draws a texture into the default framebuffer through the FXAA shader (one screen-covering triangle)."""
+
+    def __init__(self, width, height):
+        self.program = ShaderProgram(str(SHADER_DIR / "fxaa.vert"), str(SHADER_DIR / "fxaa.frag"))
+        self.program._add_to_context()
+        self.vao = GL.glGenVertexArrays(1)
+        self.width, self.height = width, height
+
+    def draw(self, texture):
+        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, 0)
+        GL.glViewport(0, 0, self.width, self.height)
+        GL.glDisable(GL.GL_DEPTH_TEST)
+        self.program._bind()
+        GL.glActiveTexture(GL.GL_TEXTURE0)
+        GL.glBindTexture(GL.GL_TEXTURE_2D, texture)
+        self.program.set_uniform("frame", 0)
+        self.program.set_uniform("texel", np.array([1.0 / self.width, 1.0 / self.height]))
+        GL.glBindVertexArray(self.vao)
+        GL.glDrawArrays(GL.GL_TRIANGLES, 0, 3)
+        GL.glBindVertexArray(0)
+        self.program._unbind()
+        GL.glEnable(GL.GL_DEPTH_TEST)
+
+    def delete(self):
+        GL.glDeleteVertexArrays(1, [self.vao])
+        self.program.delete()
+
+
+EDGE_CONTRAST = 24  # green-channel step (of 255) that counts as an edge
+
+
+def soften_edges(pixels: np.ndarray) -> None:
+    """Blends each pixel on a hard edge halfway towards its neighbour across the edge, in place.
+
+    pixels : (H, W, 4) uint8. Only the few edge pixels are touched, so it costs about a millisecond.
+    """
+    green = pixels[:, :, 1].astype(np.int16)
+    across_x = np.abs(np.diff(green, axis=1)) > EDGE_CONTRAST
+    across_y = np.abs(np.diff(green, axis=0)) > EDGE_CONTRAST
+    rgb = pixels[:, :, :3]
+    for mask, axis in ((across_x, 1), (across_y, 0)):
+        rows, cols = np.nonzero(mask)
+        nr, nc = (rows, cols + 1) if axis == 1 else (rows + 1, cols)
+        a, b = rgb[rows, cols].astype(np.uint16), rgb[nr, nc].astype(np.uint16)
+        rgb[rows, cols] = (3 * a + b) // 4
+        rgb[nr, nc] = (a + 3 * b) // 4

@@ -237,7 +237,10 @@ class Human:
         blended = (self.slot_weights @ palette.reshape(len(palette), 12)).reshape(-1, 3, 4)
         positions = np.einsum("vij,vj->vi", blended[:, :, :3], self.vertices) + blended[:, :, 3]
         positions += offset.astype(np.float32)
-        return positions, _vertex_normals(positions, self.faces, self.incidence)
+        # Normals turn with each vertex's blended transform (exact for rigid parts; cheaper than faces).
+        normals = np.einsum("vij,vj->vi", blended[:, :, :3], self.normals)
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        return positions, normals
 
     def joints(self, pose: AvatarPose, frame: int, offset: np.ndarray | None = None) -> np.ndarray:
         """(49, 3) the posed rig's joints at the skeleton's keypoints (``skeleton.JOINT_NAMES``), metres."""

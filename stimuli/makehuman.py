@@ -169,5 +169,5 @@ def load() -> HumanData:
                 values.append(weight)
     weights = sparse.csr_matrix((values, (rows, cols)), shape=(body_count, len(names)))
     weights = sparse.diags(1.0 / np.asarray(weights.sum(axis=1)).ravel()) @ weights
-    faces = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+    faces = np.stack([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]], axis=1).reshape(-1, 3)  # neighbours stay near
     return HumanData(to_metres(vertices[:body_count]), faces, bones, weights.tocsr(), names)

@@ -97,7 +97,7 @@ class FrameCheck:
 class Stage:
     """One GL context with the two-avatar scene (the body ``framing.avatar`` names); renders posed frames."""
 
-    def __init__(self, framing: Framing = Framing(), antialias: str = "msaa4"):
+    def __init__(self, framing: Framing = Framing(), antialias: str = "edges"):
         self.framing = framing
         self.body = build_body(framing.avatar)
         key, fill = (v / np.linalg.norm(v) for v in (KEY_LIGHT, FILL_LIGHT))
@@ -106,12 +106,16 @@ class Stage:
             "cam_pos": framing.camera_position,
         }, antialias=antialias)
         self.scene = pyrender.Scene(bg_color=list(BACKGROUND) + [1.0], ambient_light=[0, 0, 0])
-        count = len(self.body.vertices)
+        # Only vertices of faces that can be seen go to GL: llvmpipe's cost grows with them.
         faces = self.body.visible_faces(framing.lowest_visible)
+        self._drawn_rows, faces = np.unique(faces, return_inverse=True)
+        faces = faces.reshape(-1, 3)
+        count = len(self._drawn_rows)
         colors = getattr(self.body, "colors", None)
         self.primitive = pyrender.Primitive(
-            positions=np.concatenate([self.body.vertices] * 2), normals=np.concatenate([self.body.normals] * 2),
-            color_0=None if colors is None else np.concatenate([colors] * 2),
+            positions=np.concatenate([self.body.vertices[self._drawn_rows]] * 2),
+            normals=np.concatenate([self.body.normals[self._drawn_rows]] * 2),
+            color_0=None if colors is None else np.concatenate([colors[self._drawn_rows]] * 2),
             indices=np.concatenate([faces, faces + count]), mode=4)
         self.scene.add(pyrender.Mesh([self.primitive]))
         f = framing.focal * self.renderer.scale
@@ -136,8 +140,9 @@ class Stage:
         if check is not None:
             for positions, _ in posed:
                 self._check(positions, frame, check)
-        self.renderer.update_vertices(self.primitive, np.concatenate([p for p, _ in posed]),
-                                      np.concatenate([n for _, n in posed]))
+        rows = self._drawn_rows
+        self.renderer.update_vertices(self.primitive, np.concatenate([p[rows] for p, _ in posed]),
+                                      np.concatenate([n[rows] for _, n in posed]))
         return self.renderer.render_bottom_up(self.scene)
 
     def _check(self, positions, frame, check):
