@@ -85,7 +85,7 @@ def antialias_table(data, runs):
         best = []
         for _ in range(runs):
             wall, cpu = time.perf_counter(), time.process_time()
-            for frame in range(30):
+            for _ in range(30):
                 stage.renderer.render_bottom_up(stage.scene)
             best.append(((time.perf_counter() - wall) / 0.030, (time.process_time() - cpu) / 0.030))
         timings[option] = min(best)

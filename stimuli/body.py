@@ -60,7 +60,7 @@ MIRROR_X = np.diag([-1.0, 1.0, 1.0])
 MIRROR_Z = np.diag([1.0, 1.0, -1.0])
 
 
-def finger_base_frame(side, finger):
+def finger_base_frame(side: str, finger: str) -> np.ndarray:
     """(3, 3) columns x, y, z of a finger's base frame in its hand's frame; it flexes towards +z.
 
     For the right hand +z is the palm, so x is the thumb side; for the left, both flip.
@@ -80,6 +80,6 @@ def finger_base_frame(side, finger):
     return frame
 
 
-def knuckle(side, finger):
+def knuckle(side: str, finger: str) -> np.ndarray:
     position = KNUCKLES[finger]
     return position if side == "right" else MIRROR_Z @ position

@@ -1,4 +1,6 @@
 """Contact sheets: frames sampled across each clip, one row per stimulus, for checking a set at a glance."""
+from pathlib import Path
+
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
@@ -7,14 +9,14 @@ LABEL_WIDTH = 300
 ROWS_PER_SHEET = 24
 
 
-def sample_frames(frame_count, count=6):
+def sample_frames(frame_count: int, count: int = 6) -> list[int]:
     return sorted({int(round(i)) for i in np.linspace(0, frame_count - 1, count)})
 
 
-def stimulus_row(frames, label_lines):
+def stimulus_row(frames: list[np.ndarray], label_lines: list[str]) -> Image.Image:
     """One row: a label column, then the sampled top-down RGB frames side by side."""
     thumbs = [Image.fromarray(f).resize((THUMB_WIDTH, max(1, round(THUMB_WIDTH * f.shape[0] / f.shape[1]))),
-                                        Image.LANCZOS) for f in frames]
+                                        Image.Resampling.LANCZOS) for f in frames]
     height = max(thumbs[0].height, 8 + 16 * len(label_lines))
     row = Image.new("RGB", (LABEL_WIDTH + THUMB_WIDTH * len(thumbs), height), (250, 250, 250))
     draw = ImageDraw.Draw(row)
@@ -26,7 +28,7 @@ def stimulus_row(frames, label_lines):
     return row
 
 
-def write_sheets(rows, out_dir, title):
+def write_sheets(rows: list[Image.Image], out_dir: Path, title: str) -> list[Path]:
     """Stacks row images into numbered PNG sheets; returns their paths."""
     paths = []
     for number, start in enumerate(range(0, len(rows), ROWS_PER_SHEET), start=1):

@@ -4,9 +4,10 @@ Pick the platform with ``STIMULI_GL=osmesa|egl``; by default EGL is used when an
 NVIDIA device node exists, otherwise OSMesa. This module must be imported before
 anything else imports PyOpenGL, because PyOpenGL fixes its platform on first import.
 
-Anti-aliasing is 4x MSAA in a framebuffer of our own, resolved by a blit into the
-default framebuffer (on OSMesa that is the memory the pixels are read from), which on
-llvmpipe gave the best edges per millisecond (README, "The picture").
+Anti-aliasing is by default a numpy pass that softens hard edges (``soften_edges``): on
+llvmpipe it halved the edge error for ~3 ms a frame, while MSAA (our own multisampled
+framebuffer, resolved by a blit into the default one), supersampling or an FXAA shader
+pass cost 8-20 ms (README, "The picture"; ``bench/render_clip.py --antialias``).
 """
 import os
 from pathlib import Path
@@ -28,8 +29,9 @@ from OpenGL import GL  # noqa: E402
 from pyrender.shader_program import ShaderProgram  # noqa: E402
 
 SHADER_DIR = Path(__file__).with_name("shaders")
-# name: (multisamples, supersampling factor) of the framebuffer drawn into; fxaa is a post-process pass
-ANTIALIAS = {"edges": (0, 1), "fxaa": (0, 1), "msaa4": (4, 1), "msaa2": (2, 1), "ssaa2": (0, 2), "ssaa4": (0, 4), "none": (0, 1)}
+# name: (multisamples, supersampling factor) of the framebuffer drawn into; "edges" and "fxaa" are post-processes
+ANTIALIAS = {"edges": (0, 1), "fxaa": (0, 1), "msaa4": (4, 1), "msaa2": (2, 1), "ssaa2": (0, 2), "ssaa4": (0, 4),
+             "none": (0, 1)}
 
 
 class AvatarShaderCache:
@@ -43,7 +45,7 @@ class AvatarShaderCache:
 
     def __init__(self, uniforms: dict):
         self.uniforms = uniforms
-        self._programs = {}
+        self._programs: dict[tuple, ShaderProgram] = {}
 
     def get_program(self, vertex_shader, fragment_shader, geometry_shader=None, defines=None):
         key = tuple(sorted((defines or {}).items()))
@@ -85,8 +87,9 @@ class FrameRenderer:
         renderer = self._offscreen._renderer
         renderer._program_cache = self.shaders
         self._osmesa_buffer = getattr(self._offscreen._platform, "_buffer", None)
-        self._vertex_data = None
-        self._msaa = self._fxaa = None
+        self._vertex_data: np.ndarray | None = None
+        self._msaa: tuple[int, int, int] | None = None  # framebuffer, colour, depth
+        self._fxaa: _FxaaPass | None = None
         self._offscreen._platform.make_current()
         if antialias == "fxaa":
             self._msaa = _texture_framebuffer(width, height)
@@ -118,7 +121,7 @@ class FrameRenderer:
         renderer = self._offscreen._renderer
         renderer.viewport_width, renderer.viewport_height = self.width * self.scale, self.height * self.scale
         renderer.render(scene, pyrender.RenderFlags.FLAT)
-        if self._fxaa is not None:
+        if self._fxaa is not None and self._msaa is not None:
             self._fxaa.draw(self._msaa[1])
         elif self._msaa is not None:
             GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._msaa[0])
@@ -138,12 +141,12 @@ class FrameRenderer:
 
     def update_vertices(self, primitive, positions: np.ndarray, normals: np.ndarray):
         """Overwrites a primitive's vertex buffer in place (pyrender interleaves position, normal, colour)."""
-        if self._vertex_data is None:
-            columns = 10 if primitive.color_0 is not None else 6
-            self._vertex_data = np.empty((len(positions), columns), np.float32)
-            if columns == 10:
-                self._vertex_data[:, 6:] = primitive.color_0
         data = self._vertex_data
+        if data is None:
+            data = self._vertex_data = np.empty((len(positions), 10 if primitive.color_0 is not None else 6),
+                                                np.float32)
+            if primitive.color_0 is not None:
+                data[:, 6:] = primitive.color_0
         data[:, :3] = positions
         data[:, 3:6] = normals
         self._offscreen._platform.make_current()
@@ -153,7 +156,7 @@ class FrameRenderer:
     def close(self):
         if self._offscreen is not None:
             self._offscreen._platform.make_current()
-            if self._fxaa is not None:
+            if self._fxaa is not None and self._msaa is not None:
                 self._fxaa.delete()
                 GL.glDeleteTextures(1, [self._msaa[1]])
                 GL.glDeleteRenderbuffers(1, [self._msaa[2]])

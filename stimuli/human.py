@@ -11,6 +11,7 @@ its nearest driven ancestor. Per frame the bones' transforms are one palette
 """
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -22,7 +23,7 @@ RIG_SIDE = {"right": "R", "left": "L"}
 RIG_FINGER = {"thumb": 1, "index": 2, "middle": 3, "ring": 4, "little": 5}
 
 # Colours (linear-ish RGB before the shader's gamma): a shirt, trousers, shoes and skin.
-SHIRT = (0.42, 0.50, 0.60)
+SHIRT = (0.36, 0.45, 0.58)
 TROUSERS = (0.25, 0.26, 0.29)
 SHOES = (0.16, 0.15, 0.15)
 SKIN = (0.80, 0.66, 0.56)
@@ -32,6 +33,7 @@ BORDER = 0.012  # m: half-width of the blend at a border
 WAIST_BONE = "spine04"  # trousers reach up to this bone's head
 SHOE_HEIGHT = 0.075
 CHIN_MARGIN = 0.02
+SHRUG = (0.3, 60.0, 20.0)  # degrees of clavicle lift per degree of arm elevation above 60°, at most 20°
 
 
 def _keypoint_table():
@@ -56,13 +58,14 @@ def _part_table():
     """Which rig bones each retargeted part drives, with the share of the part's turn they take.
 
     ("spread", f): that fraction of the part's whole turn; ("twist", f): all of its swing and
-    that fraction of its twist about the bone.
+    that fraction of its twist about the bone; ("shrug", 1): the whole turn, and the clavicle
+    lifts as the arm rises (``SHRUG``).
     """
     table = {"chest": [("spine03", ("spread", 1 / 3)), ("spine02", ("spread", 2 / 3)),
                        ("spine01", ("spread", 1.0))]}
     for side in SIDES:
         s = RIG_SIDE[side]
-        table[f"{side}_clavicle"] = [(f"clavicle.{s}", ("spread", 1.0)), (f"shoulder01.{s}", ("spread", 1.0))]
+        table[f"{side}_clavicle"] = [(f"clavicle.{s}", ("shrug", 1.0)), (f"shoulder01.{s}", ("shrug", 1.0))]
         table[f"{side}_upper_arm"] = [(f"upperarm01.{s}", ("twist", 0.5)), (f"upperarm02.{s}", ("twist", 1.0))]
         table[f"{side}_forearm"] = [(f"lowerarm01.{s}", ("twist", 0.5)), (f"lowerarm02.{s}", ("twist", 1.0))]
         table[f"{side}_hand"] = [(f"wrist.{s}", ("spread", 1.0))]
@@ -120,6 +123,18 @@ def _twist(delta, parent, rest_direction, fraction):
     return parent @ _axis_angle(posed, fraction * angle) @ swing
 
 
+def _shrug(pose, side):
+    """(N, 3, 3) the clavicle's lift with a rising arm: SHRUG[0] of the arm's elevation above SHRUG[1],
+    at most SHRUG[2] (degrees)."""
+    upper = pose.rotations[f"{side}_upper_arm"][:, :, 1]
+    elevation = np.degrees(np.arccos(np.clip(-upper[:, 1], -1.0, 1.0)))
+    lift = np.radians(np.clip(SHRUG[0] * (elevation - SHRUG[1]), 0.0, SHRUG[2]))
+    outwards = pose.rotations[f"{side}_clavicle"][:, :, 1]
+    axis = np.cross(outwards, [0.0, 1.0, 0.0])
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True).clip(1e-9)
+    return _axis_angle(axis, lift)
+
+
 @dataclass(frozen=True)
 class Human:
     """The rest body (one avatar) and what skinning it needs.
@@ -140,11 +155,10 @@ class Human:
     still_rows: np.ndarray
     chin_height: float
     rest_pose: AvatarPose
-    slot_weights: object  # (V, S) sparse: weights summed per driven bone
+    slot_weights: Any  # (V, S) scipy.sparse CSR: weights summed per driven bone
     slot_bones: tuple  # (bone, parent slot, part, rule) per driven slot, slot 0 being the still pelvis
     slot_heads: np.ndarray  # (S, 3)
     slot_directions: np.ndarray  # (S, 3) unit rest directions
-    incidence: object  # (V, F) sparse: faces around each vertex
     bone_slots: dict  # every rig bone's slot: its own, or its nearest driven ancestor's
     _palettes: dict = field(default_factory=dict, repr=False, compare=False)
 
@@ -155,7 +169,8 @@ class Human:
 
         data = makehuman.load()
         driven = {bone: (part, rule) for part, bones in PART_BONES.items() for bone, rule in bones}
-        slot_of, slots = {}, [(None, None, None, None)]
+        slot_of: dict[str, int] = {}
+        slots: list[tuple] = [(None, None, None, None)]
         for name, bone in data.bones.items():  # parents come first
             parent_slot = slot_of.get(bone.parent, 0)
             if name in driven:
@@ -172,9 +187,7 @@ class Human:
 
         faces = data.faces
         vertices = data.vertices.astype(np.float32)
-        incidence = sparse.csr_matrix((np.ones(faces.size, np.float32), (faces.ravel(), np.repeat(
-            np.arange(len(faces)), 3))), shape=(len(vertices), len(faces)))
-        normals = _vertex_normals(vertices, faces, incidence)
+        normals = _vertex_normals(vertices, faces)
 
         subtree = _descendants(data.bones, "head")
         head_share = np.asarray(data.weights[:, [data.bone_names.index(n) for n in subtree]].sum(axis=1)).ravel()
@@ -188,7 +201,7 @@ class Human:
         chin = float(data.vertices[head_rows, 1].min())
         still_rows = np.flatnonzero(np.asarray(slot_weights[:, 1:].sum(axis=1)).ravel() < 1e-6)
         return cls(vertices, normals, faces, _colors(data), head_rows, hand_rows, still_rows, chin,
-                   retarget(rest_keypoints), slot_weights, tuple(slots), heads, directions, incidence, slot_of)
+                   retarget(rest_keypoints), slot_weights, tuple(slots), heads, directions, slot_of)
 
     @property
     def triangle_count(self) -> int:
@@ -217,7 +230,9 @@ class Human:
         rotations[:, 0], translations[:, 0] = np.eye(3), 0.0
         for slot, (_, parent, part, (rule, fraction)) in enumerate(self.slot_bones[1:], start=1):
             delta = pose.rotations[part] @ self.rest_pose.rotations[part][0].T
-            if rule == "spread":
+            if rule == "shrug":
+                rotation = _shrug(pose, part.removesuffix("_clavicle")) @ delta
+            elif rule == "spread":
                 rotation = _spread(delta, fraction)
             else:
                 rotation = _twist(delta, rotations[:, parent], self.slot_directions[slot], fraction)
@@ -273,7 +288,11 @@ def _bone_point(data, keypoint):
     return getattr(data.bones[bone], end)
 
 
-def _vertex_normals(vertices, faces, incidence):
+def _vertex_normals(vertices, faces):
+    from scipy import sparse
+
+    incidence = sparse.csr_matrix((np.ones(faces.size), (faces.ravel(), np.repeat(np.arange(len(faces)), 3))),
+                                  shape=(len(vertices), len(faces)))
     a, b, c = (vertices[faces[:, k]] for k in range(3))
     normals = incidence @ np.cross(b - a, c - a)  # area-weighted
     return (normals / np.linalg.norm(normals, axis=1, keepdims=True).clip(1e-12)).astype(np.float32)

@@ -15,6 +15,7 @@ import json
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -96,7 +97,7 @@ class HumanData:
     vertices: np.ndarray
     faces: np.ndarray
     bones: dict
-    weights: object
+    weights: Any
     bone_names: tuple
 
 

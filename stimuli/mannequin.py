@@ -17,28 +17,28 @@ from .skeleton import FINGERS, SIDES
 Z_TO_Y = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, -1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
 
 
-def limb(length, r0, r1, sections=12, cap_rings=3):
+def limb(length: float, r0: float, r1: float, sections: int = 12, cap_rings: int = 3) -> trimesh.Trimesh:
     """A tapered capsule along +y from the origin: rounded joint of radius r0, end of radius r1."""
-    profile = []
+    points = []
     for a in np.linspace(-np.pi / 2, 0.0, cap_rings + 1):
-        profile.append((r0 * np.cos(a), r0 * np.sin(a)))
+        points.append((r0 * np.cos(a), r0 * np.sin(a)))
     for a in np.linspace(0.0, np.pi / 2, cap_rings + 1):
-        profile.append((r1 * np.cos(a), length + r1 * np.sin(a)))
-    profile = np.array(profile)
+        points.append((r1 * np.cos(a), length + r1 * np.sin(a)))
+    profile = np.array(points)
     profile[[0, -1], 0] = 0.0
     mesh = trimesh.creation.revolve(profile, sections=sections)
     mesh.apply_transform(Z_TO_Y)
     return mesh
 
 
-def ellipsoid(centre, radii, subdivisions=2):
+def ellipsoid(centre, radii, subdivisions: int = 2) -> trimesh.Trimesh:
     mesh = trimesh.creation.icosphere(subdivisions=subdivisions)
     mesh.apply_scale(radii)
     mesh.apply_translation(centre)
     return mesh
 
 
-def loft(rings, sections=28):
+def loft(rings: list[tuple[float, float, float]], sections: int = 28) -> trimesh.Trimesh:
     """A closed body through horizontal elliptic rings [(height, half-width, half-depth), ...]."""
     angles = np.linspace(0.0, 2 * np.pi, sections, endpoint=False)
     vertices = [[0.0, rings[0][0], 0.0]]
@@ -145,7 +145,7 @@ class Mannequin:
     def build(cls) -> "Mannequin":
         meshes = part_meshes()
         vertices, normals, faces, parts, start = [], [], [], [], 0
-        head_rows = None
+        head_rows = slice(0)
         for name, mesh in meshes.items():
             faces.append(mesh.faces + start)
             vertices.append(np.asarray(mesh.vertices))

@@ -18,13 +18,13 @@ SMOOTH_WINDOW_S = 0.4
 SMOOTH_ORDER = 3
 
 
-def shoulder_yaw(keypoints):
+def shoulder_yaw(keypoints: np.ndarray) -> np.ndarray:
     """(T,) radians: the turn about +y that carries +x onto the right→left shoulder line."""
     line = keypoints[:, JOINT_INDEX["left_shoulder"]] - keypoints[:, JOINT_INDEX["right_shoulder"]]
     return np.arctan2(-line[:, 2], line[:, 0])
 
 
-def face_camera(keypoints):
+def face_camera(keypoints: np.ndarray) -> np.ndarray:
     """Keypoints relative to the neck, turned so that the speaker faces +z on average.
 
     The mean turn is a circular mean over the whole sequence, so windows cut from one
@@ -38,7 +38,7 @@ def face_camera(keypoints):
     return relative @ turn.T
 
 
-def smooth(keypoints, fps):
+def smooth(keypoints: np.ndarray, fps: float) -> np.ndarray:
     """Zero-phase Savitzky–Golay smoothing along time; joints that are NaN (absent hands) stay NaN."""
     window = int(round(SMOOTH_WINDOW_S * fps)) | 1
     if window <= SMOOTH_ORDER or len(keypoints) < window:
@@ -49,7 +49,7 @@ def smooth(keypoints, fps):
     return out
 
 
-def resample(keypoints, fps, times):
+def resample(keypoints: np.ndarray, fps: float, times: np.ndarray) -> np.ndarray:
     """Keypoints at the given times (s from the first frame), by a cubic spline; holds the ends."""
     source_times = np.arange(len(keypoints)) / fps
     times = np.clip(times, 0.0, source_times[-1])
@@ -59,7 +59,7 @@ def resample(keypoints, fps, times):
     return out
 
 
-def prepare(keypoints, fps, start_s, seconds, video_fps):
+def prepare(keypoints: np.ndarray, fps: float, start_s: float, seconds: float, video_fps: float) -> np.ndarray:
     """The clip's keypoints at the video rate: faced, smoothed, resampled. (N, 49, 3) metres."""
     faced = face_camera(keypoints)
     smoothed = smooth(faced, fps)

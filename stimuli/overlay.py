@@ -7,7 +7,7 @@ from PIL import Image, ImageDraw, ImageFont
 LABELS = {"left": "LEFT avatar (A)", "right": "RIGHT avatar (B)"}
 
 
-def attention_overlay(width, height, side):
+def attention_overlay(width: int, height: int, side: str) -> "Overlay":
     """The text box naming the side to choose, ready for ``blend``."""
     image = Image.new("RGBA", (width, height), (0, 0, 0, 0))
     draw = ImageDraw.Draw(image)
@@ -19,7 +19,7 @@ def attention_overlay(width, height, side):
     box_h = sum(b[3] - b[1] for b in sizes) + height // 6
     left, top = (width - box_w) // 2, height // 14
     draw.rounded_rectangle([left, top, left + box_w, top + box_h], radius=height // 40, fill=(20, 24, 28, 215))
-    y = top + height // 20
+    y: float = top + height // 20
     for (text, font), bbox in zip(lines, sizes):
         draw.text(((width - (bbox[2] - bbox[0])) // 2 - bbox[0], y - bbox[1]), text, font=font,
                   fill=(255, 255, 255, 255))
@@ -41,7 +41,7 @@ class Overlay:
     inverse_alpha: np.ndarray
 
 
-def blend(bottom_up_rgba, overlay):
+def blend(bottom_up_rgba: np.ndarray, overlay: Overlay) -> None:
     """Blends the overlay into the frame in place, only inside its box."""
     region = bottom_up_rgba[overlay.box][..., :3]
     region[...] = (region * overlay.inverse_alpha + overlay.premultiplied) // 255

@@ -105,7 +105,9 @@ def _joint(keypoints, name):
 def retarget(keypoints: np.ndarray) -> AvatarPose:
     """keypoints : (N, 49, 3) metres, faced and smoothed (``motion.prepare``) -> AvatarPose."""
     n = len(keypoints)
-    rotations, origins, angles = {}, {}, {}
+    rotations: dict[str, np.ndarray] = {}
+    origins: dict[str, np.ndarray] = {}
+    angles: dict[str, np.ndarray] = {}
     eye = np.broadcast_to(np.eye(3), (n, 3, 3))
 
     rotations["pelvis"], origins["pelvis"] = eye, np.zeros((n, 3))

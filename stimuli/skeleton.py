@@ -20,11 +20,11 @@ FINGER_JOINTS = {
 SIDES = ("right", "left")
 
 
-def finger_joint_names(side, finger):
+def finger_joint_names(side: str, finger: str) -> list[str]:
     return [f"{side}_{finger}_{joint}" for joint in FINGER_JOINTS[finger]]
 
 
-def hand_joint_names(side):
+def hand_joint_names(side: str) -> list[str]:
     """The 21 hand points in the authors' order: wrist, then each finger tip first."""
     names = [f"{side}_hand"]
     for finger in FINGERS:
@@ -47,15 +47,15 @@ class PoseSequence:
     source: str
 
     @property
-    def frame_count(self):
+    def frame_count(self) -> int:
         return len(self.keypoints)
 
     @property
-    def duration_s(self):
+    def duration_s(self) -> float:
         return self.frame_count / self.fps
 
-    def joint(self, name):
+    def joint(self, name: str) -> np.ndarray:
         return self.keypoints[:, JOINT_INDEX[name]]
 
-    def has_hand(self, side):
+    def has_hand(self, side: str) -> bool:
         return not np.isnan(self.joint(f"{side}_index_mcp")).any()

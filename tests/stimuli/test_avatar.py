@@ -169,3 +169,16 @@ def test_a_body_data_file_that_differs_from_the_pinned_one_is_refused(tmp_path, 
         makehuman.read_checked(makehuman.RIG)
     monkeypatch.undo()
     assert makehuman.read_checked(makehuman.RIG) == source.read_bytes()
+
+
+def test_the_clavicle_lifts_when_the_arm_rises_above_the_shoulder(human, clip):
+    from tests.stimuli.test_scene import raise_right_arm
+
+    keypoints, _ = clip
+    down = keypoints[:30].copy()
+    down[:, JOINT_INDEX["right_elbow"]] = down[:, JOINT_INDEX["right_shoulder"]] + [0.0, -0.3, 0.0]
+    down[:, JOINT_INDEX["right_wrist"]] = down[:, JOINT_INDEX["right_shoulder"]] + [0.0, -0.55, 0.05]
+    lowered, raised = (human.joints(retarget(k), 0) for k in (down, raise_right_arm(down)))
+    shoulder = JOINT_INDEX["right_shoulder"]
+    assert raised[shoulder, 1] > lowered[shoulder, 1] + 0.015
+    assert np.allclose(raised[JOINT_INDEX["left_shoulder"]], lowered[JOINT_INDEX["left_shoulder"]])

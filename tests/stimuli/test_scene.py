@@ -95,3 +95,34 @@ def test_the_framing_fits_both_avatars_reach_and_keeps_square_pixels():
     left, right = framing.project(np.array([[-1.5, 1.2, 0.0], [1.5, 1.2, 0.0]]))[:, 0]
     assert left == pytest.approx(0.0) and right == pytest.approx(framing.width)
     assert framing.project(np.array([[0.0, framing.top, -5.0]]))[0, 1] == pytest.approx(0.0)
+
+
+def hand_in_front_of_chest(keypoints, side="right"):
+    """The first frame where the input's wrist is well in front of the chest, between neck and waist."""
+    wrist = keypoints[:, JOINT_INDEX[f"{side}_wrist"]] - keypoints[:, JOINT_INDEX["neck"]]
+    inside = (wrist[:, 2] > 0.15) & (np.abs(wrist[:, 0]) < 0.12) & (wrist[:, 1] < -0.1) & (wrist[:, 1] > -0.45)
+    return int(np.flatnonzero(inside)[0])
+
+
+def test_a_hand_in_front_of_the_chest_stands_out_against_it(stage):
+    sequence = read_poses(gt())
+    keypoints = prepare(sequence.keypoints, sequence.fps, 0.0, 12.0, 30)
+    frame = hand_in_front_of_chest(keypoints)
+    pose = retarget(keypoints)
+    rgb = top_down_rgb(stage.render((pose, standing_still()), frame)).astype(float)
+    vertices, _ = stage.body.pose(pose, frame, stage.framing.offsets[0])
+    hand = np.round(stage.framing.project(vertices[stage.body.hand_rows])).astype(int)
+    on_hand = np.zeros(rgb.shape[:2], bool)
+    on_hand[hand[:, 1], hand[:, 0]] = True
+    top, left = np.maximum(hand.min(axis=0)[::-1] - 12, 0)
+    bottom, right = hand.max(axis=0)[::-1] + 12
+    near = np.zeros_like(on_hand)
+    near[top:bottom, left:right] = True
+    grown = on_hand.copy()
+    for axis in (0, 1):
+        for step in (-2, -1, 1, 2):
+            grown |= np.roll(on_hand, step, axis=axis)
+    surround = near & ~grown & foreground(rgb)
+    assert on_hand.sum() > 200 and surround.sum() > 200
+    contrast = np.linalg.norm(rgb[on_hand].mean(axis=0) - rgb[surround].mean(axis=0))
+    assert contrast > 40, contrast
