@@ -1,6 +1,7 @@
 """Renders one 12-s 1000×360 30-fps side-by-side clip with audio from the real data, for each avatar.
 
-Prints, for the human body and the old mannequin side by side in one run, the wall time as a
+Prints, for the human body and the old mannequin (with and without anti-aliasing) side by side
+in one run, interleaved so that all see the same machine load, the wall time as a
 ratio to the clip's 12 s (goal: <= 0.5), split into pose processing, skinning (posing the
 vertices), rendering and encoding (time spent waiting on ffmpeg), for the full stimulus
 (MP4 + WebM + poster) and for the MP4 alone, plus the process's peak memory.
@@ -20,7 +21,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 from stimuli.clip import ClipSpec, Excerpt, RenderSettings, pose_for, render_clip  # noqa: E402
 from stimuli.gl import ANTIALIAS  # noqa: E402
-from stimuli.scene import AVATARS, Stage, top_down_rgb  # noqa: E402
+from stimuli.scene import Stage, top_down_rgb  # noqa: E402
 
 
 def clip_spec(data):
@@ -40,30 +41,32 @@ def skinning_seconds(stage, poses, frames):
 def speed(data, runs):
     spec = clip_spec(data)
     stages = {}
-    for avatar in AVATARS:
+    # The human and the mannequin as rendered now, and the mannequin as it was before anti-aliasing.
+    for name, avatar, antialias in (("human", "human", "edges"), ("mannequin", "mannequin", "edges"),
+                                    ("mannequin, no anti-aliasing", "mannequin", "none")):
         settings = RenderSettings(avatar=avatar)
         started = time.perf_counter()
-        stages[avatar] = (settings, Stage(settings.framing))
-        print(f"{avatar:9s} set-up (GL context, body) {time.perf_counter() - started:.2f} s; "
-              f"{2 * stages[avatar][1].body.triangle_count} triangles posed, "
-              f"{len(stages[avatar][1].primitive.indices)} drawn; GL {stages[avatar][1].renderer.platform}, "
-              f"anti-aliasing {stages[avatar][1].renderer.antialias}")
+        stages[name] = (settings, Stage(settings.framing, antialias=antialias))
+        print(f"{name:27s} set-up (GL context, body) {time.perf_counter() - started:.2f} s; "
+              f"{2 * stages[name][1].body.triangle_count} triangles posed, "
+              f"{len(stages[name][1].primitive.indices)} drawn; GL {stages[name][1].renderer.platform}, "
+              f"anti-aliasing {antialias}")
     with tempfile.TemporaryDirectory() as out:
         for label, webm in (("MP4+WebM+poster", True), ("MP4+poster only", False)):
-            ratios = {avatar: [] for avatar in AVATARS}
+            ratios: dict[str, list] = {name: [] for name in stages}
             for _ in range(runs):
-                for avatar, (settings, stage) in stages.items():  # interleaved, so both see the same load
+                for name, (settings, stage) in stages.items():  # interleaved, so all see the same load
                     t0 = time.perf_counter()
                     result = render_clip(stage, spec, settings, Path(out) / "clip.mp4",
                                          Path(out) / "clip.webm" if webm else None)
-                    ratios[avatar].append(((time.perf_counter() - t0) / settings.seconds, result))
-            for avatar, (settings, stage) in stages.items():
+                    ratios[name].append(((time.perf_counter() - t0) / settings.seconds, result))
+            for name, (settings, stage) in stages.items():
                 poses = (pose_for(spec.left, settings), pose_for(spec.right, settings))
                 skin = skinning_seconds(stage, poses, settings.frame_count)
-                values = sorted(r for r, _ in ratios[avatar])
-                best = min(ratios[avatar], key=lambda item: item[0])[1]
-                print(f"{label:16s} {avatar:9s} ratio {values[0]:.2f}-{values[-1]:.2f} ({runs} runs: "
-                      f"{', '.join(f'{r:.2f}' for r, _ in ratios[avatar])})  best split: pose {best.pose_s:.2f} s, "
+                values = sorted(r for r, _ in ratios[name])
+                best = min(ratios[name], key=lambda item: item[0])[1]
+                print(f"{label:16s} {name:27s} ratio {values[0]:.2f}-{values[-1]:.2f} ({runs} runs: "
+                      f"{', '.join(f'{r:.2f}' for r, _ in ratios[name])})  best split: pose {best.pose_s:.2f} s, "
                       f"skinning {skin:.2f} s, GL render {best.render_s - skin:.2f} s, "
                       f"encode wait {best.encode_s:.2f} s")
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024

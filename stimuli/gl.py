@@ -242,17 +242,15 @@ EDGE_CONTRAST = 24  # green-channel step (of 255) that counts as an edge
 
 
 def soften_edges(pixels: np.ndarray) -> None:
-    """Blends each pixel on a hard edge halfway towards its neighbour across the edge, in place.
+    """Blends each pixel on a hard edge a quarter of the way towards its neighbour across the edge, in place.
 
-    pixels : (H, W, 4) uint8. Only the few edge pixels are touched, so it costs about a millisecond.
+    pixels : (H, W, 4) uint8. Only the few edge pixels are touched: about a millisecond a frame.
     """
     green = pixels[:, :, 1].astype(np.int16)
-    across_x = np.abs(np.diff(green, axis=1)) > EDGE_CONTRAST
-    across_y = np.abs(np.diff(green, axis=0)) > EDGE_CONTRAST
     rgb = pixels[:, :, :3]
-    for mask, axis in ((across_x, 1), (across_y, 0)):
-        rows, cols = np.nonzero(mask)
-        nr, nc = (rows, cols + 1) if axis == 1 else (rows + 1, cols)
-        a, b = rgb[rows, cols].astype(np.uint16), rgb[nr, nc].astype(np.uint16)
+    for step, axis in ((green[:, 1:] - green[:, :-1], 1), (green[1:] - green[:-1], 0)):
+        rows, cols = np.divmod(np.flatnonzero((step > EDGE_CONTRAST) | (step < -EDGE_CONTRAST)), step.shape[1])
+        next_rows, next_cols = (rows, cols + 1) if axis == 1 else (rows + 1, cols)
+        a, b = rgb[rows, cols].astype(np.uint16), rgb[next_rows, next_cols].astype(np.uint16)
         rgb[rows, cols] = (3 * a + b) // 4
-        rgb[nr, nc] = (a + 3 * b) // 4
+        rgb[next_rows, next_cols] = (a + 3 * b) // 4

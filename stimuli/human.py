@@ -32,7 +32,9 @@ COLLAR = 1.405  # m: the shirt's neckline
 BORDER = 0.012  # m: half-width of the blend at a border
 WAIST_BONE = "spine04"  # trousers reach up to this bone's head
 SHOE_HEIGHT = 0.075
-CHIN_MARGIN = 0.02
+# The picture's top edge sits this far below the chin: the chest's roll lowers the jaw by at most
+# 1.8 mm on the sample data, and every frame is checked anyway.
+CHIN_MARGIN = 0.008
 SHRUG = (0.3, 60.0, 20.0)  # degrees of clavicle lift per degree of arm elevation above 60°, at most 20°
 
 
@@ -206,6 +208,10 @@ class Human:
     @property
     def triangle_count(self) -> int:
         return len(self.faces)
+
+    @property
+    def chin_margin(self) -> float:
+        return CHIN_MARGIN
 
     def visible_faces(self, lowest: float) -> np.ndarray:
         """(G, 3) the faces that can be in a picture whose bottom edge is above ``lowest`` (m) everywhere:

@@ -30,6 +30,7 @@ RACES = ("african", "asian", "caucasian")
 SEXES = ("female", "male")
 TARGETS = tuple(f"targets/macrodetails/{race}-{sex}-young.target.gz" for race in RACES for sex in SEXES)
 FLAT_CHEST = "targets/breast/female-young-averagemuscle-averageweight-mincup-averagefirmness.target.gz"
+FLAT_NIPPLES = "targets/breast/breast-point-decr.target.gz"
 SHA256 = {
     MESH: "8e761e6624b8f54536409135d1636da63b32486a90d4897f84e121d144f6fb4c",
     RIG: "8b949de35c2dd70dbb5094e57a8586c3b9a9f650775a293212581a8f67be6797",
@@ -47,11 +48,12 @@ SHA256 = {
     "targets/macrodetails/caucasian-male-young.target.gz":
         "ffe69537e53148edff2776204ba48cf3bf1f3cbc72966592c8a562ab80b07333",
     FLAT_CHEST: "d891d82f4514e72f7d5691d8c83b934a195006ecd7b37954158b7b5fd9fb0804",
+    FLAT_NIPPLES: "401c1b924ab065d0edf96103946bcb18c2897e0e1517b0d4e6324869c73efdcd",
 }
 # MakeHuman's macro modifiers at their middle: gender 0.5, age 25 years ("young" = 1), the three
 # races at a third each; average muscle and weight add nothing (those targets are empty). At
-# that middle the chest still reads as female, so the cup-size target goes to its minimum.
-TARGET_WEIGHTS = {path: (1 / len(RACES)) * 0.5 for path in TARGETS} | {FLAT_CHEST: 1.0}
+# that middle the chest still reads as female, so the cup size and nipples go to their minimum.
+TARGET_WEIGHTS = {path: (1 / len(RACES)) * 0.5 for path in TARGETS} | {FLAT_CHEST: 1.0, FLAT_NIPPLES: 1.0}
 DECIMETRE = 0.1
 
 

@@ -169,6 +169,10 @@ class Mannequin:
         return float(body.CHIN_HEIGHT)
 
     @property
+    def chin_margin(self) -> float:
+        return 0.02
+
+    @property
     def hand_rows(self) -> np.ndarray:
         """(K,) int: the vertices of both hands and their fingers."""
         return np.concatenate([np.arange(lo, hi) for name, lo, hi in self.parts

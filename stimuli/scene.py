@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import gl
-from .human import CHIN_MARGIN, Human
+from .human import Human
 from .mannequin import Mannequin
 from .retarget import AvatarPose
 
@@ -35,8 +35,10 @@ def build_body(avatar: str) -> Human | Mannequin:
     return Human.build() if check_avatar(avatar) == "human" else Mannequin.build()
 
 
-def chin_height(avatar: str) -> float:
-    return build_body(avatar).chin_height
+def top_edge(avatar: str) -> float:
+    """Height (m) of the picture's top edge for that body: just below its chin."""
+    body = build_body(avatar)
+    return body.chin_height - body.chin_margin
 
 
 @dataclass(frozen=True)
@@ -55,7 +57,7 @@ class Framing:
     @property
     def top(self) -> float:
         """Height of the picture's top edge (m): just below the avatar's chin."""
-        return chin_height(self.avatar) - CHIN_MARGIN
+        return top_edge(self.avatar)
 
     @property
     def lowest_visible(self) -> float:

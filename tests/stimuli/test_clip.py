@@ -136,3 +136,29 @@ def test_motion_shorter_than_the_clip_is_refused_before_anything_is_written(tmp_
     with pytest.raises(InputError, match=message):
         render_clip(stage, spec, RenderSettings(), tmp_path / "x.mp4")
     assert [p.name for p in tmp_path.iterdir()] == ["short.txt"]
+
+
+def test_an_unknown_avatar_is_refused_by_name():
+    with pytest.raises(ValueError, match="avatar must be one of human, mannequin, not 'robot'"):
+        RenderSettings(avatar="robot")
+
+
+def test_a_stage_built_for_another_avatar_is_refused_before_anything_is_written(tmp_path, stage):
+    spec = ClipSpec(Excerpt(str(gt())), Excerpt(str(prediction())), None)
+    with pytest.raises(ValueError, match="the stage was built for"):
+        render_clip(stage, spec, RenderSettings(seconds=1.0, avatar="mannequin"), tmp_path / "x.mp4")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_old_mannequin_still_renders_two_moving_avatars(tmp_path):
+    settings = RenderSettings(seconds=1.0, avatar="mannequin")
+    mannequin = scene.Stage(settings.framing)
+    try:
+        spec = ClipSpec(Excerpt(str(gt())), Excerpt(str(prediction())), None)
+        frames = decode_frames(render_clip(mannequin, spec, settings, tmp_path / "m.mp4").mp4)
+    finally:
+        mannequin.close()
+    left, right = halves(frames)
+    assert (left.mean(axis=(1, 2)) > 0.05).all() and (right.mean(axis=(1, 2)) > 0.05).all()
+    change = np.abs(np.diff(frames.astype(np.int16), axis=0)).sum(axis=3) > 40
+    assert (change[:, :, :500].sum(axis=(1, 2)) > 0).mean() > 0.9
