@@ -76,30 +76,28 @@ def speed(data, runs):
 
 
 def antialias_table(data, runs):
-    """Per option: ms per frame (CPU and wall, best of runs) and mean error on edge pixels against ssaa4."""
+    """Per option: ms per frame (CPU and wall, best of runs, options interleaved) and mean error on edges vs ssaa4."""
     settings = RenderSettings()
     spec = clip_spec(data)
     poses = (pose_for(spec.left, settings), pose_for(spec.right, settings))
-    frames = {}
-    timings = {}
-    for option in ANTIALIAS:
-        stage = Stage(settings.framing, antialias=option)
-        stage.render(poses, 40)
-        best = []
-        for _ in range(runs):
+    stages = {option: Stage(settings.framing, antialias=option) for option in ANTIALIAS}
+    frames = {option: top_down_rgb(stage.render(poses, 40)).astype(float) for option, stage in stages.items()}
+    timings: dict[str, list] = {option: [] for option in ANTIALIAS}
+    for _ in range(runs):
+        for option, stage in stages.items():
             wall, cpu = time.perf_counter(), time.process_time()
             for _ in range(30):
                 stage.renderer.render_bottom_up(stage.scene)
-            best.append(((time.perf_counter() - wall) / 0.030, (time.process_time() - cpu) / 0.030))
-        timings[option] = min(best)
-        frames[option] = top_down_rgb(stage.render(poses, 40)).astype(float)
-        stage.close()
+            timings[option].append(((time.perf_counter() - wall) / 0.030, (time.process_time() - cpu) / 0.030))
     reference = frames["ssaa4"]
     edges = np.abs(frames["none"] - reference).sum(axis=2) > 12
     print(f"anti-aliasing on frame 40 ({edges.sum()} edge pixels); GL time per frame, best of {runs} x 30 frames")
-    for option, (wall, cpu) in timings.items():
+    for option, stage in stages.items():
+        wall = min(w for w, _ in timings[option])
+        cpu = min(c for _, c in timings[option])
         error = np.abs(frames[option] - reference).sum(axis=2)[edges].mean()
         print(f"{option:6s} wall {wall:5.1f} ms  cpu {cpu:5.1f} ms  mean |error| on edges {error:5.1f} (of 765)")
+        stage.close()
 
 
 def main():
