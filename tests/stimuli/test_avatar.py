@@ -182,3 +182,9 @@ def test_the_clavicle_lifts_when_the_arm_rises_above_the_shoulder(human, clip):
     shoulder = JOINT_INDEX["right_shoulder"]
     assert raised[shoulder, 1] > lowered[shoulder, 1] + 0.015
     assert np.allclose(raised[JOINT_INDEX["left_shoulder"]], lowered[JOINT_INDEX["left_shoulder"]])
+
+
+def test_a_missing_wheel_says_how_to_install_it(monkeypatch):
+    monkeypatch.setattr(makehuman.importlib.util, "find_spec", lambda name: None)
+    with pytest.raises(InputError, match=r"pip install --no-deps anny==0.6.2"):
+        makehuman.data_dir()
