@@ -5,38 +5,40 @@ vertex array posed on the CPU each frame, because on llvmpipe every extra draw c
 costs more than moving a few thousand vertices in numpy.
 """
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import trimesh
 
 from . import body
+from .retarget import AvatarPose
 from .skeleton import FINGERS, SIDES
 
 Z_TO_Y = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, -1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
 
 
-def limb(length, r0, r1, sections=12, cap_rings=3):
+def limb(length: float, r0: float, r1: float, sections: int = 12, cap_rings: int = 3) -> trimesh.Trimesh:
     """A tapered capsule along +y from the origin: rounded joint of radius r0, end of radius r1."""
-    profile = []
+    points = []
     for a in np.linspace(-np.pi / 2, 0.0, cap_rings + 1):
-        profile.append((r0 * np.cos(a), r0 * np.sin(a)))
+        points.append((r0 * np.cos(a), r0 * np.sin(a)))
     for a in np.linspace(0.0, np.pi / 2, cap_rings + 1):
-        profile.append((r1 * np.cos(a), length + r1 * np.sin(a)))
-    profile = np.array(profile)
+        points.append((r1 * np.cos(a), length + r1 * np.sin(a)))
+    profile = np.array(points)
     profile[[0, -1], 0] = 0.0
     mesh = trimesh.creation.revolve(profile, sections=sections)
     mesh.apply_transform(Z_TO_Y)
     return mesh
 
 
-def ellipsoid(centre, radii, subdivisions=2):
+def ellipsoid(centre, radii, subdivisions: int = 2) -> trimesh.Trimesh:
     mesh = trimesh.creation.icosphere(subdivisions=subdivisions)
     mesh.apply_scale(radii)
     mesh.apply_translation(centre)
     return mesh
 
 
-def loft(rings, sections=28):
+def loft(rings: list[tuple[float, float, float]], sections: int = 28) -> trimesh.Trimesh:
     """A closed body through horizontal elliptic rings [(height, half-width, half-depth), ...]."""
     angles = np.linspace(0.0, 2 * np.pi, sections, endpoint=False)
     vertices = [[0.0, rings[0][0], 0.0]]
@@ -73,7 +75,7 @@ def _mirror(mesh, matrix):
     return mesh
 
 
-def part_meshes():
+def part_meshes() -> dict:
     """{part name: trimesh in the part's own frame}."""
     parts = {}
     pelvis = [loft([
@@ -139,10 +141,11 @@ class Mannequin:
     head_rows: slice
 
     @classmethod
-    def build(cls):
+    @lru_cache(maxsize=1)
+    def build(cls) -> "Mannequin":
         meshes = part_meshes()
         vertices, normals, faces, parts, start = [], [], [], [], 0
-        head_rows = None
+        head_rows = slice(0)
         for name, mesh in meshes.items():
             faces.append(mesh.faces + start)
             vertices.append(np.asarray(mesh.vertices))
@@ -155,11 +158,28 @@ class Mannequin:
                    np.concatenate(faces), tuple(parts), head_rows)
 
     @property
-    def triangle_count(self):
+    def triangle_count(self) -> int:
         return len(self.faces)
 
-    def pose(self, pose, frame, offset):
-        """Vertices and normals (V, 3) in the world for one frame, the avatar moved by offset."""
+    def visible_faces(self, lowest: float) -> np.ndarray:
+        return self.faces
+
+    @property
+    def chin_height(self) -> float:
+        return float(body.CHIN_HEIGHT)
+
+    @property
+    def chin_margin(self) -> float:
+        return 0.02
+
+    @property
+    def hand_rows(self) -> np.ndarray:
+        """(K,) int: the vertices of both hands and their fingers."""
+        return np.concatenate([np.arange(lo, hi) for name, lo, hi in self.parts
+                               if name.split("_")[1:2] in (["hand"],) + tuple([f] for f in FINGERS)])
+
+    def pose(self, pose: AvatarPose, frame: int, offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Vertices and normals (V, 3) float32 in the world for one frame, the avatar moved by offset."""
         positions = np.empty_like(self.vertices)
         normals = np.empty_like(self.normals)
         for name, lo, hi in self.parts:

@@ -4,7 +4,7 @@ The source's bone lengths are noisy (the forearm's varies by ~8 cm in the real d
 so only the direction of each bone is taken; the avatar keeps its own lengths. Each
 part's rotation is built from that direction plus a roll the positions alone don't
 give: the forearm's twist comes from the plane of wrist, index and little knuckle
-(the hand's radial axis), and the upper arm follows it. Fingers are reduced to joint
+(the hand's radial axis), and the upper arm's from the elbow's hinge. Fingers are reduced to joint
 angles in the hand's frame (a 2-DOF base joint, then hinges with no sideways bend)
 and clamped to the limits in ``body.py``.
 """
@@ -16,6 +16,8 @@ from . import body
 from .motion import shoulder_yaw
 from .skeleton import FINGERS, JOINT_INDEX, SIDES, finger_joint_names
 
+HINGE_FADE = (np.sin(np.radians(10.0)), np.sin(np.radians(30.0)))  # elbow bends over which its hinge takes over
+
 
 @dataclass(frozen=True)
 class AvatarPose:
@@ -26,7 +28,7 @@ class AvatarPose:
     finger_angles: dict
 
     @property
-    def frame_count(self):
+    def frame_count(self) -> int:
         return len(next(iter(self.origins.values())))
 
 
@@ -100,10 +102,12 @@ def _joint(keypoints, name):
     return keypoints[:, JOINT_INDEX[name]]
 
 
-def retarget(keypoints):
+def retarget(keypoints: np.ndarray) -> AvatarPose:
     """keypoints : (N, 49, 3) metres, faced and smoothed (``motion.prepare``) -> AvatarPose."""
     n = len(keypoints)
-    rotations, origins, angles = {}, {}, {}
+    rotations: dict[str, np.ndarray] = {}
+    origins: dict[str, np.ndarray] = {}
+    angles: dict[str, np.ndarray] = {}
     eye = np.broadcast_to(np.eye(3), (n, 3, 3))
 
     rotations["pelvis"], origins["pelvis"] = eye, np.zeros((n, 3))
@@ -116,12 +120,16 @@ def retarget(keypoints):
     neck = body.LUMBAR + np.einsum("nij,j->ni", chest, body.NECK - body.LUMBAR)
 
     for side in SIDES:
-        _arm(keypoints, side, chest, neck, rotations, origins, angles)
+        arm_rotations, arm_origins, finger_angles = _arm(keypoints, side, chest, neck)
+        rotations |= arm_rotations
+        origins |= arm_origins
+        angles |= finger_angles
     return AvatarPose(rotations=rotations, origins=origins, finger_angles=angles)
 
 
-def _arm(keypoints, side, chest, neck, rotations, origins, angles):
-    sign = body.side_sign(side)
+def _arm(keypoints, side, chest, neck):
+    """One arm's part rotations and origins, and its finger angles (degrees), keyed by part name."""
+    rotations, origins, angles = {}, {}, {}
     rest = body.CLAVICLE_REST if side == "right" else body.MIRROR_X @ body.CLAVICLE_REST
 
     # Clavicle: the source's shrug and reach as a turn away from its own mean, in the chest's frame.
@@ -149,7 +157,7 @@ def _arm(keypoints, side, chest, neck, rotations, origins, angles):
     forearm = _frame(fore, np.where(np.abs(np.sum(radial * fore, -1, keepdims=True)) > 0.98, forward, radial))
     if hand is None:
         hand = forearm
-    upper_arm = _frame(upper, forearm[:, :, 0])
+    upper_arm = _frame(upper, _elbow_hinge(upper, fore, forearm))
 
     elbow = shoulder + body.UPPER_ARM * upper
     wrist = elbow + body.FOREARM * fore
@@ -175,6 +183,19 @@ def _arm(keypoints, side, chest, neck, rotations, origins, angles):
             name = f"{side}_{finger}_{k + 1}"
             rotations[name], origins[name] = world, position
             position = position + length * world[:, :, 1]
+    return rotations, origins, angles
+
+
+def _elbow_hinge(upper, fore, forearm):
+    """(N, 3) the upper arm's roll reference: the elbow's hinge axis, upper x fore, where the elbow is bent.
+
+    Near a straight elbow the hinge is undefined; there it fades into the axis the hinge has
+    when the forearm is half-turned (thumb up), which is minus the forearm frame's z.
+    """
+    hinge = np.cross(upper, fore)
+    bent = np.linalg.norm(hinge, axis=-1, keepdims=True)
+    weight = np.clip((bent - HINGE_FADE[0]) / (HINGE_FADE[1] - HINGE_FADE[0]), 0.0, 1.0)
+    return weight * _unit(hinge) + (1 - weight) * -forearm[:, :, 2]
 
 
 def _hand_frame(keypoints, side):
@@ -211,7 +232,7 @@ def _finger_angles(keypoints, side, finger, hand, base_frame):
     return sideways, flexions
 
 
-def standing_still():
+def standing_still() -> AvatarPose:
     """A one-frame AvatarPose: upright, arms hanging relaxed, thumbs forward."""
     keypoints = np.full((1, len(JOINT_INDEX), 3), np.nan)
     for side, x in (("right", -1.0), ("left", 1.0)):
