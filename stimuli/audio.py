@@ -5,6 +5,8 @@ from pathlib import Path
 
 from .errors import InputError
 
+AUDIO_TOLERANCE_S = 0.5  # s: how much an audio file may be longer or shorter than its motion
+
 
 @dataclass(frozen=True)
 class AudioInfo:

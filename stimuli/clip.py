@@ -6,23 +6,21 @@ are complete, so a failure leaves nothing behind.
 import os
 import time
 from dataclasses import dataclass, field
-from functools import lru_cache
 from pathlib import Path
 
 from PIL import Image
 
 from . import motion
+from .audio import AUDIO_TOLERANCE_S as AUDIO_TOLERANCE_S
 from .audio import read_audio_info
 from .contact import sample_frames
 from .encode import ClipEncoder, EncodeSettings
-from .errors import InputError, RenderError
+from .errors import RenderError
 from .overlay import attention_overlay, blend
-from .readers import read_poses
+from .readers import check_motion_covers as check_motion_covers
+from .readers import load_motion
 from .retarget import AvatarPose, retarget, standing_still
 from .scene import FrameCheck, Framing, Stage, check_avatar, top_down_rgb
-from .skeleton import PoseSequence
-
-AUDIO_TOLERANCE_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -75,24 +73,6 @@ class ClipResult:
     pose_s: float = 0.0
     render_s: float = 0.0
     encode_s: float = 0.0
-
-
-@lru_cache(maxsize=32)
-def _load(path, mtime_ns):
-    return read_poses(path)
-
-
-def load_motion(path: str | Path) -> PoseSequence:
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(path, "pose file not found")
-    return _load(str(path), path.stat().st_mtime_ns)
-
-
-def check_motion_covers(sequence: PoseSequence, start_s: float, seconds: float) -> None:
-    if start_s + seconds > sequence.duration_s + 1e-6:
-        raise InputError(sequence.source, f"has {sequence.duration_s:.2f} s of motion ({sequence.frame_count} frames "
-                         f"at {sequence.fps:g} fps); the clip needs {start_s + seconds:.2f} s")
 
 
 def pose_for(side_motion: Excerpt | None, settings: RenderSettings) -> AvatarPose:

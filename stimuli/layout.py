@@ -15,10 +15,10 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from .audio import read_audio_info
-from .clip import AUDIO_TOLERANCE_S, load_motion
+from .audio import AUDIO_TOLERANCE_S, read_audio_info
 from .errors import InputError
 from .pairs import STILL
+from .readers import load_motion
 from .source import COLUMNS, GROUND_TRUTH
 
 AUDIO = "audio"

@@ -10,6 +10,7 @@ The .npz format:
                   elbows and wrists are required, a hand is all 21 of its points or none
 """
 import re
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -344,3 +345,22 @@ def _rotate_up_to_y(keypoints, up_vectors):
     source[axis] = np.sign(up[axis])
     rotation, _ = Rotation.align_vectors([[0.0, 1.0, 0.0]], [source])
     return keypoints @ rotation.as_matrix().T
+
+
+@lru_cache(maxsize=32)
+def _load(path, mtime_ns):
+    return read_poses(path)
+
+
+def load_motion(path: str | Path) -> PoseSequence:
+    """The pose file's sequence, read once per process while the file is unchanged."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "pose file not found")
+    return _load(str(path), path.stat().st_mtime_ns)
+
+
+def check_motion_covers(sequence: PoseSequence, start_s: float, seconds: float) -> None:
+    if start_s + seconds > sequence.duration_s + 1e-6:
+        raise InputError(sequence.source, f"has {sequence.duration_s:.2f} s of motion ({sequence.frame_count} frames "
+                         f"at {sequence.fps:g} fps); the clip needs {start_s + seconds:.2f} s")

@@ -8,9 +8,9 @@ import csv
 from dataclasses import dataclass
 from pathlib import Path
 
-from .audio import read_audio_info
-from .clip import AUDIO_TOLERANCE_S, load_motion
+from .audio import AUDIO_TOLERANCE_S, read_audio_info
 from .errors import InputError
+from .readers import load_motion
 
 GROUND_TRUTH = "ground_truth"
 COLUMNS = ("speaker", "fragment", "condition", "poses", "audio")
