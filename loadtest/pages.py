@@ -29,7 +29,7 @@ class _Reader(HTMLParser):
             self.found.update(start=attrs.get("data-start", ""), events=attrs.get("data-events", ""),
                               poster=attrs.get("poster", ""))
         elif tag == "source" and attrs.get("type") == "video/mp4":
-            self.found["clip"] = attrs.get("src", "")
+            self.found["clip"] = attrs.get("data-src") or attrs.get("src", "")
         elif tag == "form" and attrs.get("id") == "answer":
             self.found.update(trial=int(attrs["data-trial"]), answer=attrs.get("data-answer", ""))
         elif tag == "form" and attrs.get("action"):

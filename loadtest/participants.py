@@ -68,8 +68,8 @@ class SimulatedParticipant:
             if page.poster:
                 self.browser.request("GET", page.poster, kind="media")
             if page.clip:
-                _, _, clip = self.browser.request("GET", page.clip, kind="media", headers={"Range": "bytes=0-"})
                 self.browser.request("POST", page.start, {"token": self.token}, kind="start")
+                _, _, clip = self.browser.request("GET", page.clip, kind="media", headers={"Range": "bytes=0-"})
                 playing_s = mp4.duration_s(clip)
             if self.fault(0.1):  # a reload mid-trial: the page comes back without the video
                 self.browser.request("GET", location, kind="page")

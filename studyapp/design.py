@@ -2,8 +2,10 @@
 
 - blocks in the paper's order: training task 1, training task 2, task 1, task 2;
 - each block split evenly across speakers, the remainder given to speakers at random;
-- within a speaker, the least-shown pairs first (counts over participants still active),
-  ties broken at random, so across participants every pair is shown about equally often;
+- within a speaker, pairs whose window (the speech heard) the participant has not met in an earlier block
+  first: task 2's matched side is the very motion and audio of task 1's generated side for that window, so
+  meeting a window twice would give task 1's answer away; then the least-shown pairs (counts over participants
+  still active), ties broken at random, so across participants every pair is shown about equally often;
 - the target on the left in half of each block's trials (±1), then the order shuffled;
 - attention checks at random positions in the two test blocks.
 """
@@ -23,10 +25,16 @@ class Candidate:
     speaker: str
     target_side: str
     stimulus: object
+    window: tuple = ()  # the speech heard: (speaker, fragment, start_s)
 
 
-def _pick_pairs(pairs, count, shown, rng):
-    """count pairs split evenly across speakers, least shown first."""
+def _pick_pairs(pairs, count, shown, rng, windows=None, used=frozenset()):
+    """count pairs split evenly across speakers, pairs of windows not in ``used`` first, then least shown first."""
+    windows = windows or {}
+
+    def rank(n):
+        return (windows.get(n) in used, shown.get(n, 0), rng.random())
+
     by_speaker = {}
     for pair in pairs:
         by_speaker.setdefault(pair[1], []).append(pair[0])
@@ -36,13 +44,12 @@ def _pick_pairs(pairs, count, shown, rng):
     quotas = {s: count // len(speakers) for s in speakers}
     for speaker in rng.sample(speakers, count % len(speakers)):
         quotas[speaker] += 1
-    ranked = {s: sorted(names, key=lambda n: (shown.get(n, 0), rng.random())) for s, names in by_speaker.items()}
+    ranked = {s: sorted(names, key=rank) for s, names in by_speaker.items()}
     chosen = []
     for speaker in speakers:
         chosen += ranked[speaker][:quotas[speaker]]
     if len(chosen) < count:  # a speaker with too few pairs: fill from the others, least shown first
-        rest = sorted((n for s in speakers for n in ranked[s] if n not in chosen),
-                      key=lambda n: (shown.get(n, 0), rng.random()))
+        rest = sorted((n for s in speakers for n in ranked[s] if n not in chosen), key=rank)
         chosen += rest[:count - len(chosen)]
     return chosen
 
@@ -67,11 +74,17 @@ def design(stimuli, counts, shown, seed):
     for candidate in stimuli:
         by_pair.setdefault((candidate.task, candidate.training, candidate.pair), {})[candidate.target_side] = candidate
 
+    used = set()
+
     def pairs_of(count):
         task, training = DRAWS_ON[count]
         pairs = sorted({(p, next(iter(sides.values())).speaker) for (t, tr, p), sides in by_pair.items()
                         if t == task and tr == training})
-        return _pick_pairs(pairs, counts[count], shown, rng)
+        windows = {p: next(iter(sides.values())).window for (t, tr, p), sides in by_pair.items()
+                   if t == task and tr == training}
+        picked = _pick_pairs(pairs, counts[count], shown, rng, windows, frozenset(used))
+        used.update(windows[p] for p in picked)
+        return picked
 
     blocks = {}
     for block in BLOCKS:

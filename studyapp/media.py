@@ -18,19 +18,32 @@ def media_path(relative):
     return path
 
 
-def _chunks(path, start, length):
+def file_size(relative):
+    return os.path.getsize(media_path(relative))
+
+
+def _chunks(path, start, length, allow):
     with open(path, "rb") as handle:
         handle.seek(start)
         while length > 0:
             data = handle.read(min(CHUNK, length))
-            if not data:
+            granted = allow(len(data)) if data else 0
+            if granted:
+                yield data[:granted]
+            if granted < len(data) or not data:
                 break
             length -= len(data)
-            yield data
 
 
-def serve(request, relative, cache="private, max-age=3600"):
-    """The file below MEDIA_ROOT, whole or the one byte range asked for; no name or date that could tell files apart."""
+def _always(count):
+    return count
+
+
+def serve(request, relative, cache="private, max-age=3600", allow=None):
+    """The file below MEDIA_ROOT, whole or the one byte range asked for; no name or date that could tell files apart.
+
+    ``allow(count)`` is asked before each chunk is sent how many of its bytes may go: the caller's allowance of
+    bytes (a trial's clip); the response ends short when it grants less."""
     path = media_path(relative)
     size = os.path.getsize(path)
     content_type = CONTENT_TYPES.get(path.suffix, "application/octet-stream")
@@ -48,9 +61,13 @@ def serve(request, relative, cache="private, max-age=3600"):
             response = HttpResponse(status=416)
             response["Content-Range"] = f"bytes */{size}"
             return response
-        response = StreamingHttpResponse(_chunks(path, start, end - start + 1), status=206, content_type=content_type)
+        response = StreamingHttpResponse(_chunks(path, start, end - start + 1, allow or _always), status=206,
+                                         content_type=content_type)
         response["Content-Range"] = f"bytes {start}-{end}/{size}"
         response["Content-Length"] = str(end - start + 1)
+    elif allow is not None:
+        response = StreamingHttpResponse(_chunks(path, 0, size, allow), content_type=content_type)
+        response["Content-Length"] = str(size)
     else:
         response = FileResponse(open(path, "rb"), content_type=content_type)
         response["Content-Length"] = str(size)

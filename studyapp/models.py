@@ -89,6 +89,10 @@ class Study(models.Model):
         """{count: n} for every count in blocks.COUNTS: how many trials of each block, and attention checks."""
         return {name: getattr(self, name) for name in COUNTS}
 
+    def candidates(self):
+        return [design.Candidate(s.pair, s.task, s.training, s.speaker, s.target_side, s, s.window)
+                for s in Stimulus.objects.filter(study=self)]
+
     def pair_counts(self, now, exclude=None):
         """{pair: how many participants still active were given it}, leaving out ``exclude``."""
         active = Participant.objects.active(now).filter(study=self)
@@ -122,6 +126,11 @@ class Stimulus(models.Model):
 
     def __str__(self):
         return f"{self.study.slug}/{self.pair}/{self.target_side}"
+
+    @property
+    def window(self):
+        """The stretch of speech heard: the same window in two trials means the same audio and motion."""
+        return (self.speaker, self.fragment, round(self.start_s, 3))
 
 
 class Refused(Exception):
@@ -160,6 +169,32 @@ class ParticipationEnded(Refused):
     pass
 
 
+class MediaRefused(Refused):
+    """The clip is not served: not started yet, already played, or this trial's allowance of bytes is spent."""
+
+
+class TooManyEvents(Refused):
+    pass
+
+
+class BadIdentity(Refused):
+    """A platform parameter that cannot be stored or trusted (too long, a control character, a foreign host)."""
+
+
+class AlreadyTookPart(Refused):
+    """This worker took part under another platform session."""
+
+
+# The hosts MTurk posts a finished HIT back to: live and sandbox.
+MTURK_SUBMIT_HOSTS = ("https://www.mturk.com", "https://workersandbox.mturk.com")
+MAX_EVENTS = 300  # per trial: a real trial logs a few dozen
+MAX_EVENT_CHARS = 500  # per event, as JSON
+
+
+def completion_code():
+    return secrets.token_hex(5).upper()
+
+
 @dataclass(frozen=True)
 class Identity:
     """Who arrives, as the platform tells it."""
@@ -172,6 +207,23 @@ class Identity:
     platform_study_id: str = ""
     turk_submit_to: str = ""
 
+    def __post_init__(self):
+        for name in ("worker_id", "assignment_id", "hit_id", "session_id", "platform_study_id", "turk_submit_to"):
+            value = getattr(self, name)
+            limit = Participant._meta.get_field(name).max_length
+            if not isinstance(value, str) or len(value) > limit:
+                raise BadIdentity(f"{name} must be at most {limit} characters")
+            if any(ord(c) < 32 or ord(c) == 127 for c in value):
+                raise BadIdentity(f"{name} must not contain control characters")
+        if self.turk_submit_to and self.turk_submit_to.rstrip("/") not in MTURK_SUBMIT_HOSTS:
+            raise BadIdentity(f"turkSubmitTo must be one of {', '.join(MTURK_SUBMIT_HOSTS)}")
+
+    def same_session(self, participant):
+        """Whether this arrival is the participant's own platform session (MTurk assignment, Prolific session)."""
+        if self.platform == "mturk":
+            return self.assignment_id == participant.assignment_id
+        return self.session_id == participant.session_id
+
 
 class ParticipantQuerySet(models.QuerySet):
     def active(self, now):
@@ -181,25 +233,43 @@ class ParticipantQuerySet(models.QuerySet):
             status=Participant.DECLINED)
 
     def returning(self, study, identity):
-        """The participant this worker already is in this study, or None (pilots never return)."""
+        """The participant this worker already is in this study, or None (pilots never return).
+
+        Knowing a worker id is not enough to resume: the platform session must be the same. A new MTurk
+        assignment takes over only once mturk_reconcile has released the old one; a decline from another
+        session never counts. Anything else is refused as AlreadyTookPart."""
         if not identity.worker_id:
             return None
-        return self.filter(study=study, worker_id=identity.worker_id).first()
+        existing = self.filter(study=study, worker_id=identity.worker_id).first()
+        if existing is None or identity.same_session(existing):
+            return existing
+        if existing.status == Participant.DECLINED:
+            return None
+        if existing.assignment_released and identity.platform == "mturk":
+            existing.assignment_id, existing.hit_id = identity.assignment_id, identity.hit_id
+            existing.turk_submit_to, existing.assignment_released = identity.turk_submit_to, False
+            existing.save(update_fields=["assignment_id", "hit_id", "turk_submit_to", "assignment_released"])
+            return existing
+        raise AlreadyTookPart("you have already taken part in this study")
 
     def enroll(self, study, identity, now, user_agent="", declined=False):
-        """The participant for this identity: their existing one, or a new one with their trials allocated."""
+        """The participant for this identity: their existing one, or a new one with their trials allocated.
+        A decline made under another session is replaced, never kept as a lock-out."""
         existing = self.returning(study, identity)
         if existing:
             return existing
         try:
             with transaction.atomic():
                 Study.objects.select_for_update().filter(pk=study.pk).first()
+                if identity.worker_id:
+                    self.filter(study=study, worker_id=identity.worker_id, status=Participant.DECLINED).delete()
                 participant = self.create(
                     study=study, platform=identity.platform, worker_id=identity.worker_id,
                     assignment_id=identity.assignment_id, hit_id=identity.hit_id, session_id=identity.session_id,
                     platform_study_id=identity.platform_study_id, turk_submit_to=identity.turk_submit_to,
                     status=Participant.DECLINED if declined else Participant.CONSENTED,
-                    seed=secrets.randbits(48), created_at=now, last_seen_at=now, user_agent=user_agent[:500])
+                    seed=secrets.randbits(48), created_at=now, last_seen_at=now,
+                    user_agent=user_agent[:500].replace("\x00", ""))
                 if not declined:
                     participant.allocate(now)
         except IntegrityError:  # the same worker enrolling twice at once: the first one wins
@@ -224,6 +294,10 @@ class Participant(models.Model):
     session_id = models.CharField(max_length=100, blank=True, default="", help_text="Prolific SESSION_ID")
     platform_study_id = models.CharField(max_length=100, blank=True, default="", help_text="Prolific STUDY_ID")
     turk_submit_to = models.URLField(blank=True, default="")
+    assignment_released = models.BooleanField(
+        default=False, help_text="Set by mturk_reconcile when the assignment expired unsubmitted: a new one may take over.")
+    completion_code = models.CharField(max_length=20, default=completion_code,
+                                       help_text="This participant's own code (Prolific's study-wide one is on the study).")
     status = models.CharField(max_length=10, choices=STATUSES, default=CONSENTED)
     seed = models.BigIntegerField(help_text="Seeds this participant's design, so it can be reproduced.")
     created_at = models.DateTimeField()
@@ -296,6 +370,16 @@ class Participant(models.Model):
         if self.status in self.ENDED:
             raise ParticipationEnded("this participation has ended")
 
+    @property
+    def code(self):
+        """The completion code this participant is shown: their own (older participants: the study's)."""
+        return self.completion_code or self.study.completion_code
+
+    def submit_url(self):
+        """Where the done page posts the HIT: the participant's allowed turkSubmitTo, else the sandbox."""
+        host = self.turk_submit_to.rstrip("/")
+        return (host if host in MTURK_SUBMIT_HOSTS else MTURK_SUBMIT_HOSTS[1]) + "/mturk/externalSubmit"
+
     def mark_submitted(self, now):
         """The platform was told the participant finished (MTurk's form, Prolific's return link)."""
         if self.status == self.COMPLETED:
@@ -306,11 +390,15 @@ class Participant(models.Model):
 
     def allocate(self, now):
         """Creates this participant's trials: the study's counts of the least-shown pairs (studyapp.design)."""
-        stimuli = [design.Candidate(s.pair, s.task, s.training, s.speaker, s.target_side, s)
-                   for s in Stimulus.objects.filter(study=self.study)]
-        plan = design.design(stimuli, self.study.counts(), self.study.pair_counts(now, exclude=self), self.seed)
-        Trial.objects.bulk_create([Trial(participant=self, index=i, block=block, stimulus=stimulus)
-                                   for i, (block, stimulus) in enumerate(plan)])
+        plan = design.design(self.study.candidates(), self.study.counts(), self.study.pair_counts(now, exclude=self),
+                             self.seed)
+        seen = set()
+        trials = []
+        for i, (block, stimulus) in enumerate(plan):
+            window = stimulus.window
+            trials.append(Trial(participant=self, index=i, block=block, stimulus=stimulus, window_seen=window in seen))
+            seen.add(window)
+        Trial.objects.bulk_create(trials)
         self.trials_total = len(plan)
         self.save(update_fields=["trials_total"])
 
@@ -325,6 +413,9 @@ class Trial(models.Model):
     media_token = models.CharField(max_length=48, unique=True, default=secrets.token_urlsafe)
     served_at = models.DateTimeField(null=True, blank=True)
     media_requested_at = models.DateTimeField(null=True, blank=True)
+    media_bytes = models.BigIntegerField(default=0, help_text="Bytes of the clip served, all requests together.")
+    window_seen = models.BooleanField(default=False, help_text="An earlier trial of this participant had the same "
+                                                               "window (the set was too small to avoid it).")
     started_at = models.DateTimeField(null=True, blank=True)
     ended_at = models.DateTimeField(null=True, blank=True)
     answered_at = models.DateTimeField(null=True, blank=True)
@@ -359,13 +450,50 @@ class Trial(models.Model):
             self.served_at = now
             self.save(update_fields=["served_at"])
         elif self.started_at is not None and not self.media_closed and self.answered_at is None:
+            # The server's clock alone decides: a client's 'ended' event is only its claim.
             self.media_closed = True
-            finished = self.ended_at is not None or now >= self.started_at + timedelta(seconds=self.stimulus.duration_s)
-            self.interrupted = not finished
-            self.save(update_fields=["media_closed", "interrupted"])
+            self.interrupted = now < self.clip_end()
+            self.ended_at = min(now, self.clip_end())
+            self.save(update_fields=["media_closed", "interrupted", "ended_at"])
+
+    def clip_end(self):
+        """When the clip, started at started_at, has played to its end (server time)."""
+        return self.started_at + timedelta(seconds=self.stimulus.duration_s)
 
     def may_stream(self):
         return self.answered_at is None and not self.media_closed
+
+    def media_allowance(self, size):
+        """The bytes of a clip of ``size`` bytes this trial may be sent in all: about one file's worth, so that a
+        browser's re-requests of a few ranges work but a second viewing does not."""
+        return int(size * settings.MEDIA_ALLOWANCE)
+
+    def check_media(self, size):
+        """Refuses the clip before Play, after playback was closed or answered, and once its bytes are spent."""
+        if self.started_at is None:
+            raise MediaRefused("the video is sent only after Play")
+        if not self.may_stream():
+            raise MediaRefused("this video has already been played")
+        if self.media_bytes >= self.media_allowance(size):
+            raise MediaRefused("this video has already been sent")
+
+    def media_requested(self, now):
+        if self.media_requested_at is None:
+            Trial.objects.filter(pk=self.pk, media_requested_at__isnull=True).update(media_requested_at=now)
+
+    def take_media_bytes(self, count, size):
+        """How many of ``count`` more bytes may be sent, counted as sent: all while the allowance has room (one
+        query), then what is left of it, under the row's lock, so that racing requests never exceed it."""
+        allowance = self.media_allowance(size)
+        if Trial.objects.filter(pk=self.pk, media_bytes__lte=allowance - count).update(
+                media_bytes=models.F("media_bytes") + count):
+            return count
+        with transaction.atomic():
+            sent = Trial.objects.select_for_update().filter(pk=self.pk).values_list("media_bytes", flat=True).get()
+            granted = max(0, min(count, allowance - sent))
+            if granted:
+                Trial.objects.filter(pk=self.pk).update(media_bytes=sent + granted)
+        return granted
 
     def start(self, now):
         """The Play press: only on the current trial, once."""
@@ -378,12 +506,18 @@ class Trial(models.Model):
             self.started_at = now
 
     def record_events(self, events, now, ended=False):
-        update = ["client_events"]
-        self.client_events = (self.client_events or []) + list(events)[:200]
-        if ended and self.ended_at is None and self.started_at is not None:
-            self.ended_at = now
-            update.append("ended_at")
-        self.save(update_fields=update)
+        """Appends the client's events under the trial's row lock, so racing requests lose none. A client's
+        'ended' is kept as its claim, with the server's time; it decides nothing."""
+        events = list(events)
+        if ended:
+            events.append({"type": "ended-posted", "server": now.isoformat()})
+        if self.answered_at is not None:
+            raise AlreadyAnswered("this trial has already been answered")
+        with transaction.atomic():
+            stored = Trial.objects.select_for_update().filter(pk=self.pk).values("client_events", "answered_at").get()
+            if stored["answered_at"] is not None:
+                raise AlreadyAnswered("this trial has already been answered")
+            Trial.objects.filter(pk=self.pk).update(client_events=_appended(stored["client_events"], events))
 
     def answerable_from(self):
         """When the started clip can have ended, less a tolerance for the player's clock."""
@@ -417,8 +551,8 @@ class Trial(models.Model):
             # Every answer of one participant passes this lock, so what is read below is the last committed state.
             participant = Participant.objects.select_for_update().only(
                 "status", "trials_answered", "trials_total", "attention_failures").get(pk=self.participant_id)
-            stored = Trial.objects.filter(pk=self.pk).values("chosen_side", "client_events", "ended_at",
-                                                             "media_closed").get()
+            stored = Trial.objects.select_for_update().filter(pk=self.pk).values(
+                "chosen_side", "client_events", "ended_at", "media_closed").get()
             if self.index < participant.trials_answered:
                 if stored["chosen_side"] != side:
                     raise AlreadyAnswered("this trial has already been answered")
@@ -426,10 +560,10 @@ class Trial(models.Model):
             if self.index > participant.trials_answered:
                 raise NotCurrent("this is not the current trial")
             participant.check_taking_part()
-            ended_at = stored["ended_at"] if stored["ended_at"] is not None or stored["media_closed"] else now
+            ended_at = stored["ended_at"] if stored["ended_at"] is not None else min(now, self.clip_end())
             Trial.objects.filter(pk=self.pk, answered_at__isnull=True).update(
-                chosen_side=side, answered_at=now, user_agent=user_agent[:500], ended_at=ended_at,
-                client_events=(stored["client_events"] or []) + list(events)[:200])
+                chosen_side=side, answered_at=now, user_agent=user_agent[:500].replace("\x00", ""),
+                ended_at=ended_at, client_events=_appended(stored["client_events"], events))
             failures = participant.attention_failures + (
                 self.stimulus.task == ATTENTION and side != self.stimulus.target_side)
             update = {"last_seen_at": now, "attention_failures": failures, "trials_answered": self.index + 1}
@@ -438,6 +572,14 @@ class Trial(models.Model):
             elif self.index + 1 >= participant.trials_total:
                 update.update(status=Participant.COMPLETED, completed_at=now)
             Participant.objects.filter(pk=participant.pk).update(**update)
+
+
+def _appended(stored, events):
+    """The stored events with these appended; refuses more than MAX_EVENTS in all."""
+    stored = stored or []
+    if len(stored) + len(events) > MAX_EVENTS:
+        raise TooManyEvents(f"a trial keeps at most {MAX_EVENTS} events")
+    return stored + events
 
 
 class Hit(models.Model):
@@ -451,6 +593,7 @@ class Hit(models.Model):
     reward = models.CharField(max_length=20)
     assignments = models.PositiveIntegerField()
     qualification_type_id = models.CharField(max_length=100, blank=True, default="")
+    assignment_duration_s = models.PositiveIntegerField(default=3600)
     created_at = models.DateTimeField(auto_now_add=True)
 
     def __str__(self):

@@ -101,6 +101,8 @@ PARTICIPANT_TOKEN_MAX_AGE = int(os.getenv("PARTICIPANT_TOKEN_MAX_AGE", str(14 * 
 EXPORT_KEY = os.getenv("EXPORT_KEY", SECRET_KEY)
 ABANDON_AFTER_MINUTES = int(os.getenv("ABANDON_AFTER_MINUTES", "60"))
 ANSWER_TOLERANCE_S = float(os.getenv("ANSWER_TOLERANCE_S", "0.25"))
+# How much of its clip a trial may be sent, in files' worth: room for a browser's re-requests, not a second viewing.
+MEDIA_ALLOWANCE = float(os.getenv("MEDIA_ALLOWANCE", "1.25"))
 MTURK_FRAME_ANCESTORS = "https://worker.mturk.com https://workersandbox.mturk.com https://www.mturk.com"
 
 # Behind an HTTPS proxy (e.g. nginx setting X-Forwarded-Proto), for real deployments.

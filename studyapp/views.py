@@ -5,6 +5,7 @@ CSRF cookie is used; a signed participant token in the URL and body identifies t
 participant. Nothing sent before an answer names a condition.
 """
 import json
+import logging
 from functools import wraps
 
 from django.conf import settings
@@ -19,21 +20,29 @@ from django.views.decorators.http import require_GET, require_http_methods, requ
 
 from . import media
 from .models import (
+    MAX_EVENT_CHARS,
     AlreadyAnswered,
     AlreadyStarted,
+    AlreadyTookPart,
+    BadIdentity,
     Identity,
     InvalidChoice,
+    MediaRefused,
     NotCurrent,
     NotStarted,
     Participant,
     ParticipationEnded,
     Study,
     TooEarly,
+    TooManyEvents,
     Trial,
 )
 
+log = logging.getLogger("studyapp")
+
 PREVIEW = "ASSIGNMENT_ID_NOT_AVAILABLE"
-MAX_BODY = 64 * 1024
+MAX_BODY = 16 * 1024
+MAX_DEPTH = 8  # of JSON nesting in a body: the page sends 3
 
 
 def participant_page(view):
@@ -71,11 +80,18 @@ def entry(request, slug):
     data = request.POST if request.method == "POST" else request.GET
     if data.get("assignmentId") == PREVIEW or (data.get("assignmentId") and not data.get("workerId")):
         return render(request, "studyapp/preview.html", {"study": study})
-    identity = _identity(study, data)
-    if study.platform != "pilot" and identity.platform != study.platform:
-        return _message(request, study, "incomplete", "This link is incomplete",
-                        "Please open the study from the platform that sent you here.", status=400)
-    participant = Participant.objects.returning(study, identity)
+    try:
+        identity = _identity(study, data)
+        if study.platform != "pilot" and identity.platform != study.platform:
+            return _message(request, study, "incomplete", "This link is incomplete",
+                            "Please open the study from the platform that sent you here.", status=400)
+        participant = Participant.objects.returning(study, identity)
+    except BadIdentity as error:
+        return _message(request, study, "incomplete", "This link is incomplete", f"{error}.", status=400)
+    except AlreadyTookPart:
+        return _message(request, study, "taken-part", "You have already taken part",
+                        "Our records show that you have already taken part in this study, under another "
+                        "assignment or session. Thank you; you cannot take it again.", status=409)
     if participant:
         return redirect("participant", token=participant.token)
     if not study.is_open:
@@ -136,8 +152,7 @@ def _finished(request, participant, token):
     study = participant.study
     context = {"study": study, "participant": participant, "token": token}
     if participant.platform == "mturk":
-        submit_to = participant.turk_submit_to or "https://workersandbox.mturk.com"
-        context["submit_url"] = submit_to.rstrip("/") + "/mturk/externalSubmit"
+        context["submit_url"] = participant.submit_url()
     elif participant.platform == "prolific" and study.prolific_completion_url:
         context["redirect_url"] = study.prolific_completion_url
     return render(request, "studyapp/done.html", context)
@@ -179,9 +194,10 @@ class WrongToken(Exception):
 
 
 # The one place that turns a refusal into an HTTP status.
-STATUSES = {BadBody: 400, InvalidChoice: 400, UnknownParticipant: 403, WrongToken: 403, NoSuchTrial: 404,
-            NotStarted: 409, AlreadyStarted: 409, AlreadyAnswered: 409, NotCurrent: 409, ParticipationEnded: 409,
-            BodyTooLarge: 413, TooEarly: 425}
+STATUSES = {BadBody: 400, InvalidChoice: 400, BadIdentity: 400, UnknownParticipant: 403, WrongToken: 403,
+            NoSuchTrial: 404, NotStarted: 409, AlreadyStarted: 409, AlreadyAnswered: 409, NotCurrent: 409,
+            ParticipationEnded: 409, AlreadyTookPart: 409, MediaRefused: 410, BodyTooLarge: 413, TooManyEvents: 413,
+            TooEarly: 425}
 
 
 def _trial(token, index):
@@ -208,12 +224,33 @@ def _body(request):
         body = json.loads(request.body)
     except (ValueError, UnicodeDecodeError):
         raise BadBody("request body is not JSON") from None
+    except RecursionError:
+        raise BadBody(f"request body is nested more than {MAX_DEPTH} deep") from None
     if not isinstance(body, dict):
         raise BadBody("request body must be a JSON object")
+    _check_json(body)
     events = body.get("events", [])
     if not isinstance(events, list):
         raise BadBody("events must be a list")
+    if any(len(json.dumps(event)) > MAX_EVENT_CHARS for event in events):
+        raise TooManyEvents(f"an event is at most {MAX_EVENT_CHARS} characters")
     return body
+
+
+def _check_json(value):
+    """Refuses what no database can store or a serialiser walk safely: deep nesting, NUL characters."""
+    pending = [(value, 1)]
+    while pending:
+        item, depth = pending.pop()
+        if depth > MAX_DEPTH:
+            raise BadBody(f"request body is nested more than {MAX_DEPTH} deep")
+        if isinstance(item, dict):
+            pending.extend((k, depth) for k in item)
+            pending.extend((v, depth + 1) for v in item.values())
+        elif isinstance(item, list):
+            pending.extend((v, depth + 1) for v in item)
+        elif isinstance(item, str) and "\x00" in item:
+            raise BadBody("request body contains a NUL character")
 
 
 def trial_api(view):
@@ -222,6 +259,8 @@ def trial_api(view):
         try:
             return view(request, _trial(token, index), _body(request))
         except tuple(STATUSES) as error:
+            log.warning("refused %s of trial %s: %s (%s)", request.resolver_match.url_name, index, error,
+                        type(error).__name__)
             payload = {"error": str(error)}
             if isinstance(error, TooEarly):
                 payload["retry_after_ms"] = error.retry_after_ms
@@ -265,9 +304,11 @@ def submitted(request, token):
 
 @require_GET
 def trial_media(request, media_token, name):
+    if "\x00" in media_token:
+        raise Http404("no such media")
     try:
         trial = Trial.objects.select_related("stimulus").only(
-            "answered_at", "media_closed", "media_requested_at", "stimulus__mp4", "stimulus__webm",
+            "started_at", "answered_at", "media_closed", "media_requested_at", "media_bytes", "stimulus__mp4", "stimulus__webm",
             "stimulus__poster").get(media_token=media_token)
     except Trial.DoesNotExist:
         raise Http404("no such media") from None
@@ -275,9 +316,13 @@ def trial_media(request, media_token, name):
     files = {"clip.mp4": stimulus.mp4, "clip.webm": stimulus.webm, "poster.jpg": stimulus.poster}
     if name not in files or not files[name]:
         raise Http404("no such media")
-    if name != "poster.jpg":
-        if not trial.may_stream():
-            return JsonResponse({"error": "this video has already been played"}, status=410)
-        if trial.media_requested_at is None:
-            Trial.objects.filter(pk=trial.pk, media_requested_at__isnull=True).update(media_requested_at=timezone.now())
-    return media.serve(request, files[name])
+    if name == "poster.jpg":
+        return media.serve(request, files[name])
+    size = media.file_size(files[name])
+    try:
+        trial.check_media(size)
+    except MediaRefused as error:
+        log.warning("refused %s: %s", name, error)
+        return JsonResponse({"error": str(error)}, status=STATUSES[MediaRefused])
+    trial.media_requested(timezone.now())
+    return media.serve(request, files[name], allow=lambda count: trial.take_media_bytes(count, size))

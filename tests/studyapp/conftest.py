@@ -90,9 +90,9 @@ class Walker:
     def watch(self, index):
         """Loads the trial page, fetches its media, starts it, and lets the clip's duration pass."""
         html = self.page().content.decode()
-        for url in self.media_urls(html):
-            self.get(url)
         self.post_json(f"/p/{self.token}/trial/{index}/start", {"token": self.token})
+        for url in self.media_urls(html):  # the clip is sent only after start
+            self.get(url)
         trial = Trial.objects.get(participant=self.participant, index=index)
         Trial.objects.filter(pk=trial.pk).update(started_at=trial.started_at - timedelta(
             seconds=trial.stimulus.duration_s))

@@ -1,6 +1,7 @@
 import http.client
 import random
 import time
+from datetime import timedelta
 
 import pytest
 from django.utils import timezone
@@ -19,6 +20,7 @@ def media_url(study):
     walker.consent()
     walker.start()
     html = walker.page().content.decode()
+    walker.post_json(f"/p/{walker.token}/trial/0/start", {})
     return walker, [u for u in walker.media_urls(html) if u.endswith("clip.mp4")][0]
 
 
@@ -85,6 +87,9 @@ def clip_urls(transactional_db, tiny_manifest, settings, tmp_path):
     for k in range(10):
         Participant.objects.enroll(study, Identity("mturk", worker_id=f"T{k}", assignment_id=f"A{k}"), now)
     trials = Trial.objects.filter(participant__study=study).select_related("stimulus")
+    # Every clip is measured many times here: all started, with room for every request.
+    trials.update(started_at=now)
+    settings.MEDIA_ALLOWANCE = 100
     return {f"/m/{trial.media_token}/clip.mp4": trial.stimulus.target_side for trial in trials}
 
 
@@ -109,3 +114,47 @@ def test_clip_response_times_do_not_tell_the_conditions_apart(live_server, clip_
     monkeypatch.setattr(media, "serve", leaky)
     leaked = _by_target_side(_time_to_headers(live_server, urls, 5, rng), clip_urls)
     assert mannwhitneyu(leaked["left"], leaked["right"]).pvalue < 1e-6
+
+
+def _body(response):
+    return b"".join(response.streaming_content) if response.streaming else response.content
+
+
+def test_the_clip_is_not_sent_before_play(study):
+    walker = Walker(study)
+    walker.enter()
+    walker.consent()
+    walker.start()
+    url = [u for u in walker.media_urls(walker.page().content.decode()) if u.endswith("clip.mp4")][0]
+    for _ in range(3):
+        response = walker.client.get(url)
+        assert response.status_code == 410 and b"after Play" in response.content
+    trial = Trial.objects.get(media_token=url.split("/")[2])
+    assert trial.media_bytes == 0 and trial.media_requested_at is None
+    poster = [u for u in walker.media_urls(walker.page().content.decode()) if u.endswith("poster.jpg")][0]
+    assert walker.client.get(poster).status_code == 200  # the poster shows before Play
+
+
+def test_the_clip_is_sent_about_once_range_requests_included(media_url):
+    walker, url = media_url
+    probe = walker.client.get(url, HTTP_RANGE="bytes=0-1")  # Safari's first request
+    whole = walker.client.get(url, HTTP_RANGE="bytes=0-")
+    size = int(whole["Content-Range"].split("/")[1])
+    assert probe.status_code == 206 and len(_body(probe)) == 2 and len(_body(whole)) == size
+    tail = walker.client.get(url, HTTP_RANGE=f"bytes={size - 100}-")  # a browser's re-request of a range
+    assert tail.status_code == 206 and len(_body(tail)) == 100
+    trial = Trial.objects.get(media_token=url.split("/")[2])
+    assert trial.media_bytes == size + 102 and trial.media_requested_at is not None
+    # A second viewing (another tab, curl) gets nothing more: refused, or cut off at the allowance.
+    again = walker.client.get(url)
+    assert again.status_code == 410 or len(_body(again)) < size
+    assert walker.client.get(url).status_code == 410
+    assert Trial.objects.get(pk=trial.pk).media_bytes <= 1.25 * size
+
+
+def test_the_clip_is_not_sent_after_the_answer(media_url):
+    walker, url = media_url
+    trial = Trial.objects.get(media_token=url.split("/")[2])
+    Trial.objects.filter(pk=trial.pk).update(started_at=trial.started_at - timedelta(seconds=5))
+    assert walker.answer(trial.index, "A").status_code == 200
+    assert walker.client.get(url, HTTP_RANGE="bytes=0-1").status_code == 410

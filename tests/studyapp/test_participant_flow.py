@@ -143,12 +143,16 @@ def test_a_returning_worker_resumes_their_own_session(walker, study):
     walker.enter()
     walker.consent()
     token = walker.token
-    again = Walker(study, worker="W1", assignment="A-other")
+    again = Walker(study, worker="W1", assignment="A1")  # the same assignment: their own session (issue 11, item 4)
     response = again.enter()
     assert response.status_code == 302 and response.url == f"/p/{token}/"
     assert Participant.objects.count() == 1
     assert again.post("/s/demo/", {**again.params, "consent": "yes"}).url == f"/p/{token}/"
     assert Participant.objects.count() == 1
+    other = Walker(study, worker="W1", assignment="A-other")  # knowing the worker id is not enough
+    assert other.enter().status_code == 409
+    assert other.post("/s/demo/", {**other.params, "consent": "yes"}).status_code == 409
+    assert Participant.objects.count() == 1 and Participant.objects.get().assignment_id == "A1"
 
 
 def test_prolific_participants_are_sent_back_after_the_last_save(study):
@@ -182,7 +186,9 @@ def test_events_are_stored_with_the_trial(walker):
     events = [{"type": "seek-attempt", "t": 1}, {"type": "visibility", "state": "hidden"}]
     walker.post_json(f"/p/{walker.token}/trial/{trial.index}/events", {"events": events, "ended": True})
     stored = Trial.objects.get(pk=trial.pk)
-    assert stored.client_events == events and stored.ended_at is not None
+    # The client's 'ended' is kept as its claim; only the server's clock sets ended_at (issue 11, item 2).
+    assert stored.client_events[:2] == events and stored.client_events[2]["type"] == "ended-posted"
+    assert stored.ended_at is None
 
 
 def test_nothing_a_participant_receives_names_a_condition(study):
@@ -204,14 +210,14 @@ def test_each_step_of_a_trial_takes_few_queries(walker, django_assert_max_num_qu
     with django_assert_max_num_queries(3):  # participant with study, current trial with stimulus, served_at
         html = walker.page().content.decode()
     with django_assert_max_num_queries(2):
-        walker.get([url for url in walker.media_urls(html) if url.endswith(".mp4")][0])
-    with django_assert_max_num_queries(2):
         assert walker.post_json(f"/p/{walker.token}/trial/0/start", {"token": walker.token}).status_code == 200
+    with django_assert_max_num_queries(3):  # trial with stimulus; media_requested_at; the bytes sent (per chunk)
+        walker.get([url for url in walker.media_urls(html) if url.endswith(".mp4")][0])
     with django_assert_max_num_queries(1):  # too early: refused before any lock is taken
         assert walker.answer(0, "A").status_code == 425
     Trial.objects.filter(participant=walker.participant, index=0).update(
         started_at=timezone.now() - timedelta(seconds=5))
-    with django_assert_max_num_queries(2):
+    with django_assert_max_num_queries(5):  # trial; its row locked and read; the append; the savepoint and release
         events = walker.post_json(f"/p/{walker.token}/trial/0/events", {"token": walker.token, "ended": True,
                                                                           "events": [{"type": "ended"}]})
         assert events.status_code == 200

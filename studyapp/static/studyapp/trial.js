@@ -96,6 +96,9 @@
     log("play");
     post(video.dataset.start, {}).then(function (response) {
       if (!response.ok) { throw new Error("refused"); }
+      // The server sends the clip only after start: the sources are set now.
+      video.querySelectorAll("source").forEach(function (source) { source.src = source.dataset.src; });
+      video.load();
       return video.play();
     }).catch(function () {
       status.textContent = "The video could not start. Please reload the page.";
