@@ -1,10 +1,13 @@
 """The export: one row per answered trial, and one per participant. Worker ids appear only as keyed hashes."""
 import csv
 
+from analysis.columns import MEDIA_COLUMNS
 from analysis.columns import PARTICIPANT_COLUMNS as PARTICIPANT_COLUMNS
-from analysis.columns import RESPONSE_COLUMNS as RESPONSE_COLUMNS
+from analysis.columns import RESPONSE_COLUMNS as ANALYSED_COLUMNS
 
 from .models import Participant, Trial
+
+RESPONSE_COLUMNS = ANALYSED_COLUMNS + MEDIA_COLUMNS
 
 
 def _time(value):
@@ -30,6 +33,8 @@ def response_rows(study):
             "served_at": _time(trial.served_at), "started_at": _time(trial.started_at),
             "ended_at": _time(trial.ended_at), "answered_at": _time(trial.answered_at), "response_ms": response_ms,
             "interrupted": _flag(trial.interrupted), "attention_failed": _flag(p.attention_failures > 0),
+            "media_requested_at": _time(trial.media_requested_at), "media_bytes": trial.media_bytes,
+            "window_seen": _flag(trial.window_seen),
         }
 
 
@@ -47,11 +52,23 @@ def participant_rows(study):
         }
 
 
+FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
+
+
+def neutralised(value):
+    """A text cell a spreadsheet would run as a formula gets a leading ' (OWASP's advice); numbers stay numbers."""
+    if isinstance(value, str) and value.startswith(FORMULA_STARTS):
+        return "'" + value
+    return value
+
+
 def write_csv(handle, columns, rows):
-    writer = csv.DictWriter(handle, fieldnames=columns, lineterminator="\n")
+    """Every CSV the product writes goes through here, so no cell of it is a formula. Lines end in CRLF (RFC 4180),
+    so that a CR inside a cell is quoted too."""
+    writer = csv.DictWriter(handle, fieldnames=columns, lineterminator="\r\n")
     writer.writeheader()
     count = 0
     for row in rows:
-        writer.writerow(row)
+        writer.writerow({key: neutralised(value) for key, value in row.items()})
         count += 1
     return count

@@ -1,14 +1,17 @@
 """Importing a rendered stimulus set (manifest.json) as a study, media copied or linked into storage."""
 import json
+import math
 import os
 import shutil
 from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 
 from django.conf import settings
 from django.db import transaction
 
-from .blocks import DRAWS_ON
+from . import design, media
+from .blocks import COUNTS, DRAWS_ON
 from .models import Stimulus, Study
 
 FIELDS = ("id", "pair", "task", "training", "speaker", "fragment", "start_s", "duration_s", "left", "right",
@@ -79,20 +82,63 @@ def import_study(slug, manifest_path, counts, platform="pilot", link=False):
                     start_s=entry["start_s"], duration_s=entry["duration_s"], left=entry["left"],
                     right=entry["right"], target_side=entry["target_side"],
                     mismatch_fragment=entry.get("mismatch_fragment") or "", **files)
+            check_servable(study)
     except BaseException:
         shutil.rmtree(storage, ignore_errors=True)
         raise
     return study
 
 
+def check_servable(study):
+    """Every file of the study is one the media view will serve (a regular file inside MEDIA_ROOT)."""
+    for stimulus in study.stimuli.all():
+        for relative in (stimulus.mp4, stimulus.webm, stimulus.poster):
+            if relative:
+                try:
+                    media.media_path(relative)
+                except Exception:
+                    raise ManifestError(f"stimulus {stimulus.key}: {relative} cannot be served from MEDIA_ROOT "
+                                        f"({settings.MEDIA_ROOT})") from None
+
+
 def _store(source, storage, link):
+    """Copies the file, or hard-links it with --link; a copy where a hard link is impossible (another
+    filesystem), never a symbolic link, which the media view refuses as leading outside MEDIA_ROOT."""
     target = storage / source.name
     if not target.exists():
-        if link:
-            try:
-                os.link(source, target)
-            except OSError:
-                target.symlink_to(source.resolve())
-        else:
+        try:
+            if not link:
+                raise OSError("copy")
+            os.link(source, target)
+        except OSError:
             shutil.copyfile(source, target)
     return str(target.relative_to(Path(settings.MEDIA_ROOT)))
+
+
+@dataclass(frozen=True)
+class WindowCheck:
+    """Whether participants can meet every window (speech heard) once: repeats is the most trials of one
+    participant that meet a window again, over sample designs; needed is the windows per speaker it takes."""
+
+    repeats: int
+    needed: int
+    fewest: int
+    speaker: str
+
+
+def check_windows(study, samples=20):
+    candidates = study.candidates()
+    speakers = Counter()
+    for window in {c.window for c in candidates}:
+        speakers[window[0]] += 1
+    counts = study.counts()
+    needed = sum(math.ceil(counts[name] / max(1, len(speakers))) for name in COUNTS)
+    repeats = 0
+    for seed in range(samples):
+        seen, repeated = set(), 0
+        for _, stimulus in design.design(candidates, counts, {}, seed):
+            repeated += stimulus.window in seen
+            seen.add(stimulus.window)
+        repeats = max(repeats, repeated)
+    speaker, fewest = min(speakers.items(), key=lambda item: item[1]) if speakers else ("", 0)
+    return WindowCheck(repeats, needed, fewest, speaker)

@@ -294,10 +294,10 @@ class Participant(models.Model):
     session_id = models.CharField(max_length=100, blank=True, default="", help_text="Prolific SESSION_ID")
     platform_study_id = models.CharField(max_length=100, blank=True, default="", help_text="Prolific STUDY_ID")
     turk_submit_to = models.URLField(blank=True, default="")
-    assignment_released = models.BooleanField(
-        default=False, help_text="Set by mturk_reconcile when the assignment expired unsubmitted: a new one may take over.")
-    completion_code = models.CharField(max_length=20, default=completion_code,
-                                       help_text="This participant's own code (Prolific's study-wide one is on the study).")
+    assignment_released = models.BooleanField(default=False, help_text=(
+        "Set by mturk_reconcile when the assignment expired unsubmitted: a new one may take over."))
+    completion_code = models.CharField(max_length=20, default=completion_code, help_text=(
+        "This participant's own code (Prolific's study-wide one is on the study)."))
     status = models.CharField(max_length=10, choices=STATUSES, default=CONSENTED)
     seed = models.BigIntegerField(help_text="Seeds this participant's design, so it can be reproduced.")
     created_at = models.DateTimeField()

@@ -308,8 +308,8 @@ def trial_media(request, media_token, name):
         raise Http404("no such media")
     try:
         trial = Trial.objects.select_related("stimulus").only(
-            "started_at", "answered_at", "media_closed", "media_requested_at", "media_bytes", "stimulus__mp4", "stimulus__webm",
-            "stimulus__poster").get(media_token=media_token)
+            "started_at", "answered_at", "media_closed", "media_requested_at", "media_bytes", "stimulus__mp4",
+            "stimulus__webm", "stimulus__poster").get(media_token=media_token)
     except Trial.DoesNotExist:
         raise Http404("no such media") from None
     stimulus = trial.stimulus

@@ -33,3 +33,32 @@ def test_abandoned_sessions_are_released_after_the_timeout(study, settings):
 def test_a_participants_seed_and_design_are_stored(study):
     participant = Participant.objects.enroll(study, Identity("pilot"), timezone.now())
     assert participant.seed and participant.trials.count() == 7
+
+
+def _windows(participant, *blocks):
+    """The windows of the blocks' own trials (attention checks left out)."""
+    return [t.stimulus.window for t in participant.trials.select_related("stimulus").order_by("index")
+            if t.block in blocks and t.stimulus.task != "attention"]
+
+
+def test_no_window_is_met_in_both_tasks_when_the_set_allows_it(study):
+    now = timezone.now()
+    for k in range(12):
+        participant = Participant.objects.enroll(study, Identity("mturk", worker_id=f"W{k}", assignment_id=f"A{k}"),
+                                                 now)
+        task_1, task_2 = _windows(participant, "turing"), _windows(participant, "match")
+        assert not set(task_1) & set(task_2), (task_1, task_2)
+        trained = _windows(participant, "training_turing", "training_match")
+        assert len(set(trained)) == len(trained)
+
+
+def test_each_trial_records_whether_its_window_was_met_before(study):
+    study.turing, study.match = 3, 2  # five test windows from a set of four: one must repeat
+    study.save()
+    participant = Participant.objects.enroll(study, Identity("pilot"), timezone.now())
+    seen, flags = set(), []
+    for trial in participant.trials.select_related("stimulus").order_by("index"):
+        flags.append(trial.window_seen)
+        assert trial.window_seen == (trial.stimulus.window in seen)
+        seen.add(trial.stimulus.window)
+    assert any(flags)

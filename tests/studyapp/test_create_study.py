@@ -1,7 +1,13 @@
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
 import pytest
 from django.core.management import CommandError, call_command
 
-from studyapp.models import Study
+from studyapp.models import Study, Trial
+from tests.studyapp.conftest import Walker, attentive
 
 
 def test_it_imports_the_stimuli_and_prints_the_participant_url(db, tiny_manifest, settings, tmp_path, capsys):
@@ -36,3 +42,52 @@ def test_it_refuses_a_name_in_use_and_a_missing_manifest(db, tiny_manifest, sett
         call_command("create_study", "a", str(tiny_manifest), "--turing", "2", "--match", "2")
     with pytest.raises(CommandError, match="manifest not found"):
         call_command("create_study", "b", str(tmp_path / "none.json"))
+
+
+SMALL = ["--training-turing", "1", "--training-match", "1", "--attention", "0"]
+
+
+def test_it_says_when_the_set_cannot_keep_windows_apart(db, tiny_manifest, settings, tmp_path, capsys):
+    settings.MEDIA_ROOT = tmp_path / "media"
+    call_command("create_study", "apart", str(tiny_manifest), *SMALL, "--turing", "2", "--match", "2")
+    assert "window" not in capsys.readouterr().out
+    call_command("create_study", "too-small", str(tiny_manifest), *SMALL, "--turing", "4", "--match", "4")
+    out = capsys.readouterr().out
+    assert "too small for each participant to meet every window" in out
+    assert "speaker gruber has 6 windows, and 10 windows per speaker would avoid it" in out
+
+
+def test_link_copies_where_a_hard_link_is_impossible(db, tiny_manifest, settings, tmp_path, client):
+    """MEDIA_ROOT on another filesystem than the set: every clip is still served."""
+    other = Path("/dev/shm")
+    if not other.is_dir() or os.stat(other).st_dev == os.stat(tiny_manifest).st_dev:
+        pytest.skip("no second filesystem here")
+    settings.MEDIA_ROOT = Path(tempfile.mkdtemp(dir=other))
+    try:
+        call_command("create_study", "linked", str(tiny_manifest), *SMALL, "--turing", "2", "--match", "2",
+                     "--link", "--platform", "pilot")
+        study = Study.objects.get(slug="linked")
+        for stimulus in study.stimuli.all():
+            path = settings.MEDIA_ROOT / stimulus.mp4
+            assert path.is_file() and not path.is_symlink()
+        walker = Walker(study, platform="pilot")
+        walker.run(attentive)
+        assert Trial.objects.filter(participant__study=study, media_bytes__gt=0).count() == 6
+    finally:
+        shutil.rmtree(settings.MEDIA_ROOT, ignore_errors=True)
+
+
+def test_it_refuses_a_study_whose_clips_cannot_be_served(db, tiny_manifest, settings, tmp_path, monkeypatch):
+    settings.MEDIA_ROOT = tmp_path / "media"
+    real = shutil.copyfile
+
+    def escaping(source, target):  # a stored file that resolves outside MEDIA_ROOT, as a symlink did
+        Path(target).symlink_to(Path(source).resolve())
+        return target
+
+    monkeypatch.setattr(shutil, "copyfile", escaping)
+    with pytest.raises(CommandError, match="cannot be served from MEDIA_ROOT"):
+        call_command("create_study", "broken", str(tiny_manifest), *SMALL, "--turing", "2", "--match", "2")
+    monkeypatch.setattr(shutil, "copyfile", real)
+    assert not Study.objects.filter(slug="broken").exists()
+    assert not (tmp_path / "media" / "studies" / "broken").exists()

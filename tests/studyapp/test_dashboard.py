@@ -7,8 +7,7 @@ from tests.studyapp.conftest import Walker, attentive
 
 @pytest.fixture
 def experimenter(db, client):
-    User.objects.create_user("experimenter", password="pw", is_staff=True)
-    client.login(username="experimenter", password="pw")
+    client.force_login(User.objects.create_user("experimenter", password="pw", is_staff=True))
     return client
 
 
@@ -57,3 +56,29 @@ def test_participant_pages_set_no_cookies(study):
     walker.run(attentive)
     assert not walker.client.cookies
     assert not any(b"Set-Cookie" in received for received in walker.received[::2])
+
+
+def _login(client, password):
+    return client.post("/admin/login/?next=/dashboard/", {"username": "experimenter", "password": password},
+                       REMOTE_ADDR="203.0.113.7")
+
+
+def test_the_staff_login_locks_out_after_repeated_wrong_passwords(db, client, settings):
+    User.objects.create_user("experimenter", password="right-one", is_staff=True)
+    assert _login(client, "wrong").status_code == 200  # the form again, with its error
+    for _ in range(settings.AXES_FAILURE_LIMIT):
+        _login(client, "wrong")
+    locked = _login(client, "right-one")
+    assert locked.status_code == 429 and client.get("/dashboard/").status_code == 302
+    # From another address the username itself is locked too.
+    other = Client(REMOTE_ADDR="198.51.100.9")
+    response = other.post("/admin/login/?next=/dashboard/", {"username": "experimenter", "password": "right-one"})
+    assert response.status_code == 429 and other.get("/dashboard/").status_code == 302
+
+
+def test_the_right_password_before_the_limit_logs_in(db, client):
+    User.objects.create_user("experimenter", password="right-one", is_staff=True)
+    for _ in range(2):
+        _login(client, "wrong")
+    assert _login(client, "right-one").status_code == 302
+    assert client.get("/dashboard/").status_code == 200

@@ -1,9 +1,14 @@
 import csv
+import io
+from datetime import timedelta
 
 import pytest
 from django.core.management import CommandError, call_command
+from django.test import Client
+from django.utils import timezone
 
 from studyapp.export import PARTICIPANT_COLUMNS, RESPONSE_COLUMNS
+from studyapp.models import Trial
 from tests.studyapp.conftest import Walker, attentive
 
 
@@ -30,3 +35,45 @@ def test_it_exports_one_row_per_answered_trial_with_pseudonymous_ids(study, tmp_
 def test_it_names_an_unknown_study(db, tmp_path):
     with pytest.raises(CommandError, match="no study named 'nope'"):
         call_command("export_responses", "nope", "--out", str(tmp_path / "r.csv"))
+
+
+def _rows(path):
+    return list(csv.DictReader(path.read_text().splitlines()))
+
+
+def test_it_exports_what_of_each_clip_was_sent(study, tmp_path):
+    Walker(study, worker="WATCHER").run(attentive)
+    forger = Walker(study, worker="FORGER", assignment="A2")  # starts and answers, never fetches a clip
+    forger.enter()
+    forger.consent()
+    forger.start()
+    trial = forger.participant.current_trial()
+    forger.post_json(f"/p/{forger.token}/trial/{trial.index}/start", {})
+    Trial.objects.filter(pk=trial.pk).update(started_at=timezone.now() - timedelta(seconds=5))
+    assert forger.answer(trial.index, "A").status_code == 200
+    call_command("export_responses", "demo", "--out", str(tmp_path / "responses.csv"))
+    rows = _rows(tmp_path / "responses.csv")
+    watched = [r for r in rows if r["participant"] != rows[-1]["participant"]]
+    assert all(r["media_requested_at"] and int(r["media_bytes"]) > 0 for r in watched)
+    assert rows[-1]["media_requested_at"] == "" and rows[-1]["media_bytes"] == "0"
+    assert {r["window_seen"] for r in rows} == {"false"}
+
+
+@pytest.mark.parametrize("agent", ['=HYPERLINK("https://evil.example","x")', "@SUM(1+1)*cmd|' /C calc'!A0",
+                                   "+1+1", "-2+3", "\t=1", "\r=1"])
+def test_no_cell_is_a_formula_in_either_csv(study, tmp_path, agent, client):
+    from django.contrib.auth.models import User
+
+    walker = Walker(study, worker="AGENT")
+    walker.client = Client(HTTP_USER_AGENT=agent)
+    walker.run(attentive)
+    call_command("export_responses", "demo", "--out", str(tmp_path / "responses.csv"))
+    client.force_login(User.objects.create_user("experimenter", is_staff=True))
+    downloaded = client.get("/dashboard/demo/participants.csv").content.decode()
+    with open(tmp_path / "participants.csv", newline="") as handle:
+        written = handle.read()
+    for text in (written, downloaded):
+        row = next(csv.DictReader(io.StringIO(text, newline="")))
+        assert row["user_agent"] == "'" + agent  # as OWASP advises; read back unchanged by the analysis
+        for cell in row.values():
+            assert not cell.startswith(("=", "+", "-", "@", "\t", "\r")), cell

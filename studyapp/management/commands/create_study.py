@@ -1,7 +1,7 @@
 from django.core.management.base import BaseCommand, CommandError
 
 from studyapp.blocks import COUNTS
-from studyapp.importing import ManifestError, import_study
+from studyapp.importing import ManifestError, check_windows, import_study
 from studyapp.models import Study
 
 
@@ -15,7 +15,8 @@ class Command(BaseCommand):
             field = Study._meta.get_field(count)
             parser.add_argument(f"--{count.replace('_', '-')}", type=int, default=field.default)
         parser.add_argument("--platform", choices=["mturk", "prolific", "pilot"], default="pilot")
-        parser.add_argument("--link", action="store_true", help="hard-link (or symlink) media instead of copying")
+        parser.add_argument("--link", action="store_true",
+                            help="hard-link media instead of copying (copied where a hard link is impossible)")
 
     def handle(self, *args, **options):
         from django.utils.text import slugify
@@ -31,4 +32,11 @@ class Command(BaseCommand):
             raise CommandError(str(error)) from None
         self.stdout.write(f"study {study.slug}: {study.stimuli.count()} stimuli, {study.platform}; "
                           f"each participant gets {sum(counts.values())} trials")
+        windows = check_windows(study)
+        if windows.repeats:
+            self.stdout.write(self.style.WARNING(
+                f"warning: the set is too small for each participant to meet every window (speech heard) once: up "
+                f"to {windows.repeats} trials per participant repeat one (marked window_seen in the export); "
+                f"speaker {windows.speaker} has {windows.fewest} windows, and {windows.needed} windows per speaker "
+                f"would avoid it"))
         self.stdout.write(f"participant URL: {study.participant_url()}")
