@@ -5,6 +5,8 @@ Stubber and nothing reaches the network. The sandbox is the default everywhere.
 """
 import hashlib
 from dataclasses import dataclass
+from datetime import timedelta
+from xml.etree import ElementTree
 from xml.sax.saxutils import escape
 
 from botocore.exceptions import ClientError
@@ -63,7 +65,8 @@ def create_hit(mturk, study, url, reward, assignments, live=False, locales=("US"
         UniqueRequestToken=f"{study.slug}-{'live' if live else 'sandbox'}-{count + 1}")
     hit = response["HIT"]
     return Hit.objects.create(study=study, hit_id=hit["HITId"], hit_type_id=hit.get("HITTypeId", ""), live=live,
-                              url=url, reward=reward, assignments=assignments, qualification_type_id=qualification)
+                              url=url, reward=reward, assignments=assignments, qualification_type_id=qualification,
+                              assignment_duration_s=duration_s)
 
 
 @dataclass(frozen=True)
@@ -73,6 +76,24 @@ class Reconciliation:
     qualified: int
     unknown_assignments: tuple  # submitted at MTurk, never seen here
     not_submitted: tuple  # completed here, not (yet) submitted at MTurk
+    unfinished: tuple = ()  # (assignment id, status here, answers): submitted at MTurk, never finished here
+    wrong_codes: tuple = ()  # submitted at MTurk with a completion code other than the participant's
+    released: tuple = ()  # assignments that expired unsubmitted: their workers may come back with a new one
+
+
+def submitted_code(assignment):
+    """The completion code the done page posted with the HIT, read from the assignment's answer XML, or None."""
+    try:
+        root = ElementTree.fromstring(assignment.get("Answer") or "")
+    except ElementTree.ParseError:
+        return None
+    for answer in root.iter():
+        if answer.tag.rsplit("}", 1)[-1] != "Answer":
+            continue
+        fields = {child.tag.rsplit("}", 1)[-1]: (child.text or "").strip() for child in answer}
+        if fields.get("QuestionIdentifier") == "completion":
+            return fields.get("FreeText")
+    return None
 
 
 def assignments(mturk, hit_id):
@@ -89,19 +110,38 @@ def assignments(mturk, hit_id):
             return
 
 
-def reconcile(mturk, study, live=False):
-    """Brings the database in line with MTurk, and grants the 'took this study' qualification."""
-    now, seen, marked, unknown = timezone.now(), 0, 0, []
+def reconcile(mturk, study, live=False, now=None):
+    """Brings the database in line with MTurk, grants the 'took this study' qualification, and reports what
+    disagrees: assignments unknown here, submitted without finishing, or with another completion code."""
+    now = now or timezone.now()
+    seen, marked, unknown, unfinished, wrong_codes = 0, 0, [], [], []
     remote = set()
-    for hit in Hit.objects.filter(study=study, live=live):
+    hits = list(Hit.objects.filter(study=study, live=live))
+    for hit in hits:
         for assignment in assignments(mturk, hit.hit_id):
             seen += 1
-            remote.add(assignment["AssignmentId"])
-            participant = Participant.objects.filter(study=study, worker_id=assignment["WorkerId"]).first()
+            assignment_id = assignment["AssignmentId"]
+            remote.add(assignment_id)
+            participant = Participant.objects.filter(study=study, worker_id=assignment["WorkerId"],
+                                                     assignment_id=assignment_id).first()
             if participant is None:
-                unknown.append(assignment["AssignmentId"])
+                unknown.append(assignment_id)
                 continue
+            if participant.status not in Participant.FINISHED:
+                unfinished.append((assignment_id, participant.status, participant.trials_answered))
+                continue
+            code = submitted_code(assignment)
+            if code is not None and code != participant.code:
+                wrong_codes.append(assignment_id)
             marked += participant.mark_submitted(now)
+    released = []
+    for hit in hits:  # an assignment past its duration and not submitted can never be: it is no longer theirs
+        expired = Participant.objects.filter(
+            study=study, platform="mturk", hit_id=hit.hit_id, assignment_released=False,
+            status__in=[Participant.CONSENTED, Participant.STARTED],
+            created_at__lt=now - timedelta(seconds=hit.assignment_duration_s)).exclude(assignment_id__in=remote)
+        released += list(expired.values_list("assignment_id", flat=True))
+        expired.update(assignment_released=True)
     qualified = 0
     qualification = Hit.objects.filter(study=study, live=live).exclude(qualification_type_id="").first()
     finished = Participant.objects.filter(study=study, platform="mturk", status__in=Participant.FINISHED)
@@ -113,7 +153,8 @@ def reconcile(mturk, study, live=False):
             qualified += 1
     missing = tuple(p.assignment_id for p in finished.filter(status=Participant.COMPLETED)
                     if p.assignment_id and p.assignment_id not in remote)
-    return Reconciliation(seen, marked, qualified, tuple(unknown), missing)
+    return Reconciliation(seen, marked, qualified, tuple(unknown), missing, tuple(unfinished), tuple(wrong_codes),
+                          tuple(released))
 
 
 def _already(error, words):

@@ -150,7 +150,7 @@ def _remaining_ms(trial, now):
 
 def _finished(request, participant, token):
     study = participant.study
-    context = {"study": study, "participant": participant, "token": token}
+    context = {"study": study, "participant": participant, "token": token, "completion_code": participant.code}
     if participant.platform == "mturk":
         context["submit_url"] = participant.submit_url()
     elif participant.platform == "prolific" and study.prolific_completion_url:

@@ -1,11 +1,14 @@
 """MTurk commands against botocore's Stubber: every request is checked, nothing reaches the network."""
+from datetime import timedelta
+
 import boto3
 import pytest
 from botocore.stub import ANY, Stubber
 from django.core.management import CommandError, call_command
+from django.utils import timezone
 
 from studyapp import mturk
-from studyapp.models import Hit, Participant
+from studyapp.models import Hit, Participant, Trial
 from tests.studyapp.conftest import Walker, attentive
 
 
@@ -144,3 +147,157 @@ def test_live_is_only_used_when_asked(study, stubbed):
     stubber, calls = stubbed
     call_command("mturk_approve", "demo", "--live")
     assert calls == [True]
+
+
+# Identity and platforms (issue 11, items 4-8)
+
+def test_knowing_a_worker_id_does_not_take_over_their_session(study):
+    victim = Walker(study, worker="VICTIM", assignment="A-REAL")
+    victim.enter()
+    victim.consent()
+    victim.start()
+    before = list(Trial.objects.filter(participant__worker_id="VICTIM").values_list("started_at", "answered_at"))
+    attacker = Walker(study, worker="VICTIM", assignment="anything")
+    page = attacker.enter()
+    assert page.status_code == 409 and b"already taken part" in page.content
+    assert attacker.post(f"/s/{study.slug}/", {**attacker.params, "consent": "yes"}).status_code == 409
+    assert list(Trial.objects.filter(participant__worker_id="VICTIM").values_list(
+        "started_at", "answered_at")) == before
+    assert Participant.objects.get(worker_id="VICTIM").assignment_id == "A-REAL"
+
+
+def test_a_decline_from_another_session_never_locks_the_worker_out(study):
+    Walker(study, worker="VICTIM", assignment="forged").consent(agree=False)
+    assert Participant.objects.get(worker_id="VICTIM").status == Participant.DECLINED
+    real = Walker(study, worker="VICTIM", assignment="A-REAL")
+    assert real.enter().status_code == 200  # the consent form, not "you have taken part"
+    real.consent()
+    participant = real.participant
+    assert participant.status == Participant.CONSENTED and participant.assignment_id == "A-REAL"
+    assert participant.trials_total == 7 and Participant.objects.filter(worker_id="VICTIM").count() == 1
+
+
+def test_a_prolific_worker_resumes_only_with_their_session(study):
+    study.platform = "prolific"
+    study.save()
+    walker = Walker(study, worker="P1", platform="prolific")
+    walker.enter()
+    walker.consent()
+    assert walker.enter().status_code == 302
+    other = Walker(study, worker="P1", platform="prolific")
+    other.params["SESSION_ID"] = "X-other"
+    assert other.enter().status_code == 409
+
+
+@pytest.mark.parametrize("submit_to", ["https://evil.example/collect?x=", "http://www.mturk.com",
+                                       "https://www.mturk.com.evil.example", "javascript:alert(1)"])
+def test_turk_submit_to_must_be_one_of_mturks_hosts(study, submit_to):
+    walker = Walker(study)
+    walker.params["turkSubmitTo"] = submit_to
+    for response in (walker.enter(), walker.post(f"/s/{study.slug}/", {**walker.params, "consent": "yes"})):
+        assert response.status_code == 400 and b"turkSubmitTo must be one of" in response.content
+    assert not Participant.objects.exists()
+
+
+def test_the_done_page_posts_only_to_mturk(study):
+    walker = Walker(study)
+    walker.params["turkSubmitTo"] = "https://www.mturk.com"
+    page = walker.run(attentive)
+    assert b'action="https://www.mturk.com/mturk/externalSubmit"' in page.content
+    Participant.objects.update(turk_submit_to="https://evil.example")  # stored before this rule
+    assert b'action="https://workersandbox.mturk.com/mturk/externalSubmit"' in walker.page().content
+
+
+def _expired(study, worker, assignment, hours=2):
+    walker = Walker(study, worker=worker, assignment=assignment)
+    walker.enter()
+    walker.consent()
+    Participant.objects.filter(worker_id=worker).update(created_at=timezone.now() - timedelta(hours=hours))
+    return walker
+
+
+def test_a_returning_worker_with_a_new_assignment_takes_over_once_the_old_one_is_released(study, stubbed, capsys):
+    stubber, _ = stubbed
+    Hit.objects.create(study=study, hit_id="H1", url="https://x/s/demo/", reward="3.00", assignments=10,
+                       assignment_duration_s=3600)
+    _expired(study, "W1", "A1")  # enrolled via the sandbox, never submitted
+    returning = Walker(study, worker="W1", assignment="A2")
+    returning.params["turkSubmitTo"] = "https://www.mturk.com"
+    assert returning.enter().status_code == 409  # not yet known to be theirs
+    stubber.add_response("list_assignments_for_hit", {"Assignments": []}, {"HITId": "H1", "MaxResults": 100,
+                                                                          "AssignmentStatuses": ANY})
+    call_command("mturk_reconcile", "demo")
+    assert "assignment A1 expired unsubmitted" in capsys.readouterr().out
+    response = returning.enter()
+    assert response.status_code == 302
+    returning.token = response.url.strip("/").split("/")[-1]
+    page = returning.run(attentive)
+    assert b'action="https://www.mturk.com/mturk/externalSubmit"' in page.content
+    assert b'name="assignmentId" value="A2"' in page.content
+    participant = Participant.objects.get(worker_id="W1")
+    assert (participant.assignment_id, participant.turk_submit_to) == ("A2", "https://www.mturk.com")
+    stubber.add_response("approve_assignment", {}, {"AssignmentId": "A2", "RequesterFeedback": ANY})
+    call_command("mturk_approve", "demo")
+
+
+def test_an_assignment_still_within_its_duration_is_not_released(study, stubbed):
+    stubber, _ = stubbed
+    Hit.objects.create(study=study, hit_id="H1", url="https://x/s/demo/", reward="3.00", assignments=10)
+    _expired(study, "W1", "A1", hours=0.5)
+    stubber.add_response("list_assignments_for_hit", {"Assignments": []}, {"HITId": "H1", "MaxResults": 100,
+                                                                          "AssignmentStatuses": ANY})
+    assert mturk.reconcile(mturk.client(), study).released == ()
+    assert Walker(study, worker="W1", assignment="A2").enter().status_code == 409
+
+
+def test_reconcile_reports_submitted_assignments_whose_participant_never_finished(study, stubbed, capsys):
+    stubber, _ = stubbed
+    hit(study)
+    Walker(study, worker="W0", assignment="A0").enter()
+    Walker(study, worker="W0", assignment="A0").consent()  # consented, no answers
+    Walker(study, worker="W1", assignment="A1").consent(agree=False)
+    stubber.add_response("list_assignments_for_hit", {"Assignments": [
+        assignment("W0", "A0"), assignment("W1", "A1"), assignment("W2", "A-unknown")]},
+        {"HITId": "HIT1", "MaxResults": 100, "AssignmentStatuses": ANY})
+    call_command("mturk_reconcile", "demo")
+    out = capsys.readouterr().out
+    assert "assignment A0 was submitted but never finished here (consented, 0 answers)" in out
+    assert "assignment A1 was submitted but never finished here (declined, 0 answers)" in out
+    assert "assignment A-unknown was submitted but never started here" in out
+    assert set(Participant.objects.values_list("status", flat=True)) == {"consented", "declined"}
+
+
+def _answer_xml(code):
+    return ('<QuestionFormAnswers xmlns="http://mechanicalturk.amazonaws.com/AWSMechanicalTurkDataSchemas/'
+            '2005-10-01/QuestionFormAnswers.xsd"><Answer><QuestionIdentifier>completion</QuestionIdentifier>'
+            f'<FreeText>{code}</FreeText></Answer></QuestionFormAnswers>')
+
+
+def test_each_participant_gets_their_own_completion_code_and_reconcile_checks_it(study, stubbed, capsys):
+    stubber, _ = stubbed
+    hit(study)
+    first, second = Walker(study, worker="W1", assignment="A1"), Walker(study, worker="W2", assignment="A2")
+    codes = [walker.run(attentive).context["completion_code"] for walker in (first, second)]
+    assert codes[0] != codes[1] and codes == [Participant.objects.get(worker_id=w).code for w in ("W1", "W2")]
+    stubber.add_response("list_assignments_for_hit", {"Assignments": [
+        {**assignment("W1", "A1"), "Answer": _answer_xml(codes[0])},
+        {**assignment("W2", "A2"), "Answer": _answer_xml(codes[0])}]},  # W2 posted W1's code
+        {"HITId": "HIT1", "MaxResults": 100, "AssignmentStatuses": ANY})
+    for worker in ("W1", "W2"):
+        stubber.add_response("associate_qualification_with_worker", {}, {
+            "QualificationTypeId": "QTOOK", "WorkerId": worker, "IntegerValue": 1, "SendNotification": False})
+    call_command("mturk_reconcile", "demo")
+    out = capsys.readouterr().out
+    assert "assignment A2 was submitted with a completion code other than its participant's" in out
+    assert "A1 was submitted with" not in out
+
+
+@pytest.mark.xfail(strict=True, reason="templates/studyapp/done.html still shows study.completion_code: it must "
+                                       "show {{ completion_code }} (its owner's change)")
+def test_the_done_page_shows_the_participants_own_code(study):
+    study.platform = "pilot"
+    study.save()
+    walker = Walker(study, platform="pilot")
+    page = walker.run(attentive)
+    assert walker.participant.code.encode() in page.content
+    assert study.completion_code.encode() not in page.content

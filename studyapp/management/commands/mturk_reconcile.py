@@ -22,3 +22,12 @@ class Command(BaseCommand):
         for assignment in result.not_submitted:
             self.stdout.write(self.style.WARNING(
                 f"assignment {assignment} completed here but is not submitted at MTurk"))
+        for assignment, status, answered in result.unfinished:
+            self.stdout.write(self.style.WARNING(
+                f"assignment {assignment} was submitted but never finished here ({status}, {answered} answers): "
+                f"reject or investigate it before MTurk approves it automatically"))
+        for assignment in result.wrong_codes:
+            self.stdout.write(self.style.WARNING(
+                f"assignment {assignment} was submitted with a completion code other than its participant's"))
+        for assignment in result.released:
+            self.stdout.write(f"assignment {assignment} expired unsubmitted: its worker may return with a new one")
