@@ -76,3 +76,33 @@ def test_the_same_worker_arriving_twice_at_once_gets_one_participation(race_stud
                                                                         assignment_id="A1"), now)] * 3)
     assert len({p.pk for p in enrolled}) == 1
     assert Participant.objects.filter(worker_id="TWICE").count() == 1
+
+
+def test_events_racing_with_answers_on_one_trial_are_all_kept(race_study):
+    """Issue 11, item 11: 4 concurrent answers and an events POST; the answer's events and the POST's both stay."""
+    walker = Walker(race_study, worker="RACE")
+    walker.enter()
+    walker.consent()
+    walker.start()
+    for index in range(4):
+        trial = walker.participant.current_trial()
+        assert trial.index == index
+        walker.page()
+        walker.post_json(f"/p/{walker.token}/trial/{index}/start", {})
+        Trial.objects.filter(pk=trial.pk).update(started_at=timezone.now() - timedelta(seconds=5))
+        base = f"/p/{walker.token}/trial/{index}"
+
+        def post(url, body):
+            return lambda: Client().post(url, json.dumps({"token": walker.token, **body}),
+                                         content_type="application/json")
+
+        answers = [post(f"{base}/answer", {"choice": "A", "events": [{"type": "answer-event", "k": k}]})
+                   for k in range(4)]
+        responses = together(*answers, post(f"{base}/events", {"events": [{"type": "visibility"}]}))
+        stored = Trial.objects.get(pk=trial.pk)
+        answers = [e for e in stored.client_events if e["type"] == "answer-event"]
+        assert len(answers) == 1, stored.client_events  # the winning answer's events, once
+        # The events POST either came first (kept) or after the answer (refused: nothing lost silently).
+        kept = any(e["type"] == "visibility" for e in stored.client_events)
+        assert kept == (responses[4].status_code == 200), (responses[4].status_code, stored.client_events)
+        assert sorted(r.status_code for r in responses[:4]) == [200, 200, 200, 200]

@@ -1,12 +1,18 @@
 """Hostile input over every participant endpoint: always a 4xx with a message, never a 500, nothing changed."""
+import io
 import json
+import logging
+from datetime import timedelta
 
 import pytest
 from django.test import Client
+from django.utils import timezone
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from studyapp.models import Participant, Trial
+from studyapp import export
+from studyapp.models import MAX_EVENTS, Participant, Stimulus, Trial
+from studyapp.requestlog import RequestIdFilter
 from tests.studyapp.conftest import Walker
 
 HYPOTHESIS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -119,8 +125,6 @@ def test_an_expired_token_is_refused(victim, settings):
 
 
 def test_a_replayed_answer_changes_nothing(victim):
-    from datetime import timedelta
-
     trial = victim.participant.current_trial()
     victim.post_json(f"/p/{victim.token}/trial/{trial.index}/start", {})
     started_at = Trial.objects.get(pk=trial.pk).started_at
@@ -131,3 +135,152 @@ def test_a_replayed_answer_changes_nothing(victim):
         assert victim.answer(trial.index, "A").status_code == 200
         check(victim.answer(trial.index, "B"))
     assert snapshot() == before
+
+
+# Issue 11, item 2: only the server's clock decides.
+
+def test_a_forged_ended_event_changes_nothing_the_server_records(walker, study):
+    walker.enter()
+    walker.consent()
+    walker.start()
+    trial = walker.participant.current_trial()
+    Stimulus.objects.filter(pk=trial.stimulus_id).update(duration_s=2.0)
+    walker.page()
+    walker.post_json(f"/p/{walker.token}/trial/{trial.index}/start", {})
+    started = timezone.now() - timedelta(seconds=0.3)  # 0.3 s into a 2-s clip
+    Trial.objects.filter(pk=trial.pk).update(started_at=started)
+    walker.post_json(f"/p/{walker.token}/trial/{trial.index}/events", {"ended": True, "events": [{"type": "ended"}]})
+    walker.page()  # the reload
+    stored = Trial.objects.get(pk=trial.pk)
+    assert stored.interrupted and stored.media_closed
+    assert stored.ended_at - started < timedelta(seconds=1)  # the reload's time, not the clip's end or a claim
+    assert [e["type"] for e in stored.client_events] == ["ended", "ended-posted"]
+
+
+def test_the_response_time_counts_from_the_clips_end_on_the_servers_clock(walker, study, tmp_path):
+    walker.enter()
+    walker.consent()
+    walker.start()
+    trial = walker.participant.current_trial()
+    walker.page()
+    walker.post_json(f"/p/{walker.token}/trial/{trial.index}/start", {})
+    walker.post_json(f"/p/{walker.token}/trial/{trial.index}/events", {"ended": True, "events": []})  # at once
+    started = timezone.now() - timedelta(seconds=trial.stimulus.duration_s + 2)
+    Trial.objects.filter(pk=trial.pk).update(started_at=started)
+    assert walker.answer(trial.index, "A").status_code == 200
+    stored = Trial.objects.get(pk=trial.pk)
+    assert not stored.interrupted
+    assert stored.ended_at == started + timedelta(seconds=trial.stimulus.duration_s)
+    row = next(r for r in export.response_rows(study) if r["trial_index"] == trial.index)
+    assert 1900 <= row["response_ms"] <= 4000
+
+
+# Issue 11, item 9: client events are bounded.
+
+def test_events_for_an_answered_trial_are_refused(victim):
+    trial = victim.participant.current_trial()
+    victim.post_json(f"/p/{victim.token}/trial/{trial.index}/start", {})
+    Trial.objects.filter(pk=trial.pk).update(started_at=timezone.now() - timedelta(seconds=9))
+    assert victim.answer(trial.index, "A").status_code == 200
+    before = snapshot()
+    response = victim.post_json(f"/p/{victim.token}/trial/{trial.index}/events", {"events": [{"type": "x"}]})
+    check(response)
+    assert response.status_code == 409 and snapshot() == before
+
+
+def test_a_trial_keeps_a_bounded_number_of_events(victim):
+    trial = victim.participant.current_trial()
+    url = f"/p/{victim.token}/trial/{trial.index}/events"
+    batch = [{"type": "pause", "t": k} for k in range(100)]
+    statuses = [victim.post_json(url, {"events": batch}).status_code for _ in range(MAX_EVENTS // 100 + 2)]
+    assert statuses.count(200) == MAX_EVENTS // 100 and set(statuses[MAX_EVENTS // 100:]) == {413}
+    assert len(Trial.objects.get(pk=trial.pk).client_events) == MAX_EVENTS
+
+
+def test_large_requests_and_large_events_are_refused(victim):
+    trial = victim.participant.current_trial()
+    url = f"/p/{victim.token}/trial/{trial.index}/events"
+    assert victim.post_json(url, {"events": [{"type": "x" * 20}] * 700}).status_code == 413  # 19 KB
+    assert victim.post_json(url, {"events": [{"type": "x" * 600}]}).status_code == 413
+    assert Trial.objects.get(pk=trial.pk).client_events == []
+
+
+# Issue 11, item 10: what a database cannot store, or a parser walk, is a 400 with a message.
+
+@pytest.mark.parametrize("endpoint", ENDPOINTS)
+def test_deeply_nested_json_is_refused(victim, endpoint):
+    trial = victim.participant.current_trial()
+    before = snapshot()
+    for depth in (1000, 50, 9):
+        raw = '{"events": [' + "[" * depth + "]" * depth + '], "token": "' + victim.token + '"}'
+        response = victim.client.post(f"/p/{victim.token}/trial/{trial.index}/{endpoint}", raw,
+                                      content_type="application/json")
+        check(response)
+        assert response.status_code == 400 and b"nested" in response.content
+    assert snapshot() == before
+
+
+@pytest.mark.parametrize("endpoint", ENDPOINTS)
+def test_a_nul_character_in_a_body_is_refused(victim, endpoint):
+    trial = victim.participant.current_trial()
+    response = victim.post_json(f"/p/{victim.token}/trial/{trial.index}/{endpoint}",
+                                {"token": victim.token, "choice": "A\x00", "events": [{"type": "a\x00b"}]})
+    check(response)
+    assert response.status_code == 400
+
+
+@pytest.mark.parametrize("field, value", [
+    ("workerId", "W" * 101), ("assignmentId", "A" * 101), ("hitId", "H" * 101),
+    ("turkSubmitTo", "https://www.mturk.com/" + "x" * 200), ("workerId", "W\x00"), ("assignmentId", "A\x00B"),
+    ("hitId", "\x00")])
+def test_over_long_or_nul_platform_parameters_are_refused(study, field, value):
+    walker = Walker(study, worker="LONG")
+    walker.params[field] = value
+    for response in (walker.enter(), walker.post(f"/s/{study.slug}/", {**walker.params, "consent": "yes"})):
+        assert response.status_code == 400, response.status_code
+        assert b"must" in response.content
+    assert not Participant.objects.exists()
+
+
+def test_a_nul_in_a_prolific_parameter_or_a_media_token_is_refused(study):
+    study.platform = "prolific"
+    study.save()
+    walker = Walker(study, worker="P\x00", platform="prolific")
+    assert walker.enter().status_code == 400
+    assert Client().get("/m/abc%00def/clip.mp4").status_code == 404
+    assert Client().get("/p/abc%00def/").status_code == 404
+    assert not Participant.objects.exists()
+
+
+def test_a_nul_in_the_user_agent_is_dropped(study):
+    walker = Walker(study, worker="UA")
+    walker.client = Client(HTTP_USER_AGENT="Mozilla\x00/5.0")
+    walker.run()
+    assert Participant.objects.get().user_agent == "Mozilla/5.0"
+
+
+def test_every_500_and_every_refusal_reaches_stderr_with_the_request_id(victim, settings, monkeypatch):
+    settings.DEBUG = False
+    stream = io.StringIO()
+    handlers = [h for name in ("django.request", "studyapp") for h in logging.getLogger(name).handlers
+                if any(isinstance(f, RequestIdFilter) for f in h.filters)]
+    assert len(handlers) == 2 and all(type(h) is logging.StreamHandler for h in handlers)  # whatever DEBUG says
+    for handler in handlers:
+        monkeypatch.setattr(handler, "stream", stream)
+    trial = victim.participant.current_trial()
+    refused = victim.client.post(f"/p/{victim.token}/trial/{trial.index}/answer", json.dumps(
+        {"token": victim.token, "choice": "A"}), content_type="application/json", HTTP_X_REQUEST_ID="req-refused-1")
+    assert refused.status_code == 409 and refused["X-Request-ID"] == "req-refused-1"
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("a bug")
+
+    monkeypatch.setattr(Participant, "from_token", broken)
+    crashing = Client(raise_request_exception=False)
+    response = crashing.get(f"/p/{victim.token}/", HTTP_X_REQUEST_ID="req-crash-2")
+    assert response.status_code == 500
+    logged = stream.getvalue()
+    refusal = next(line for line in logged.splitlines() if "[req-refused-1]" in line)
+    assert " studyapp: refused trial_answer of trial 0" in refusal and "NotStarted" in refusal
+    assert victim.token not in refusal  # a participant's token is a credential
+    assert "[req-crash-2] django.request" in logged and "RuntimeError: a bug" in logged and "Traceback" in logged
