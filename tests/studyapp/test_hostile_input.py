@@ -284,3 +284,41 @@ def test_every_500_and_every_refusal_reaches_stderr_with_the_request_id(victim, 
     assert " studyapp: refused trial_answer of trial 0" in refusal and "NotStarted" in refusal
     assert victim.token not in refusal  # a participant's token is a credential
     assert "[req-crash-2] django.request" in logged and "RuntimeError: a bug" in logged and "Traceback" in logged
+
+
+# The fuzz, extended (issue 11, item 10): deep JSON, over-long identifiers, NUL and other control characters.
+
+IDENTIFIER = st.text(st.characters(exclude_categories=("Cs",)), max_size=260) | st.sampled_from(
+    ["W\x00", "\x00", "A" * 101, "https://www.mturk.com", "https://www.mturk.com/" + "x" * 190, "x\r\ny"])
+
+
+@HYPOTHESIS
+@given(depth=st.integers(9, 2500), opener=st.sampled_from(["[", '{"":']), endpoint=st.sampled_from(ENDPOINTS))
+def test_deep_json_is_always_a_400(victim, depth, opener, endpoint):
+    closer = "]" if opener == "[" else "}"
+    raw = '{"events": [], "x": ' + opener * depth + "1" + closer * depth + "}"
+    trial = victim.participant.current_trial()
+    before = snapshot()
+    response = victim.client.post(f"/p/{victim.token}/trial/{trial.index}/{endpoint}", raw,
+                                  content_type="application/json")
+    check(response)
+    assert response.status_code == 400 and snapshot() == before
+
+
+@HYPOTHESIS
+@given(worker=IDENTIFIER, assignment=IDENTIFIER, hit=IDENTIFIER, submit_to=IDENTIFIER, method=st.sampled_from(
+    ["get", "post"]))
+def test_any_platform_parameters_are_stored_or_refused_with_a_400(study, worker, assignment, hit, submit_to, method):
+    params = {"workerId": worker, "assignmentId": assignment, "hitId": hit, "turkSubmitTo": submit_to,
+              "consent": "yes"}
+    before = Participant.objects.count()
+    response = getattr(Client(), method)(f"/s/{study.slug}/", params)
+    assert response.status_code < 500, response.status_code
+    fields = {"worker_id": worker, "assignment_id": assignment, "hit_id": hit, "turk_submit_to": submit_to}
+    storable = all(len(v) <= (200 if k == "turk_submit_to" else 100) and not any(ord(c) < 32 or ord(c) == 127
+                                                                                 for c in v)
+                   for k, v in fields.items())
+    storable = storable and (not submit_to or submit_to.rstrip("/") in ("https://www.mturk.com",
+                                                                        "https://workersandbox.mturk.com"))
+    if not storable and (worker or assignment) and assignment != "ASSIGNMENT_ID_NOT_AVAILABLE" and worker:
+        assert response.status_code == 400 and Participant.objects.count() == before
