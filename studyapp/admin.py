@@ -24,8 +24,8 @@ class StimulusAdmin(admin.ModelAdmin):
 class TrialInline(admin.TabularInline):
     model = Trial
     extra = 0
-    fields = ("index", "block", "stimulus", "served_at", "started_at", "ended_at", "answered_at", "chosen_side",
-              "interrupted")
+    fields = ("index", "block", "stimulus", "served_at", "media_requested_at", "media_bytes", "started_at", "ended_at",
+              "answered_at", "chosen_side", "interrupted", "window_seen")
     readonly_fields = fields
     can_delete = False
 
@@ -34,5 +34,5 @@ class TrialInline(admin.TabularInline):
 class ParticipantAdmin(admin.ModelAdmin):
     list_display = ("study", "platform", "worker_id", "status", "created_at", "completed_at", "attention_failures")
     list_filter = ("study", "status", "platform")
-    search_fields = ("worker_id", "assignment_id", "public_id")
+    search_fields = ("worker_id", "assignment_id", "public_id", "completion_code")
     inlines = [TrialInline]

@@ -89,9 +89,7 @@ def entry(request, slug):
     except BadIdentity as error:
         return _message(request, study, "incomplete", "This link is incomplete", f"{error}.", status=400)
     except AlreadyTookPart:
-        return _message(request, study, "taken-part", "You have already taken part",
-                        "Our records show that you have already taken part in this study, under another "
-                        "assignment or session. Thank you; you cannot take it again.", status=409)
+        return _taken_part(request, study)
     if participant:
         return redirect("participant", token=participant.token)
     if not study.is_open:
@@ -102,9 +100,18 @@ def entry(request, slug):
             k: v for k, v in data.items() if k in ("workerId", "assignmentId", "hitId", "turkSubmitTo",
                                                    "PROLIFIC_PID", "STUDY_ID", "SESSION_ID")}})
     declined = data.get("consent") != "yes"
-    participant = Participant.objects.enroll(study, identity, timezone.now(), request.headers.get("User-Agent", ""),
-                                             declined)
+    try:
+        participant = Participant.objects.enroll(study, identity, timezone.now(),
+                                                 request.headers.get("User-Agent", ""), declined)
+    except AlreadyTookPart:  # the same worker enrolling under another session at the same moment
+        return _taken_part(request, study)
     return redirect("participant", token=participant.token)
+
+
+def _taken_part(request, study):
+    return _message(request, study, "taken-part", "You have already taken part",
+                    "Our records show that you have already taken part in this study, under another "
+                    "assignment or session. Thank you; you cannot take it again.", status=409)
 
 
 def _participant_or_404(token):

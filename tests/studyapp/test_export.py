@@ -56,7 +56,9 @@ def test_it_exports_what_of_each_clip_was_sent(study, tmp_path):
     watched = [r for r in rows if r["participant"] != rows[-1]["participant"]]
     assert all(r["media_requested_at"] and int(r["media_bytes"]) > 0 for r in watched)
     assert rows[-1]["media_requested_at"] == "" and rows[-1]["media_bytes"] == "0"
-    assert {r["window_seen"] for r in rows} == {"false"}
+    seen = {(t.participant.pseudonym, t.index): str(t.window_seen).lower()
+            for t in Trial.objects.filter(answered_at__isnull=False).select_related("participant")}
+    assert {(r["participant"], int(r["trial_index"])): r["window_seen"] for r in rows} == seen
 
 
 @pytest.mark.parametrize("agent", ['=HYPERLINK("https://evil.example","x")', "@SUM(1+1)*cmd|' /C calc'!A0",
