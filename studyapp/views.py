@@ -245,7 +245,8 @@ def _body(request):
 
 
 def _check_json(value):
-    """Refuses what no database can store or a serialiser walk safely: deep nesting, NUL characters."""
+    """Refuses what no database can store or a serialiser walk safely: deep nesting, NUL characters, lone
+    surrogates."""
     pending = [(value, 1)]
     while pending:
         item, depth = pending.pop()
@@ -256,8 +257,13 @@ def _check_json(value):
             pending.extend((v, depth + 1) for v in item.values())
         elif isinstance(item, list):
             pending.extend((v, depth + 1) for v in item)
-        elif isinstance(item, str) and "\x00" in item:
-            raise BadBody("request body contains a NUL character")
+        elif isinstance(item, str):
+            if "\x00" in item:
+                raise BadBody("request body contains a NUL character")
+            try:
+                item.encode()
+            except UnicodeEncodeError:  # a lone surrogate (\ud800): no database stores it
+                raise BadBody("request body contains an unpaired surrogate") from None
 
 
 def trial_api(view):

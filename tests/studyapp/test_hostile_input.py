@@ -221,12 +221,15 @@ def test_deeply_nested_json_is_refused(victim, endpoint):
 
 
 @pytest.mark.parametrize("endpoint", ENDPOINTS)
-def test_a_nul_character_in_a_body_is_refused(victim, endpoint):
+@pytest.mark.parametrize("raw", ['{"choice": "A\\u0000", "events": [{"type": "a\\u0000b"}]}',
+                                 '{"events": [{"\\u0000": 1}]}', '{"events": [{"type": "\\ud800"}]}'])
+def test_nul_characters_and_lone_surrogates_in_a_body_are_refused(victim, endpoint, raw):
     trial = victim.participant.current_trial()
-    response = victim.post_json(f"/p/{victim.token}/trial/{trial.index}/{endpoint}",
-                                {"token": victim.token, "choice": "A\x00", "events": [{"type": "a\x00b"}]})
+    before = snapshot()
+    response = victim.client.post(f"/p/{victim.token}/trial/{trial.index}/{endpoint}", raw,
+                                  content_type="application/json")
     check(response)
-    assert response.status_code == 400
+    assert response.status_code == 400 and snapshot() == before
 
 
 @pytest.mark.parametrize("field, value", [
