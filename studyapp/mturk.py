@@ -146,7 +146,7 @@ def reconcile(mturk, study, live=False, now=None):
     qualification = Hit.objects.filter(study=study, live=live).exclude(qualification_type_id="").first()
     finished = Participant.objects.filter(study=study, platform="mturk", status__in=Participant.FINISHED)
     if qualification:
-        for participant in finished.exclude(worker_id=""):
+        for participant in finished.exclude(worker_id="").order_by("created_at", "pk"):
             mturk.associate_qualification_with_worker(QualificationTypeId=qualification.qualification_type_id,
                                                       WorkerId=participant.worker_id, IntegerValue=1,
                                                       SendNotification=False)
