@@ -106,3 +106,20 @@ def test_events_racing_with_answers_on_one_trial_are_all_kept(race_study):
         kept = any(e["type"] == "visibility" for e in stored.client_events)
         assert kept == (responses[4].status_code == 200), (responses[4].status_code, stored.client_events)
         assert sorted(r.status_code for r in responses[:4]) == [200, 200, 200, 200]
+
+
+def test_tabs_fetching_one_clip_at_once_get_about_one_files_worth_in_all(race_study, settings):
+    """Issue 11, item 1: the bytes a trial is sent are counted atomically, whoever asks at the same moment."""
+    walker = Walker(race_study, worker="TABS")
+    trial = walker.start_first_trial()
+    url = f"/m/{trial.media_token}/clip.mp4"
+
+    def fetch():
+        response = Client().get(url)
+        return b"".join(response.streaming_content) if response.status_code == 200 else b""
+
+    received = together(*[fetch] * 4)
+    size = (settings.MEDIA_ROOT / trial.stimulus.mp4).stat().st_size
+    stored = Trial.objects.get(pk=trial.pk)
+    assert sum(map(len, received)) == stored.media_bytes <= int(size * settings.MEDIA_ALLOWANCE)
+    assert size in map(len, received)  # one tab got the whole clip
