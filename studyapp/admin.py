@@ -11,6 +11,7 @@ class StudyAdmin(admin.ModelAdmin):
         (None, {"fields": ("slug", "title", "description", "platform", "is_open")}),
         ("Texts", {"fields": ("consent_text", "instructions_text", "question_turing", "question_match")}),
         ("Design", {"fields": (*COUNTS, "max_attention_failures")}),
+        ("Analysis", {"fields": ("equivalence_margin", "margin_justification")}),
         ("Completion", {"fields": ("completion_code", "prolific_completion_url")}),
     ]
 

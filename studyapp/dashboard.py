@@ -5,7 +5,7 @@ from statistics import median
 
 from django.contrib.admin.views.decorators import staff_member_required
 from django.db.models import Count, Q
-from django.http import Http404, HttpResponse
+from django.http import Http404, HttpResponse, JsonResponse
 from django.shortcuts import get_object_or_404, render
 from django.utils import timezone
 
@@ -74,4 +74,13 @@ def download(request, slug, kind):
         export.write_csv(buffer, export.PARTICIPANT_COLUMNS, export.participant_rows(study))
     response = HttpResponse(buffer.getvalue(), content_type="text/csv")
     response["Content-Disposition"] = f'attachment; filename="{study.slug}-{kind}.csv"'
+    return response
+
+
+@staff_member_required
+def download_study_settings(request, slug):
+    """study.json: the equivalence margin and its justification, which the analysis reads beside responses.csv."""
+    response = JsonResponse(export.study_settings(get_object_or_404(Study, slug=slug)),
+                            json_dumps_params={"ensure_ascii": False, "indent": 1})
+    response["Content-Disposition"] = 'attachment; filename="study.json"'
     return response

@@ -72,3 +72,9 @@ def write_csv(handle, columns, rows):
         writer.writerow({key: neutralised(value) for key, value in row.items()})
         count += 1
     return count
+
+
+def study_settings(study):
+    """What the analysis reads from study.json: the equivalence margin and why it was chosen, as recorded."""
+    return {"study": study.slug, "equivalence_margin": study.equivalence_margin,
+            "margin_justification": study.margin_justification, "study_created_at": _time(study.created_at)}

@@ -12,6 +12,7 @@ from datetime import timedelta
 
 from django.conf import settings
 from django.core import signing
+from django.core.validators import MaxValueValidator, MinValueValidator
 from django.db import IntegrityError, models, transaction
 from django.db.models import Count, Q
 from django.urls import reverse
@@ -67,6 +68,12 @@ class Study(models.Model):
     attention = models.PositiveIntegerField(default=2)
     max_attention_failures = models.PositiveIntegerField(default=2)
     manifest = models.JSONField(default=dict, blank=True, help_text="The render settings and credit, as imported.")
+    equivalence_margin = models.FloatField(
+        default=0.05, validators=[MinValueValidator(0.001), MaxValueValidator(0.499)],
+        help_text="Task 1 counts as indistinguishable when its rate lies within 50 % ± this margin (0.05 = ±5 pp). "
+                  "Fix it before data collection; the analysis reads it from the export's study.json.")
+    margin_justification = models.TextField(
+        blank=True, default="", help_text="Why this margin, written before data collection; the report quotes it.")
 
     class Meta:
         verbose_name_plural = "studies"

@@ -18,5 +18,6 @@ urlpatterns = [
     path("dashboard/<slug:slug>/gallery/", dashboard.gallery, name="gallery"),
     path("dashboard/<slug:slug>/stimulus/<int:pk>/<str:name>", dashboard.stimulus_media, name="stimulus_media"),
     path("dashboard/<slug:slug>/<str:kind>.csv", dashboard.download, name="download"),
+    path("dashboard/<slug:slug>/study.json", dashboard.download_study_settings, name="download_study_settings"),
     path("admin/", admin.site.urls),
 ]

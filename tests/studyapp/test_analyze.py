@@ -23,3 +23,16 @@ def test_it_exports_and_analyses_a_study(study, tmp_path, capsys):
 def test_a_study_with_nothing_to_analyse_is_a_command_error(study, tmp_path):
     with pytest.raises(CommandError):
         call_command("analyze", "demo", "--out", str(tmp_path / "analysis"))
+
+
+def test_the_margin_recorded_with_the_study_reaches_the_report(study, tmp_path):
+    study.equivalence_margin, study.margin_justification = 0.08, "±8 pp, fixed before data collection (pilot SD)"
+    study.save()
+    for k in range(4):
+        Walker(study, worker=f"W{k}", assignment=f"A{k}").run(attentive)
+    call_command("analyze", "demo", "--out", str(tmp_path / "analysis"))
+    recorded = json.loads((tmp_path / "analysis" / "study.json").read_text(encoding="utf-8"))
+    assert recorded["equivalence_margin"] == 0.08 and recorded["study"] == "demo"
+    results = json.loads((tmp_path / "analysis" / "results.json").read_text(encoding="utf-8"))
+    assert results["margin_justification"] == "±8 pp, fixed before data collection (pilot SD)"
+    assert "±8 pp, fixed before data collection" in (tmp_path / "analysis" / "report.md").read_text(encoding="utf-8")

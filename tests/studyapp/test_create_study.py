@@ -91,3 +91,15 @@ def test_it_refuses_a_study_whose_clips_cannot_be_served(db, tiny_manifest, sett
     monkeypatch.setattr(shutil, "copyfile", real)
     assert not Study.objects.filter(slug="broken").exists()
     assert not (tmp_path / "media" / "studies" / "broken").exists()
+
+
+def test_it_records_the_equivalence_margin_and_why(db, tiny_manifest, settings, tmp_path):
+    settings.MEDIA_ROOT = tmp_path / "media"
+    call_command("create_study", "pilot-m", str(tiny_manifest), "--training-turing", "1", "--training-match", "1",
+                 "--turing", "4", "--match", "4", "--attention", "1",
+                 "--margin", "0.04", "--margin-note", " chosen before data collection ")
+    study = Study.objects.get(slug="pilot-m")
+    assert study.equivalence_margin == 0.04 and study.margin_justification == "chosen before data collection"
+    with pytest.raises(CommandError, match=r"--margin must lie between 0 and 0.5, not 0.7"):
+        call_command("create_study", "pilot-n", str(tiny_manifest), "--margin", "0.7")
+    assert not Study.objects.filter(slug="pilot-n").exists()

@@ -12,7 +12,8 @@ def experimenter(db, client):
 
 
 def test_staff_pages_need_a_login(study, client):
-    for url in ("/dashboard/", "/dashboard/demo/", "/dashboard/demo/gallery/", "/dashboard/demo/responses.csv"):
+    for url in ("/dashboard/", "/dashboard/demo/", "/dashboard/demo/gallery/", "/dashboard/demo/responses.csv",
+                "/dashboard/demo/study.json"):
         response = client.get(url)
         assert response.status_code == 302 and "/admin/login/" in response.url
 
@@ -36,6 +37,8 @@ def test_exports_download_from_the_dashboard(study, experimenter):
     response = experimenter.get("/dashboard/demo/responses.csv")
     assert response["Content-Type"] == "text/csv" and response.content.count(b"\n") == 8
     assert experimenter.get("/dashboard/demo/other.csv").status_code == 404
+    recorded = experimenter.get("/dashboard/demo/study.json").json()
+    assert recorded["equivalence_margin"] == study.equivalence_margin and recorded["study"] == "demo"
 
 
 def test_the_staff_login_refuses_a_post_without_its_csrf_token(db):

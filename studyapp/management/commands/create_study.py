@@ -15,6 +15,10 @@ class Command(BaseCommand):
             field = Study._meta.get_field(count)
             parser.add_argument(f"--{count.replace('_', '-')}", type=int, default=field.default)
         parser.add_argument("--platform", choices=["mturk", "prolific", "pilot"], default="pilot")
+        parser.add_argument("--margin", type=float, default=Study._meta.get_field("equivalence_margin").default,
+                            help="task 1's equivalence margin, fixed before data collection (default 0.05: ±5 pp)")
+        parser.add_argument("--margin-note", default="",
+                            help="why this margin: recorded with the study and quoted in the analysis report")
         parser.add_argument("--link", action="store_true",
                             help="hard-link media instead of copying (copied where a hard link is impossible)")
 
@@ -26,10 +30,14 @@ class Command(BaseCommand):
         counts = {count: options[count] for count in COUNTS}
         if any(v < 0 for v in counts.values()):
             raise CommandError("counts must not be negative")
+        if not 0 < options["margin"] < 0.5:
+            raise CommandError(f"--margin must lie between 0 and 0.5, not {options['margin']}")
         try:
             study = import_study(options["name"], options["manifest"], counts, options["platform"], options["link"])
         except ManifestError as error:
             raise CommandError(str(error)) from None
+        study.equivalence_margin, study.margin_justification = options["margin"], options["margin_note"].strip()
+        study.save(update_fields=["equivalence_margin", "margin_justification"])
         self.stdout.write(f"study {study.slug}: {study.stimuli.count()} stimuli, {study.platform}; "
                           f"each participant gets {sum(counts.values())} trials")
         windows = check_windows(study)

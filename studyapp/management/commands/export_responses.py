@@ -1,3 +1,4 @@
+import json
 from pathlib import Path
 
 from django.core.management.base import BaseCommand
@@ -9,7 +10,8 @@ from ._study import study_named
 
 class Command(BaseCommand):
     help = ("Writes one row per answered trial (responses.csv) and one per participant (participants.csv "
-            "beside it); worker ids appear only as keyed hashes.")
+            "beside it) and the study's recorded equivalence margin (study.json); worker ids appear only as keyed "
+            "hashes.")
 
     def add_arguments(self, parser):
         parser.add_argument("study")
@@ -25,7 +27,13 @@ class Command(BaseCommand):
         for path, columns, rows in ((out, export.RESPONSE_COLUMNS, export.response_rows(study)),
                                     (people, export.PARTICIPANT_COLUMNS, export.participant_rows(study))):
             partial = path.with_name(f".partial-{path.name}")
-            with open(partial, "w", newline="") as handle:
+            with open(partial, "w", newline="", encoding="utf-8") as handle:
                 written[path] = export.write_csv(handle, columns, rows)
             partial.replace(path)
-        self.stdout.write(f"{written[out]} responses to {out}, {written[people]} participants to {people}")
+        settings_file = out.with_name("study.json")
+        partial = settings_file.with_name(f".partial-{settings_file.name}")
+        partial.write_text(json.dumps(export.study_settings(study), ensure_ascii=False, indent=1) + "\n",
+                           encoding="utf-8")
+        partial.replace(settings_file)
+        self.stdout.write(f"{written[out]} responses to {out}, {written[people]} participants to {people}, "
+                          f"the study's recorded margin to {settings_file}")
