@@ -1,6 +1,7 @@
 """Simulated participants: every step an HTTP request, as the trial page makes them, with faults on request.
 
-Entry, consent, instructions, each trial's page, poster and clip, start, the 'ended' event once the clip has
+Entry, consent, instructions, the sound check (its tones counted from the audio fetched, as a listener counts them),
+each block's screen, each trial's page, poster and clip, start, the 'ended' event once the clip has
 played (its length read from the MP4 header, as a player knows it) and the answer. With faults, participants
 also reload at random points, answer before the end, repeat POSTs, drop connections mid-request, return after
 a pause and open the study twice.
@@ -12,6 +13,7 @@ from urllib.parse import urlencode
 
 from . import mp4
 from .client import Browser
+from .listen import count_tones
 from .pages import read_page
 
 FINAL_PAGES = ("done", "ended")  # the thank-you page, and the end after failed attention checks
@@ -62,6 +64,14 @@ class SimulatedParticipant:
             page = read_page(html.decode())
             if page.kind in FINAL_PAGES:
                 break
+            if page.kind == "soundcheck":
+                _, _, audio = self.browser.request("GET", page.audio, kind="soundcheck")
+                self.browser.request("POST", page.action, urlencode({"count": count_tones(audio)}).encode(),
+                                     kind="soundcheck")
+                continue
+            if page.kind == "block":
+                self.browser.request("POST", page.action, urlencode(page.fields).encode(), kind="block")
+                continue
             if page.kind != "trial":
                 raise RuntimeError(f"a {page.kind!r} page where a trial was expected")
             playing_s = None

@@ -9,9 +9,11 @@ class StudyAdmin(admin.ModelAdmin):
     list_display = ("slug", "platform", "is_open", "created_at")
     fieldsets = [
         (None, {"fields": ("slug", "title", "description", "platform", "is_open")}),
-        ("Texts", {"fields": ("consent_text", "instructions_text", "question_turing", "question_match")}),
-        ("Design", {"fields": (*COUNTS, "max_attention_failures")}),
-        ("Completion", {"fields": ("completion_code", "prolific_completion_url")}),
+        ("Texts", {"fields": ("consent_text", "instructions_text", "question_turing", "question_match",
+                              "question_attention", "block_training_turing", "block_training_match", "block_turing",
+                              "block_match", "duration_minutes")}),
+        ("Design", {"fields": (*COUNTS, "max_attention_failures", "sound_check", "min_viewport_px")}),
+        ("Completion", {"fields": ("completion_code", "prolific_completion_url", "prolific_screened_out_code")}),
     ]
 
 

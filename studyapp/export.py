@@ -1,9 +1,11 @@
 """The export: one row per answered trial, and one per participant. Worker ids appear only as keyed hashes."""
 import csv
+from dataclasses import asdict
 
 from analysis.columns import PARTICIPANT_COLUMNS as PARTICIPANT_COLUMNS
 from analysis.columns import RESPONSE_COLUMNS as RESPONSE_COLUMNS
 
+from . import playback
 from .models import Participant, Trial
 
 
@@ -30,6 +32,7 @@ def response_rows(study):
             "served_at": _time(trial.served_at), "started_at": _time(trial.started_at),
             "ended_at": _time(trial.ended_at), "answered_at": _time(trial.answered_at), "response_ms": response_ms,
             "interrupted": _flag(trial.interrupted), "attention_failed": _flag(p.attention_failures > 0),
+            **asdict(playback.summarize(trial.client_events)),
         }
 
 
@@ -44,6 +47,8 @@ def participant_rows(study):
             "duration_s": round((end - p.created_at).total_seconds(), 1) if end else "",
             "trials": trials.count(), "answered": trials.filter(answered_at__isnull=False).count(),
             "attention_failures": p.attention_failures, "user_agent": p.user_agent,
+            "sound_check": {True: "passed", False: "failed", None: ""}[p.sound_check_passed],
+            "sound_check_attempts": p.sound_check_attempts,
         }
 
 

@@ -10,6 +10,7 @@ from functools import wraps
 from django.conf import settings
 from django.http import Http404, HttpResponse, JsonResponse
 from django.shortcuts import get_object_or_404, redirect, render
+from django.templatetags.static import static
 from django.urls import reverse
 from django.utils import timezone
 from django.views.decorators.cache import never_cache
@@ -17,18 +18,21 @@ from django.views.decorators.clickjacking import xframe_options_exempt
 from django.views.decorators.csrf import csrf_exempt
 from django.views.decorators.http import require_GET, require_http_methods, require_POST
 
-from . import media
+from . import media, path, soundcheck
 from .models import (
     AlreadyAnswered,
     AlreadyStarted,
     Identity,
     InvalidChoice,
+    InvalidCount,
+    NoSoundCheck,
     NotCurrent,
     NotStarted,
     Participant,
     ParticipationEnded,
     Study,
     TooEarly,
+    TooLateToUndo,
     Trial,
 )
 
@@ -105,21 +109,30 @@ def participant(request, token):
     study, now = participant.study, timezone.now()
     participant.seen(now)
     if participant.status == Participant.DECLINED:
-        return _message(request, study, "declined", "Thank you", "You chose not to take part. You can close this page.")
+        return render(request, "studyapp/declined.html", {"study": study, "token": token})
     if participant.status == Participant.FLAGGED:
-        return _message(request, study, "ended", "The study has ended",
-                        "The study ended early because instructions shown in the videos were not followed. "
-                        "Thank you for your time.")
+        return render(request, "studyapp/ended.html", {"study": study, "participant": participant})
     if participant.status == Participant.CONSENTED:
         return render(request, "studyapp/instructions.html", {"study": study, "token": token})
+    if participant.needs_sound_check():
+        participant.sound_check_count()  # drawn before the audio is asked for; never on the page
+        return render(request, "studyapp/soundcheck.html", {
+            "study": study, "token": token, "attempt": participant.sound_check_attempts + 1,
+            "attempts": soundcheck.ATTEMPTS})
     trial = participant.current_trial()
     if trial is None:
         return _finished(request, participant, token)
+    block = participant.block_screen(trial)
+    if block is not None:
+        return render(request, "studyapp/block.html", {
+            "study": study, "token": token, "screen": block, "part": path.part(block),
+            "text": study.block_text(block.name), "question": study.question(block.task),
+            "example": path.example_poster(participant, block)})
     trial.serve(now)
-    total = participant.trials_total
     return render(request, "studyapp/trial.html", {
-        "study": study, "token": token, "trial": trial, "number": trial.index + 1, "total": total,
-        "question": study.question(trial.question_task), "training": trial.training,
+        "study": study, "token": token, "trial": trial, "position": path.position(participant, trial),
+        "question": study.question(trial.question_task),
+        "training": trial.training,
         "playable": trial.may_stream() and trial.started_at is None,
         "resumed": trial.started_at is not None,
         "config": {"token": token, "wait_ms": _remaining_ms(trial, now)},
@@ -148,6 +161,52 @@ def _finished(request, participant, token):
 def instructions_done(request, token):
     participant = _participant_or_404(token)
     participant.start(timezone.now())
+    return redirect("participant", token=token)
+
+
+@participant_page
+@require_GET
+def soundcheck_audio(request, token):
+    participant = _participant_or_404(token)
+    if not participant.needs_sound_check():
+        raise Http404("no sound check")
+    audio = soundcheck.tones_wav(participant.sound_check_count(), [participant.seed, participant.sound_check_attempts])
+    return HttpResponse(audio, content_type="audio/wav")
+
+
+@participant_page
+@require_POST
+def soundcheck_answer(request, token):
+    participant = _participant_or_404(token)
+    try:
+        participant.answer_sound_check(request.POST.get("count"), timezone.now())
+    except InvalidCount as error:
+        return _message(request, participant.study, "invalid", "Please enter a number", str(error),
+                        status=STATUSES[InvalidCount])
+    except NoSoundCheck:  # an old form sent again: the participant's page says where they are
+        pass
+    return redirect("participant", token=token)
+
+
+@participant_page
+@require_POST
+def block_done(request, token):
+    participant = _participant_or_404(token)
+    trial = participant.current_trial()
+    if trial is not None and request.POST.get("block") == trial.block:
+        participant.see_block(trial.block)
+    return redirect("participant", token=token)
+
+
+@participant_page
+@require_POST
+def undo_decline(request, token):
+    participant = _participant_or_404(token)
+    try:
+        participant.undo_decline(timezone.now())
+    except TooLateToUndo as error:
+        return _message(request, participant.study, "declined", "Thank you", str(error),
+                        status=STATUSES[TooLateToUndo])
     return redirect("participant", token=token)
 
 
@@ -181,7 +240,7 @@ class WrongToken(Exception):
 # The one place that turns a refusal into an HTTP status.
 STATUSES = {BadBody: 400, InvalidChoice: 400, UnknownParticipant: 403, WrongToken: 403, NoSuchTrial: 404,
             NotStarted: 409, AlreadyStarted: 409, AlreadyAnswered: 409, NotCurrent: 409, ParticipationEnded: 409,
-            BodyTooLarge: 413, TooEarly: 425}
+            BodyTooLarge: 413, TooEarly: 425, InvalidCount: 400, TooLateToUndo: 409}
 
 
 def _trial(token, index):
@@ -248,6 +307,11 @@ def trial_answer(request, trial, body):
         raise WrongToken("the participant token in the body does not match")
     trial.answer(body.get("choice"), timezone.now(), body.get("events", []), request.headers.get("User-Agent", ""))
     return JsonResponse({"ok": True, "next": reverse("participant", args=[token])})
+
+
+@require_GET
+def favicon(request):
+    return redirect(static("studyapp/favicon.svg"), permanent=True)
 
 
 @require_GET

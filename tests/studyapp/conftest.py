@@ -5,6 +5,8 @@ from pathlib import Path
 import pytest
 from django.test import Client
 
+from loadtest.listen import count_tones
+from loadtest.pages import read_page
 from stimuli.build import build_stimulus_set
 from stimuli.clip import RenderSettings
 from studyapp.importing import import_study
@@ -75,7 +77,24 @@ class Walker:
         return response
 
     def start(self):
-        return self.post(f"/p/{self.token}/instructions")
+        """Reads the instructions, passes the sound check and reads the first block's screen."""
+        response = self.post(f"/p/{self.token}/instructions")
+        self.pass_screens()
+        return response
+
+    def pass_screens(self):
+        """Counts the sound check's tones from its audio and reads a block screen: returns once a block screen
+        was read (the trial page it leads to not yet served) or another page came."""
+        for _ in range(10):
+            page = read_page(self.page().content.decode())
+            if page.kind == "soundcheck":
+                self.post(page.action, {"count": count_tones(self.get(page.audio).content)})
+            elif page.kind == "block":
+                self.post(page.action, dict(page.fields))
+                return page
+            else:
+                return page
+        raise AssertionError(f"the participant stays on the {page.kind} page: {page}")
 
     @property
     def participant(self):
@@ -85,10 +104,11 @@ class Walker:
         return self.get(f"/p/{self.token}/")
 
     def media_urls(self, html):
-        return re.findall(r'(?:src|poster)="(/m/[^"]+)"', html)
+        return re.findall(r'(?:src|poster|data-clip|data-webm)="(/m/[^"]+)"', html)
 
     def watch(self, index):
         """Loads the trial page, fetches its media, starts it, and lets the clip's duration pass."""
+        self.pass_screens()
         html = self.page().content.decode()
         for url in self.media_urls(html):
             self.get(url)

@@ -1,9 +1,16 @@
-"""A whole participant run in a real browser: Debian's Chromium, driven by Playwright, on the live server."""
+"""A whole participant run in a real browser: Debian's Chromium, driven by Playwright, on the live server.
+
+With SCREENSHOTS=DIR the tests keep one screenshot per page type there (the README's come from this).
+"""
+import os
 import shutil
 import time
+from pathlib import Path
 
 import pytest
 
+from loadtest.listen import count_tones
+from studyapp.export import response_rows
 from studyapp.importing import import_study
 from studyapp.models import Participant, Trial
 from tests.studyapp.conftest import COUNTS
@@ -20,9 +27,26 @@ def browser_page(monkeypatch):
 
     with sync_playwright() as playwright:
         browser = playwright.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        page = browser.new_page()
+        page = browser.new_page(viewport={"width": 1024, "height": 720})
         yield page
         browser.close()
+
+
+@pytest.fixture
+def snap(tmp_path):
+    """Saves a screenshot of the page as NAME.png, half size, in $SCREENSHOTS (or a temporary folder)."""
+    from PIL import Image
+
+    folder = Path(os.environ.get("SCREENSHOTS") or tmp_path)
+    folder.mkdir(parents=True, exist_ok=True)
+
+    def save(page, name):
+        path = folder / f"{name}.png"
+        page.screenshot(path=str(path))
+        with Image.open(path) as image:
+            small = image.convert("RGB").resize((image.width // 2, image.height // 2), Image.LANCZOS)
+        small.quantize(64).save(path, optimize=True)
+    return save
 
 
 @pytest.fixture
@@ -72,35 +96,98 @@ def assert_choice_disabled(page):
     assert page.locator("#continue").is_disabled()
 
 
-def test_a_participant_completes_the_study_in_chromium(live_server, live_study, browser_page):
-    page = browser_page
-    page.goto(f"{live_server.url}/s/demo/?workerId=WB&assignmentId=AB&hitId=H1"
+def enter(page, url, worker="WB"):
+    page.goto(f"{url}/s/demo/?workerId={worker}&assignmentId=A{worker}&hitId=H1"
               "&turkSubmitTo=https%3A%2F%2Fworkersandbox.mturk.com")
+
+
+def play_tones(page):
+    page.click("#play-tones")
+    wait_until(page, "!document.getElementById('count').disabled")
+
+
+def heard_tones(page, url):
+    """What a listener counts: the tones in the audio the page plays, fetched as the page fetched it."""
+    return count_tones(page.request.get(url + page.get_attribute("#tones", "src")).body())
+
+
+def marker(page):
+    wait_until(page, "document.body && document.body.dataset.page")
+    return page.evaluate("document.body.dataset.page")
+
+
+def throttle(page, on):
+    """Chromium's own network emulation, through the DevTools protocol: a slow line while the clip loads."""
+    cdp = page.context.new_cdp_session(page)
+    cdp.send("Network.enable")
+    cdp.send("Network.emulateNetworkConditions", {
+        "offline": False, "latency": 300 if on else 0,
+        "downloadThroughput": 3000 if on else -1, "uploadThroughput": -1})
+    return cdp
+
+
+def test_a_participant_completes_the_study_in_chromium(live_server, live_study, browser_page, snap):
+    page = browser_page
+    enter(page, live_server.url)
+    snap(page, "consent")
     page.click("text=I agree to take part")
     page.wait_for_selector("text=Instructions")
+    snap(page, "instructions")
     page.click("button:has-text('Start')")
+    page.wait_for_selector("text=Sound check")
+    snap(page, "soundcheck")
+    play_tones(page)
+    page.fill("#count", str(heard_tones(page, live_server.url)))
+    page.click("#send-count")
     total = Participant.objects.get(worker_id="WB").trials.count()
-    reloaded = False
+    blocks, reloaded, throttled = [], False, None
     for number in range(total):
-        page.wait_for_selector(f"text=Video {number + 1} of {total}")
+        if marker(page) == "block":
+            blocks.append(page.inner_text("h1"))
+            assert page.locator("figure.example img").count() == 1
+            if len(blocks) == 1:
+                snap(page, "block")
+            page.click("button:has-text('Begin')")
+        page.wait_for_selector("text=Video")
+        assert marker(page) == "trial"
         trial = current_trial()
+        label = page.inner_text(".progress")
+        assert " · Video " in label and (label.startswith("Practice") or label.startswith("Part "))
+        if trial.stimulus.task == "attention":
+            assert page.inner_text("legend") == "Follow the instruction in the video."
         assert_choice_disabled(page)
-        page.evaluate("document.getElementById('clip').playbackRate = 2")
+        if number == 4:
+            throttled = trial.index
+            cdp = throttle(page, True)
         page.click("#play")
-        wait_until(page, "document.getElementById('clip').currentTime > 0")
+        wait_until(page, "document.getElementById('clip').currentTime > 0", timeout=60)
         assert_choice_disabled(page)  # playing: no answer yet
+        if number == 0:
+            snap(page, "trial")
         if number == 2 and not reloaded:
             reloaded = True
             page.reload()
             page.wait_for_selector("text=already been played")
             assert page.locator("video").count() == 0  # not played again
+            assert "choices open" in page.inner_text("#countdown")
+            snap(page, "reloaded")
         else:
-            wait_until(page, "document.getElementById('clip').ended")
-        wait_until(page, "!document.querySelector('input[name=choice]').disabled")
-        page.check(f"input[value={choose_for(trial)}]")
-        page.click("#continue")
-        wait_until(page, f"!document.body.innerText.includes('Video {number + 1} of {total}')")
+            wait_until(page, "document.getElementById('clip').ended", timeout=60)
+        if number == 4:
+            throttle(page, False)
+            cdp.detach()
+        wait_until(page, "!document.querySelector('input[name=choice]').disabled", timeout=20)
+        if number % 2:  # by keyboard: the choice, then Enter
+            page.keyboard.press("ArrowLeft" if choose_for(trial) == "A" else "ArrowRight")
+            assert page.is_checked(f"input[value={choose_for(trial)}]")
+            page.keyboard.press("Enter")
+        else:
+            page.check(f"input[value={choose_for(trial)}]")
+            page.click("#continue")
+        wait_until(page, f"!document.querySelector('#answer[data-trial=\"{trial.index}\"]')")
     page.wait_for_selector("text=Thank you!")
+    snap(page, "done")
+    assert blocks == ["Practice for part 1", "Practice for part 2", "Part 1 of 2", "Part 2 of 2"]
     assert page.locator("form#mturk-submit").get_attribute("action") == \
         "https://workersandbox.mturk.com/mturk/externalSubmit"
     participant = Participant.objects.get(worker_id="WB")
@@ -112,3 +199,52 @@ def test_a_participant_completes_the_study_in_chromium(live_server, live_study, 
         assert trial.media_requested_at and trial.started_at and trial.ended_at
         assert trial.answered_at >= trial.started_at
         assert {"play", "playing", "ended"} <= {e["type"] for e in trial.client_events}
+    assert participant.sound_check_passed and participant.sound_check_attempts == 1
+    row = next(r for r in response_rows(live_study) if r["trial_index"] == throttled)
+    assert row["stalls"] >= 1 and row["stall_ms"] > 0, row
+
+
+def test_a_muted_participant_fails_the_sound_check_and_is_told_to_return_the_hit(live_server, live_study,
+                                                                                  browser_page, snap):
+    page = browser_page
+    enter(page, live_server.url, worker="WM")
+    page.click("text=I agree to take part")
+    page.click("button:has-text('Start')")
+    page.wait_for_selector("text=Sound check")
+    for attempt in range(3):
+        page.evaluate("document.getElementById('tones').muted = true")
+        play_tones(page)
+        page.fill("#count", "0")  # heard nothing
+        page.click("#send-count")
+        if attempt < 2:
+            page.wait_for_selector(f"text=attempt {attempt + 2} of 3")
+    page.wait_for_selector("text=The study has ended")
+    assert "return the HIT" in page.inner_text("main")
+    snap(page, "ended")
+    participant = Participant.objects.get(worker_id="WM")
+    assert participant.status == "flagged" and participant.sound_check_passed is False
+    assert participant.trials.filter(served_at__isnull=False).count() == 0
+
+
+def test_a_misclicked_decline_can_be_undone(live_server, live_study, browser_page, snap):
+    page = browser_page
+    enter(page, live_server.url, worker="WD")
+    page.click("text=I do not agree")
+    page.wait_for_selector("text=You chose not to take part")
+    snap(page, "declined")
+    page.click("text=I agree to take part after all")
+    page.wait_for_selector("text=Instructions")
+    assert Participant.objects.get(worker_id="WD").status == "consented"
+
+
+def test_a_phone_held_upright_is_asked_to_rotate(live_server, live_study, browser_page, snap):
+    page = browser_page
+    page.set_viewport_size({"width": 390, "height": 844})
+    enter(page, live_server.url, worker="WP")
+    assert page.is_visible("text=Please rotate your device or use a computer")
+    assert page.locator("button[value=yes]").is_disabled()
+    snap(page, "rotate")
+    assert not Participant.objects.filter(worker_id="WP").exists()
+    page.set_viewport_size({"width": 900, "height": 400})  # turned sideways
+    wait_until(page, "!document.querySelector('button[value=yes]').disabled")
+    assert not page.is_visible("text=Please rotate your device")

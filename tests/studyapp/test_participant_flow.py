@@ -201,7 +201,8 @@ def test_each_step_of_a_trial_takes_few_queries(walker, django_assert_max_num_qu
     walker.enter()
     walker.consent()
     walker.start()
-    with django_assert_max_num_queries(3):  # participant with study, current trial with stimulus, served_at
+    # participant with study, current trial with stimulus, served_at, the trial's place in its block
+    with django_assert_max_num_queries(4):
         html = walker.page().content.decode()
     with django_assert_max_num_queries(2):
         walker.get([url for url in walker.media_urls(html) if url.endswith(".mp4")][0])

@@ -1,5 +1,6 @@
 // One trial: play once, no seeking or replay, answer only after the clip has ended.
-// The server enforces the same rules; this only keeps an honest participant on the path.
+// The server enforces the same rules; this keeps an honest participant on the path and records how the clip played:
+// stalls, time hidden, pauses, rate changes and seek attempts, which the export sums per trial.
 (function () {
   "use strict";
   // The token and the wait come as JSON, the URLs as data attributes rendered from the route names.
@@ -8,10 +9,15 @@
   var play = document.getElementById("play");
   var status = document.getElementById("status");
   var form = document.getElementById("answer");
+  var choices = document.getElementById("choices");
   var radios = form.querySelectorAll("input[name=choice]");
   var next = document.getElementById("continue");
   var events = [];
   var watched = 0;
+  var open = false;  // the choices may be used
+  var playing = false;  // between Play and the clip's end: leaving warns
+  var stalledSince = null;
+  var hiddenSince = null;
 
   function log(type, extra) {
     var event = {type: type, t: Date.now()};
@@ -26,17 +32,40 @@
                        body: JSON.stringify(body), credentials: "omit", cache: "no-store"});
   }
 
+  function show(id, visible) { var el = document.getElementById(id); if (el) { el.hidden = !visible; } }
+
   function allowAnswer() {
+    open = true;
     radios.forEach(function (radio) { radio.disabled = false; });
     status.textContent = "Choose A or B, then press Continue.";
+    choices.focus();
+  }
+
+  function choose(value) {
+    if (!open) { return; }
+    var radio = form.querySelector("input[value=" + value + "]");
+    radio.checked = true;
+    radio.focus();
+    next.disabled = false;
   }
 
   form.addEventListener("change", function () { next.disabled = !form.querySelector("input:checked"); });
 
+  document.addEventListener("keydown", function (e) {
+    if (e.altKey || e.ctrlKey || e.metaKey) { return; }
+    var key = e.key.length === 1 ? e.key.toUpperCase() : e.key;
+    if (key === "ArrowLeft" || key === "A") { e.preventDefault(); choose("A"); }
+    else if (key === "ArrowRight" || key === "B") { e.preventDefault(); choose("B"); }
+    else if (key === "Enter" && e.target.tagName !== "BUTTON") {
+      e.preventDefault();
+      if (!next.disabled) { form.requestSubmit(next); }
+    }
+  });
+
   form.addEventListener("submit", function (e) {
     e.preventDefault();
     var chosen = form.querySelector("input:checked");
-    if (!chosen) { return; }
+    if (!chosen || !open) { return; }
     next.disabled = true;
     status.textContent = "Saving…";
     var send = function () {
@@ -56,18 +85,47 @@
     send();
   });
 
-  document.addEventListener("visibilitychange", function () { log("visibility", {state: document.visibilityState}); });
+  document.addEventListener("visibilitychange", function () {
+    log("visibility", {state: document.visibilityState});
+    if (document.visibilityState === "hidden") { hiddenSince = Date.now(); }
+    else if (hiddenSince !== null) { log("hidden", {ms: Date.now() - hiddenSince}); hiddenSince = null; }
+  });
+
+  window.addEventListener("beforeunload", function (e) {
+    if (playing) { e.preventDefault(); e.returnValue = ""; }
+  });
 
   if (!video) {  // reloaded after playback began: answer from memory once the clip's time has passed
+    var countdown = document.getElementById("countdown");
+    var opensAt = Date.now() + (config.wait_ms || 0);
     status.textContent = "";
-    setTimeout(allowAnswer, config.wait_ms || 0);
+    var tick = function () {
+      var left = Math.ceil((opensAt - Date.now()) / 1000);
+      if (left > 0) {
+        countdown.textContent = "The page was reloaded while the video played, so the choices open when it would " +
+          "have ended: in " + left + " s.";
+        setTimeout(tick, 250);
+      } else {
+        countdown.textContent = "You can answer now.";
+        allowAnswer();
+      }
+    };
+    tick();
     return;
+  }
+
+  function endStall() {
+    if (stalledSince !== null) { log("stall", {ms: Date.now() - stalledSince}); stalledSince = null; }
+    show("stalled", false);
   }
 
   video.controls = false;
   video.addEventListener("contextmenu", function (e) { e.preventDefault(); });
   video.addEventListener("timeupdate", function () {
     if (!video.seeking && video.currentTime > watched) { watched = video.currentTime; }
+    if (video.duration) {
+      document.getElementById("elapsed").style.width = (100 * video.currentTime / video.duration) + "%";
+    }
   });
   video.addEventListener("seeking", function () {
     if (Math.abs(video.currentTime - watched) > 0.5) {
@@ -76,27 +134,64 @@
     }
   });
   video.addEventListener("pause", function () {
-    if (!video.ended) { log("pause"); video.play().catch(function () {}); }
+    if (!video.ended && playing) { log("pause"); video.play().catch(function () {}); }
   });
   video.addEventListener("ratechange", function () { log("ratechange", {rate: video.playbackRate}); });
   video.addEventListener("enterpictureinpicture", function () { log("pip"); document.exitPictureInPicture(); });
-  video.addEventListener("error", function () { log("error"); status.textContent = "The video could not be played."; });
-  video.addEventListener("playing", function () { log("playing"); }, {once: true});
+  video.addEventListener("error", function () {
+    log("error");
+    show("loading", false);
+    status.textContent = "The video could not be played. Please reload the page.";
+  });
+  video.addEventListener("waiting", function () {
+    if (!playing || stalledSince !== null) { return; }
+    stalledSince = Date.now();
+    log("waiting");
+    show("stalled", true);
+  });
+  video.addEventListener("playing", function () { log("playing"); endStall(); });
   video.addEventListener("ended", function () {
+    endStall();
+    playing = false;
     log("ended");
     post(video.dataset.events, {events: events.splice(0, events.length), ended: true});
     video.removeAttribute("poster");
     allowAnswer();
   });
 
+  function begin() {
+    var started = video.play();
+    if (started) {
+      started.catch(function () {  // a browser that wants a fresh tap (iOS): offer Play again
+        play.classList.remove("gone");
+        play.disabled = false;
+        play.textContent = "Tap to play";
+        play.onclick = function () { play.classList.add("gone"); video.play(); };
+      });
+    }
+  }
+
   play.addEventListener("click", function () {
+    if (window.studyViewportTooNarrow && window.studyViewportTooNarrow()) { return; }
     play.disabled = true;
-    play.hidden = true;
+    play.classList.add("gone");  // hidden but keeps its place, so nothing below moves
+    video.focus();
     status.textContent = "";
     log("play");
     post(video.dataset.start, {}).then(function (response) {
       if (!response.ok) { throw new Error("refused"); }
-      return video.play();
+      // The clip's bytes are served only after the start was recorded.
+      playing = true;
+      show("loading", true);
+      video.addEventListener("canplaythrough", function () {
+        show("loading", false);
+        log("canplaythrough");
+        begin();
+      }, {once: true});
+      if (video.dataset.webm && video.canPlayType("video/mp4") === "") { video.src = video.dataset.webm; }
+      else { video.src = video.dataset.clip; }
+      video.preload = "auto";
+      video.load();
     }).catch(function () {
       status.textContent = "The video could not start. Please reload the page.";
     });
