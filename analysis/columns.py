@@ -2,8 +2,9 @@
 
 RESPONSE_COLUMNS = ["study", "participant", "platform", "trial_index", "training", "task", "speaker", "fragment",
                     "stimulus", "pair", "left", "right", "target_side", "chosen_side", "chose_target", "served_at",
-                    "started_at", "ended_at", "answered_at", "response_ms", "interrupted", "attention_failed",
-                    "stalls", "stall_ms", "hidden_ms", "pauses", "rate_changes", "seek_attempts"]
+                    "started_at", "ended_at", "answered_at", "response_ms", "interrupted", "attention_failed"]
 PARTICIPANT_COLUMNS = ["study", "participant", "platform", "status", "created_at", "started_at", "completed_at",
                        "submitted_at", "duration_s", "trials", "answered", "attention_failures", "user_agent",
                        "sound_check", "sound_check_attempts"]
+# How each trial's clip played (studyapp/playback.py): written after RESPONSE_COLUMNS; older exports lack them.
+PLAYBACK_COLUMNS = ["stalls", "stall_ms", "hidden_ms", "pauses", "rate_changes", "seek_attempts"]

@@ -3,10 +3,13 @@ import csv
 from dataclasses import asdict
 
 from analysis.columns import PARTICIPANT_COLUMNS as PARTICIPANT_COLUMNS
-from analysis.columns import RESPONSE_COLUMNS as RESPONSE_COLUMNS
+from analysis.columns import PLAYBACK_COLUMNS
+from analysis.columns import RESPONSE_COLUMNS as ANALYSED_COLUMNS
 
 from . import playback
 from .models import Participant, Trial
+
+RESPONSE_COLUMNS = ANALYSED_COLUMNS + PLAYBACK_COLUMNS
 
 
 def _time(value):
