@@ -1,13 +1,12 @@
 """The export: one row per answered trial, and one per participant. Worker ids appear only as keyed hashes."""
 import csv
+from dataclasses import asdict
 
-from analysis.columns import MEDIA_COLUMNS
 from analysis.columns import PARTICIPANT_COLUMNS as PARTICIPANT_COLUMNS
-from analysis.columns import RESPONSE_COLUMNS as ANALYSED_COLUMNS
+from analysis.columns import RESPONSE_COLUMNS as RESPONSE_COLUMNS
 
+from . import playback
 from .models import Participant, Trial
-
-RESPONSE_COLUMNS = ANALYSED_COLUMNS + MEDIA_COLUMNS
 
 
 def _time(value):
@@ -35,6 +34,7 @@ def response_rows(study):
             "interrupted": _flag(trial.interrupted), "attention_failed": _flag(p.attention_failures > 0),
             "media_requested_at": _time(trial.media_requested_at), "media_bytes": trial.media_bytes,
             "window_seen": _flag(trial.window_seen),
+            **asdict(playback.summarize(trial.client_events)), "system": s.system,
         }
 
 
@@ -49,6 +49,8 @@ def participant_rows(study):
             "duration_s": round((end - p.created_at).total_seconds(), 1) if end else "",
             "trials": trials.count(), "answered": trials.filter(answered_at__isnull=False).count(),
             "attention_failures": p.attention_failures, "user_agent": p.user_agent,
+            "sound_check": {True: "passed", False: "failed", None: ""}[p.sound_check_passed],
+            "sound_check_attempts": p.sound_check_attempts,
         }
 
 

@@ -26,6 +26,9 @@ def test_it_exports_one_row_per_answered_trial_with_pseudonymous_ids(study, tmp_
         expected = row["chosen_side"] == row["target_side"]
         assert row["chose_target"] == str(expected).lower()
         assert row["task"] in ("turing", "match", "attention") and row["interrupted"] == "false"
+        generated = {"left": row["right"], "right": row["left"]}[row["target_side"]]
+        expected_system = {"turing": generated, "match": row["left"], "attention": ""}[row["task"]]
+        assert row["system"] == expected_system and row["system"] != "ground_truth"
     assert {r["training"] for r in rows} == {"true", "false"}
     people = list(csv.DictReader((tmp_path / "participants.csv").read_text().splitlines()))
     assert list(people[0]) == PARTICIPANT_COLUMNS and {p["status"] for p in people} == {"completed"}

@@ -292,8 +292,6 @@ def test_each_participant_gets_their_own_completion_code_and_reconcile_checks_it
     assert "A1 was submitted with" not in out
 
 
-@pytest.mark.xfail(strict=True, reason="templates/studyapp/done.html still shows study.completion_code: it must "
-                                       "show {{ completion_code }} (its owner's change)")
 def test_the_done_page_shows_the_participants_own_code(study):
     study.platform = "pilot"
     study.save()
