@@ -296,7 +296,8 @@ def build_stimulus_set(source_csv: str | Path, out_dir: str | Path, settings: Re
         "format": 1, "created": datetime.now(UTC).isoformat(timespec="seconds"),
         "source": str(source.path), "credit": CREDIT, "seed": seed, "stride_s": stride,
         "settings": asdict(settings), "renderer": renderer_fingerprint(),
-        "speakers": source.speakers, "systems": source.systems, "stimuli": entries,
+        "speakers": source.speakers, "systems": source.systems,
+        "audio": any(s.spec.audio is not None for s in planned), "stimuli": entries,
     })
     remove_unlisted(out_dir, (s.id for s in planned))
     return BuildSummary(manifest=manifest, stimuli=len(entries), rendered=rendered, reused=len(entries) - rendered,

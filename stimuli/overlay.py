@@ -4,7 +4,7 @@ from dataclasses import dataclass
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-LABELS = {"left": "LEFT avatar (A)", "right": "RIGHT avatar (B)"}
+LABELS = {"left": "LEFT figure (A)", "right": "RIGHT figure (B)"}
 
 
 def attention_overlay(width: int, height: int, side: str) -> "Overlay":

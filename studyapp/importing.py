@@ -71,8 +71,10 @@ def import_study(slug, manifest_path, counts, platform="pilot", link=False):
     storage.mkdir(parents=True)
     try:
         with transaction.atomic():
-            study = Study.objects.create(slug=slug, platform=platform, manifest={
-                k: v for k, v in manifest.items() if k != "stimuli"}, **counts)
+            # A silent set (rendered with --silent and no audio) needs no sound check; older manifests say nothing.
+            study = Study.objects.create(
+                slug=slug, platform=platform, manifest={k: v for k, v in manifest.items() if k != "stimuli"},
+                sound_check=manifest.get("audio", True) is not False, **counts)
             for entry in manifest["stimuli"]:
                 files = {kind: _store(manifest_path.parent / rel, storage, link) if rel else ""
                          for kind, rel in entry["files"].items() if kind in ("mp4", "webm", "poster")}

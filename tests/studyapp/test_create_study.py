@@ -103,3 +103,17 @@ def test_it_records_the_equivalence_margin_and_why(db, tiny_manifest, settings, 
     with pytest.raises(CommandError, match=r"--margin must lie between 0 and 0.5, not 0.7"):
         call_command("create_study", "pilot-n", str(tiny_manifest), "--margin", "0.7")
     assert not Study.objects.filter(slug="pilot-n").exists()
+
+
+def test_a_silent_set_gets_no_sound_check(db, tiny_manifest, settings, tmp_path):
+    import json
+
+    settings.MEDIA_ROOT = tmp_path / "media"
+    manifest = json.loads(tiny_manifest.read_text())
+    assert manifest["audio"] is True
+    silent = tiny_manifest.with_name("silent-manifest.json")
+    silent.write_text(json.dumps({**manifest, "audio": False}))
+    arguments = ["--training-turing", "1", "--training-match", "1", "--turing", "4", "--match", "4", "--attention", "1"]
+    call_command("create_study", "with-sound", str(tiny_manifest), *arguments)
+    call_command("create_study", "silent", str(silent), *arguments)
+    assert Study.objects.get(slug="with-sound").sound_check and not Study.objects.get(slug="silent").sound_check

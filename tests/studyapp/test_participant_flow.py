@@ -168,8 +168,9 @@ def test_prolific_participants_are_sent_back_after_the_last_save(study):
 def test_a_pilot_link_gets_a_completion_code(study):
     study.platform = "pilot"
     study.save()
-    page = Walker(study, platform="pilot").run(attentive)
-    assert study.completion_code.encode() in page.content
+    walker = Walker(study, platform="pilot")
+    page = walker.run(attentive)
+    assert walker.participant.code and walker.participant.code.encode() in page.content  # their own (issue 11)
 
 
 def test_participant_pages_may_be_framed_by_mturk_only(walker):
