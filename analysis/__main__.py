@@ -1,9 +1,10 @@
-"""python -m analysis responses.csv --out DIR [--margin 0.05] [--margin-note TEXT] [--alpha 0.05]"""
+"""python -m analysis responses.csv --out DIR [--margin 0.05] [--margin-note TEXT] [--alpha 0.05]
+[--keep-unfetched] [--include-incomplete] [--max-stall-ms N] [--max-hidden-ms N]"""
 import argparse
 import sys
 
 from .data import AnalysisError
-from .run import run, summary
+from .run import add_exclusion_options, rules, run, summary
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -19,6 +20,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--participants", default=None,
                         help="participants.csv for the participant flow (default: the one beside the responses)")
     parser.add_argument("--study", default=None, help="the study's settings file (default: study.json beside them)")
+    add_exclusion_options(parser)
     args = parser.parse_args(argv)
     # Decision sentences use ±, α and dashes: never let a C or Latin-1 locale turn them into a crash.
     for stream in (sys.stdout, sys.stderr):
@@ -27,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
             reconfigure(errors="backslashreplace")
     try:
         results = run(args.responses, args.out, args.margin, args.alpha, args.margin_note, args.participants,
-                      args.study)
+                      args.study, rules(args))
     except AnalysisError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

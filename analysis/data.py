@@ -6,12 +6,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .columns import PARTICIPANT_COLUMNS
+from .columns import OPTIONAL_COLUMNS, PARTICIPANT_COLUMNS
 from .columns import RESPONSE_COLUMNS as COLUMNS
 
 TASKS = ("turing", "match", "attention")
 BOOLEANS = ("training", "chose_target", "interrupted", "attention_failed")
 DELIMITERS = {",": "comma", ";": "semicolon", "\t": "tab"}
+# Whole numbers the export leaves empty when unknown; read as floats, NaN for unknown.
+COUNTS = ("media_bytes", "stall_ms", "hidden_ms", "pauses", "rate_changes", "seek_attempts")
+FINISHED = ("completed", "submitted")
 
 
 class AnalysisError(ValueError):
@@ -31,6 +34,17 @@ def _boolean(series: pd.Series, name: str, path: object) -> pd.Series:
         row = _line(bad)
         raise AnalysisError(f"{path}, line {row}: {name} must be true or false, not {series.iloc[row - 2]!r}")
     return text.map(mapping).astype(bool)
+
+
+def _count(series: pd.Series, name: str, path: object) -> pd.Series:
+    text = series.str.strip()
+    number = pd.to_numeric(text.where(text != ""), errors="coerce")
+    bad = (text != "") & (number.isna() | (number < 0) | (number % 1 != 0))
+    if bad.any():
+        row = _line(bad)
+        raise AnalysisError(f"{path}, line {row}: {name} must be a whole number of at least 0 or empty, "
+                            f"not {series.iloc[row - 2]!r}")
+    return number.astype(float)
 
 
 def _read_csv(path: Path) -> pd.DataFrame:
@@ -64,7 +78,7 @@ def parse(frame: pd.DataFrame, path: object = "responses") -> pd.DataFrame:
     """Checks and types an export read as strings (from a file, or a simulation). Columns beyond the export's
     are kept as they are, so later exports can add some."""
     frame = frame.astype(str)
-    missing = [c for c in COLUMNS if c not in frame.columns]
+    missing = [c for c in COLUMNS if c not in frame.columns and c not in OPTIONAL_COLUMNS]
     if missing:
         hint = ""
         if len(frame.columns) == 1 and any(d in frame.columns[0] for d in ";\t|"):
@@ -93,6 +107,9 @@ def parse(frame: pd.DataFrame, path: object = "responses") -> pd.DataFrame:
         raise AnalysisError(f"{path}, line {row}: chose_target is {frame.chose_target.iloc[row - 2]} but "
                             f"chosen_side {frame.chosen_side.iloc[row - 2]} and target_side "
                             f"{frame.target_side.iloc[row - 2]} say otherwise")
+    for name in COUNTS:
+        if name in frame.columns:
+            frame[name] = _count(frame[name], name, path)
     repeated = frame.duplicated(["participant", "trial_index"], keep=False)
     if repeated.any():
         lines = np.flatnonzero(repeated.to_numpy())
@@ -116,6 +133,17 @@ def read_participants(path: str | Path) -> pd.DataFrame:
 
 
 @dataclass(frozen=True)
+class Rules:
+    """The exclusions that can be switched: clips never fetched and participants who never finished are excluded
+    unless kept; trials stalled or hidden longer than a threshold (ms) only when one is given."""
+
+    keep_unfetched: bool = False
+    include_incomplete: bool = False
+    max_stall_ms: float | None = None
+    max_hidden_ms: float | None = None
+
+
+@dataclass(frozen=True)
 class Exclusions:
     responses: int
     training: int
@@ -126,29 +154,108 @@ class Exclusions:
     kept: int
     participants: int
     participants_kept: int
+    incomplete_participants: int = 0
+    incomplete_responses: int = 0
+    unfetched: int = 0
+    stalled: int = 0
+    hidden: int = 0
+    completion: str = ""
+    """How completion was known, or why it was not applied, in words."""
+    not_applied: tuple[str, ...] = ()
+    """Exclusions the export could not support, each in a sentence."""
 
 
-def apply_exclusions(frame: pd.DataFrame, relaxed: bool = False) -> tuple[pd.DataFrame, Exclusions]:
-    """(test responses, Exclusions): drops training trials, everyone who failed an attention check, and
-    interrupted trials; attention trials themselves are no test data. Never anything about performance.
+def _recorded(frame: pd.DataFrame, name: str) -> bool:
+    """Whether the export records ``name``: older exports lack the column, or leave it empty throughout."""
+    if name not in frame.columns:
+        return False
+    values = frame[name]
+    return bool(values.notna().any()) if values.dtype.kind == "f" else bool((values.str.strip() != "").any())
 
-    ``relaxed`` keeps those who failed an attention check and the interrupted trials (the sensitivity analysis)."""
+
+def _finished(frame: pd.DataFrame, participants: pd.DataFrame | None) -> tuple[set, str]:
+    """(participants who finished, how that was known): participants.csv's status when it lists them; otherwise
+    (or for those it does not list) whoever answered as many trials as anyone did, the study's whole plan."""
+    answered = frame.groupby("participant").size()
+    inferred = set(answered.index[answered == answered.max()])
+    if participants is None:
+        return inferred, (f"participants.csv not given: inferred from the responses (finished = answered all "
+                          f"{int(answered.max())} trials, the most anyone answered)")
+    status = participants.status.str.strip().str.lower()
+    listed = set(participants.participant)
+    finished = set(participants.participant[status.isin(FINISHED)])
+    unlisted = set(answered.index) - listed
+    how = f"from participants.csv (status {' or '.join(FINISHED)})"
+    if unlisted:
+        finished |= inferred & unlisted
+        how += (f"; {len(unlisted)} participant(s) it does not list inferred from the responses (answered all "
+                f"{int(answered.max())} trials)")
+    return finished, how
+
+
+def _threshold(frame: pd.DataFrame, name: str, limit: float | None, option: str) -> pd.Series:
+    if limit is None:
+        return pd.Series(False, index=frame.index)
+    if not _recorded(frame, name):
+        raise AnalysisError(f"{option} was given, but the responses have no {name} values (an export from before "
+                            f"the server recorded it): drop the option")
+    if limit < 0:
+        raise AnalysisError(f"{option} must be at least 0, not {limit:g}")
+    return (frame[name] > limit).fillna(False).astype(bool)
+
+
+def apply_exclusions(frame: pd.DataFrame, relaxed: bool = False, rules: Rules | None = None,
+                     participants: pd.DataFrame | None = None) -> tuple[pd.DataFrame, Exclusions]:
+    """(test responses, Exclusions): drops training trials, everyone who failed an attention check, participants
+    who never finished, trials whose clip was never fetched, interrupted trials, and (when ``rules`` give a
+    threshold) trials stalled or hidden too long; attention trials themselves are no test data. Never anything
+    about performance. Each excluded response is counted under the first reason in that order.
+
+    ``relaxed`` keeps all but training and attention trials (the sensitivity analysis); ``participants`` is
+    participants.csv, for who finished."""
+    rules = rules or Rules()
+    stall = _threshold(frame, "stall_ms", rules.max_stall_ms, "--max-stall-ms")
+    hide = _threshold(frame, "hidden_ms", rules.max_hidden_ms, "--max-hidden-ms")
+    strict = not relaxed
     failed_checks = frame[(frame.task == "attention") & ~frame.chose_target].participant
     failed = set(failed_checks) | set(frame[frame.attention_failed].participant)
+    not_applied = []
+    if rules.include_incomplete:
+        finished, completion = set(frame.participant), "not applied (--include-incomplete)"
+    else:
+        finished, completion = _finished(frame, participants)
+    if rules.keep_unfetched:
+        fetched = pd.Series(True, index=frame.index)
+    elif _recorded(frame, "media_requested_at"):
+        fetched = frame.media_requested_at.str.strip() != ""
+    else:
+        fetched = pd.Series(True, index=frame.index)
+        not_applied.append("Trials whose clip was never fetched could not be excluded: the export has no "
+                           "media_requested_at (it predates the server recording fetches).")
     training = frame.training
     attention = ~training & (frame.task == "attention")
-    by_failed = ~training & ~attention & frame.participant.isin(failed) & (not relaxed)
-    interrupted = ~training & ~attention & ~by_failed & frame.interrupted & (not relaxed)
-    kept = frame[~(training | attention | by_failed | interrupted)].copy()
+    test = ~training & ~attention
+    by_failed = test & frame.participant.isin(failed) & strict
+    incomplete = test & ~by_failed & ~frame.participant.isin(finished) & strict
+    unfetched = test & ~by_failed & ~incomplete & ~fetched & strict
+    rest = test & ~by_failed & ~incomplete & ~unfetched
+    interrupted = rest & frame.interrupted & strict
+    stalled = rest & ~interrupted & stall & strict
+    hidden = rest & ~interrupted & ~stalled & hide & strict
+    dropped = training | attention | by_failed | incomplete | unfetched | interrupted | stalled | hidden
+    kept = frame[~dropped].copy()
     kept["chose_left"] = kept.chosen_side == "left"
     # The outcome each hypothesis is about: task 1, the generated motion taken for real; task 2, the matched one chosen.
     kept["outcome"] = np.where(kept.task == "turing", ~kept.chose_target, kept.chose_target).astype(int)
     # +0.5 when the outcome's option was on the left, for the side covariate.
     outcome_left = np.where(kept.task == "turing", kept.target_side == "right", kept.target_side == "left")
     kept["outcome_side"] = np.where(outcome_left, 0.5, -0.5)
+    unfinished = set(frame.participant) - finished - failed
     return kept, Exclusions(len(frame), int(training.sum()), int(attention.sum()), len(failed),
                             int(by_failed.sum()), int(interrupted.sum()), len(kept),
-                            int(frame.participant.nunique()), int(kept.participant.nunique()))
+                            int(frame.participant.nunique()), int(kept.participant.nunique()),
+                            len(unfinished), int(incomplete.sum()), int(unfetched.sum()), int(stalled.sum()),
+                            int(hidden.sum()), completion, tuple(not_applied))
 
 
 @dataclass(frozen=True)
@@ -165,14 +272,17 @@ class Flow:
     excluded_attention: int
     without_test_responses: int
     analysed: int
+    excluded_incomplete: int = 0
 
 
 def participant_flow(frame: pd.DataFrame, exclusions: Exclusions, participants: pd.DataFrame | None = None) -> Flow:
     """From participants.csv (recruited, consented, completed) when given, and the responses (excluded, analysed)."""
     answered = frame.participant.nunique()
-    without = answered - exclusions.failed_participants - exclusions.participants_kept
+    without = answered - exclusions.failed_participants - exclusions.incomplete_participants \
+        - exclusions.participants_kept
     common = {"with_responses": int(answered), "excluded_attention": exclusions.failed_participants,
-              "without_test_responses": max(0, int(without)), "analysed": exclusions.participants_kept}
+              "without_test_responses": max(0, int(without)), "analysed": exclusions.participants_kept,
+              "excluded_incomplete": exclusions.incomplete_participants}
     if participants is None:
         return Flow(None, None, None, None, None, None, **common)
     status = participants.status.str.strip().str.lower()

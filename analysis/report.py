@@ -56,8 +56,10 @@ def _flow(results: Results) -> list[str]:
                   f"- left before the end: {f.left_early}",
                   f"- stopped after failing two attention checks: {f.stopped_by_attention_checks}",
                   f"- completed: {f.completed}"]
+    rules = results.settings.rules
     lines += [f"- with at least one answer in the export: {f.with_responses}",
               f"- excluded, failed an attention check: {f.excluded_attention}",
+              f"- excluded, never finished: {f.excluded_incomplete}",
               f"- excluded, no test responses left (e.g. only training or interrupted trials): "
               f"{f.without_test_responses}",
               f"- **analysed: {f.analysed}**", "",
@@ -67,8 +69,18 @@ def _flow(results: Results) -> list[str]:
               f"- attention-check trials: {e.attention_trials}",
               f"- participants who failed an attention check: {e.failed_participants} "
               f"({e.failed_participant_responses} responses)",
-              f"- interrupted trials: {e.interrupted}",
-              f"- responses analysed: {e.kept}", ""]
+              f"- participants who never finished: {e.incomplete_participants} ({e.incomplete_responses} responses; "
+              f"completion {e.completion})",
+              f"- trials whose clip was never fetched: "
+              f"{'kept (--keep-unfetched)' if rules.keep_unfetched else e.unfetched}",
+              f"- interrupted trials: {e.interrupted}"]
+    for count, limit, what in ((e.stalled, rules.max_stall_ms, "stalled"), (e.hidden, rules.max_hidden_ms,
+                                                                           "hidden (tab in the background)")):
+        lines.append(f"- trials {what} longer than {limit:g} ms: {count}" if limit is not None else
+                     f"- trials {what} too long: not applied (no threshold given)")
+    lines += [f"- responses analysed: {e.kept}", ""]
+    if e.not_applied:
+        lines += [f"*{sentence}*" for sentence in e.not_applied] + [""]
     return lines
 
 
@@ -129,7 +141,8 @@ def _markdown(results: Results, source: str) -> str:
                      for r in results.tests if r.get("odds_ratio") is not None])
     lines += _mixed(results)
     lines += ["## Sensitivity analysis: exclusions relaxed", "",
-              "The headline test again, keeping participants who failed an attention check and interrupted trials.", ""]
+              "The headline test again, keeping participants who failed an attention check or never finished, "
+              "and trials interrupted, never fetched, stalled or hidden too long.", ""]
     lines += _table(["task", "participants", "responses", "estimate", "95% CI", "p", "decision", "same as main"],
                     [[TASK_NAMES[r["task"]], str(r["n_participants"]), str(r["n_responses"]), _percent(r["estimate"]),
                       _ci(r), _fmt(r["pvalue"]), r["outcome"], "yes" if r["same_outcome"] else "**no**"]

@@ -261,9 +261,13 @@ def _mixed(task: str, frame: pd.DataFrame, alpha: float) -> dict:
             "converged": model.converged, "decision": _significance(model.pvalue, alpha)}
 
 
+RELAXED = ("exclusions relaxed (attention failures, participants who never finished, clips never fetched, "
+           "interrupted, stalled and hidden trials kept)")
+
+
 def _sensitivity(frame: pd.DataFrame, settings: Settings, main: dict[str, _TaskFit]) -> list[dict]:
-    """The headline test again with nobody excluded for attention checks and interrupted trials kept."""
-    relaxed, exclusions = apply_exclusions(frame, relaxed=True)
+    """The headline test again keeping everyone and every test trial (all but training and attention trials)."""
+    relaxed, exclusions = apply_exclusions(frame, relaxed=True, rules=settings.rules)
     rows = []
     for task in TASKS:
         data = relaxed[relaxed.task == task]
@@ -271,7 +275,7 @@ def _sensitivity(frame: pd.DataFrame, settings: Settings, main: dict[str, _TaskF
             continue
         fit = _task_tests(task, None, data, settings)
         decision = _decision(task, fit, settings)
-        rows.append({"task": task, "analysis": "exclusions relaxed (attention failures and interrupted kept)",
+        rows.append({"task": task, "analysis": RELAXED,
                      "n_participants": int(data.participant.nunique()), "n_responses": len(data),
                      "estimate": fit.headline.estimate if fit.headline else None,
                      "ci_low": fit.headline.confidence_interval()[0] if fit.headline else None,
@@ -307,12 +311,15 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
     """Every number of the report. ``frame`` as ``data.parse`` returns it; ``participants`` participants.csv, for the
     flow; ``mixed_models`` False skips the GLMM (the slowest part). Raises AnalysisError when nobody is left."""
     settings = settings or Settings()
-    kept, exclusions = apply_exclusions(frame)
+    kept, exclusions = apply_exclusions(frame, rules=settings.rules, participants=participants)
     flow = participant_flow(frame, exclusions, participants)
     if not kept.task.isin(TASKS).any():
         raise AnalysisError(f"no test responses are left after the exclusions ({exclusions.responses} responses of "
                             f"{exclusions.participants} participants; {exclusions.failed_participants} participants "
-                            f"failed an attention check, {exclusions.interrupted} trials were interrupted, "
+                            f"failed an attention check, {exclusions.incomplete_participants} never finished, "
+                            f"{exclusions.unfetched} trials' clips were never fetched, "
+                            f"{exclusions.interrupted} were interrupted, {exclusions.stalled} stalled and "
+                            f"{exclusions.hidden} hidden too long, "
                             f"{exclusions.training} were training): nothing to analyse")
     tests: list[dict] = []
     rates, stimuli, side, balance, accuracy, models = [], {}, [], [], {}, []

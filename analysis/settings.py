@@ -14,7 +14,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from .data import AnalysisError
+from .data import AnalysisError, Rules
 
 DEFAULT_MARGIN = 0.05
 DEFAULT_ALPHA = 0.05
@@ -27,6 +27,7 @@ class Settings:
     alpha: float = DEFAULT_ALPHA
     margin_note: str | None = None
     margin_source: str = "the default"
+    rules: Rules = Rules()
 
 
 def check(margin: float, alpha: float) -> None:
@@ -63,7 +64,7 @@ def read_study_file(path: str | Path) -> dict:
 
 
 def resolve(study_file: str | Path | None, margin: float | None = None, alpha: float | None = None,
-            margin_note: str | None = None) -> Settings:
+            margin_note: str | None = None, rules: Rules | None = None) -> Settings:
     """Options first, then the study file, then the defaults."""
     recorded = read_study_file(study_file) if study_file else {}
     if margin is not None:
@@ -76,4 +77,4 @@ def resolve(study_file: str | Path | None, margin: float | None = None, alpha: f
     chosen_alpha = DEFAULT_ALPHA if alpha is None else alpha
     check(chosen_margin, chosen_alpha)
     note = margin_note.strip() if margin_note and margin_note.strip() else recorded.get("margin_note")
-    return Settings(chosen_margin, chosen_alpha, note, source)
+    return Settings(chosen_margin, chosen_alpha, note, source, rules or Rules())

@@ -11,7 +11,9 @@ normal u, v, plus ``side_bias`` on the logit of choosing the left option. Inatte
 participants are half random clickers and half always-left; attentive ones pass every
 attention check; whoever fails two checks is stopped there, as the server does.
 ``interrupted`` marks a share of test trials interrupted; ``dropout`` makes a share
-of participants leave at a random trial.
+of participants leave at a random trial; ``unfetched``, ``stalled`` and ``hidden`` mark
+shares of test trials whose clip never loaded, whose playback stalled, or whose page
+was hidden (the export's media_requested_at, stall_ms, hidden_ms).
 
     python -m analysis.simulate --participants 100 --stimuli-per-task 20 --turing-rate 0.525 \
         --match-rate 0.65 --sd-participant 0.4 --sd-stimulus 0.4 --seed 1 --out responses.csv
@@ -53,8 +55,11 @@ def simulate(participants: int, stimuli_per_task: int, turing_rate: float, match
              sd_participant: float = 0.0, sd_stimulus: float = 0.0, inattentive: float = 0.0, seed: int = 0,
              match_stimuli: int | None = None, training: int = 3, attention: int = 2,
              per_participant: int | None = None, allocation: str = "balanced", side_bias: float = 0.0,
-             interrupted: float = 0.0, dropout: float = 0.0) -> pd.DataFrame:
-    """A DataFrame of responses (strings, as read from a file) with the export's columns."""
+             interrupted: float = 0.0, dropout: float = 0.0, unfetched: float = 0.0, stalled: float = 0.0,
+             hidden: float = 0.0) -> pd.DataFrame:
+    """A DataFrame of responses (strings, as read from a file) with the export's columns. ``unfetched``,
+    ``stalled`` and ``hidden``: the shares of test trials whose clip was never fetched, whose playback stalled
+    (0.5–8 s), or whose page was hidden (0.5–20 s); the others fetched once, never stalled or hidden."""
     if allocation not in ALLOCATIONS:
         raise ValueError(f"allocation must be one of {', '.join(ALLOCATIONS)}, not {allocation!r}")
     rng = np.random.default_rng(seed)
@@ -123,6 +128,13 @@ def simulate(participants: int, stimuli_per_task: int, turing_rate: float, match
     conditions = {"turing": ("ground_truth", "gan"), "match": ("gan", "gan"), "attention": ("still", "gan")}
     target_condition = frame.task.map({t: c[0] for t, c in conditions.items()})
     other_condition = frame.task.map({t: c[1] for t, c in conditions.items()})
+    playback = np.random.default_rng([seed, 2])  # its own draws, so the responses stay those of earlier versions
+    test = ~frame.is_training.to_numpy() & (frame.task != "attention").to_numpy()
+    never = test & (playback.random(len(frame)) < unfetched)
+    stall = np.where(test & ~never & (playback.random(len(frame)) < stalled),
+                     playback.integers(500, 8000, len(frame)), 0)
+    away = np.where(test & ~never & (playback.random(len(frame)) < hidden), playback.integers(500, 20000, len(frame)),
+                    0)
     served = START + (1200 * frame.order.to_numpy() + 20 * frame.trial_index.to_numpy()).astype("timedelta64[s]")
 
     def iso(times: np.ndarray) -> np.ndarray:
@@ -142,6 +154,9 @@ def simulate(participants: int, stimuli_per_task: int, turing_rate: float, match
         "response_ms": 2000,
         "interrupted": np.where(frame.interrupted, "true", "false"),
         "attention_failed": np.where(frame.participant.isin(failed), "true", "false"),
+        "media_requested_at": np.where(never, "", iso(served + np.timedelta64(1, "s"))),
+        "media_bytes": np.where(never, 0, 1_800_000), "stall_ms": stall, "hidden_ms": away, "pauses": 0,
+        "rate_changes": 0, "seek_attempts": 0, "system": np.where(frame.task == "attention", "", "gan"),
     })
     return out[COLUMNS].astype(str)
 
@@ -161,10 +176,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--side-bias", type=float, default=0.0, help="logit added to choosing the left option")
     parser.add_argument("--interrupted", type=float, default=0.0, help="share of test trials interrupted")
     parser.add_argument("--dropout", type=float, default=0.0, help="share of participants who leave early")
+    parser.add_argument("--unfetched", type=float, default=0.0, help="share of test trials whose clip never loaded")
+    parser.add_argument("--stalled", type=float, default=0.0, help="share of test trials whose playback stalled")
+    parser.add_argument("--hidden", type=float, default=0.0, help="share of test trials with the page hidden")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", required=True)
     args = parser.parse_args(argv)
-    for name in ("turing_rate", "match_rate", "inattentive", "interrupted", "dropout"):
+    for name in ("turing_rate", "match_rate", "inattentive", "interrupted", "dropout", "unfetched", "stalled",
+                 "hidden"):
         value = getattr(args, name)
         if not 0 <= value <= 1 or (name.endswith("rate") and value in (0, 1)):
             parser.error(f"--{name.replace('_', '-')} must lie between 0 and 1, not {value}")
@@ -174,7 +193,8 @@ def main(argv: list[str] | None = None) -> int:
     frame = simulate(args.participants, args.stimuli_per_task, args.turing_rate, args.match_rate,
                      args.sd_participant, args.sd_stimulus, args.inattentive, args.seed,
                      per_participant=args.per_participant, allocation=args.allocation, side_bias=args.side_bias,
-                     interrupted=args.interrupted, dropout=args.dropout)
+                     interrupted=args.interrupted, dropout=args.dropout, unfetched=args.unfetched,
+                     stalled=args.stalled, hidden=args.hidden)
     frame.to_csv(args.out, index=False, encoding="utf-8")
     print(f"{len(frame)} responses of {args.participants} simulated participants to {args.out}")
     return 0

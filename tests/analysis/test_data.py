@@ -1,7 +1,16 @@
 import pandas as pd
 import pytest
 
-from analysis.data import AnalysisError, apply_exclusions, parse, participant_flow, read_participants, read_responses
+from analysis.columns import OPTIONAL_COLUMNS
+from analysis.data import (
+    AnalysisError,
+    Rules,
+    apply_exclusions,
+    parse,
+    participant_flow,
+    read_participants,
+    read_responses,
+)
 from analysis.simulate import simulate
 
 
@@ -106,3 +115,95 @@ def test_relaxed_exclusions_keep_attention_failures_and_interrupted_trials():
     assert exclusions.interrupted == exclusions.failed_participant_responses == 0
     assert relaxed.interrupted.any() and len(relaxed) > len(strict)
     assert not relaxed.training.any() and "attention" not in set(relaxed.task)
+
+
+def every_reason_adds_up(exclusions):
+    return exclusions.kept + exclusions.training + exclusions.attention_trials + \
+        exclusions.failed_participant_responses + exclusions.incomplete_responses + exclusions.unfetched + \
+        exclusions.interrupted + exclusions.stalled + exclusions.hidden == exclusions.responses
+
+
+def test_trials_whose_clip_was_never_fetched_are_excluded_unless_kept():
+    frame = parse(simulate(30, 6, 0.5, 0.5, inattentive=0.2, unfetched=0.15, seed=5))
+    kept, exclusions = apply_exclusions(frame)
+    assert exclusions.unfetched > 0 and (kept.media_requested_at != "").all() and every_reason_adds_up(exclusions)
+    failed = frame[frame.attention_failed].participant
+    never = frame[(frame.media_requested_at == "") & ~frame.participant.isin(failed)]
+    assert exclusions.unfetched == len(never) and not exclusions.not_applied
+    kept_all, kept_exclusions = apply_exclusions(frame, rules=Rules(keep_unfetched=True))
+    assert kept_exclusions.unfetched == 0 and len(kept_all) == len(kept) + exclusions.unfetched
+
+
+@pytest.mark.parametrize("older", ["dropped", "empty"])
+def test_an_export_without_fetch_times_says_the_exclusion_could_not_be_applied(older):
+    frame = simulate(20, 6, 0.5, 0.5, unfetched=0.2, seed=5)
+    frame = frame.drop(columns=["media_requested_at"]) if older == "dropped" else frame.assign(media_requested_at="")
+    kept, exclusions = apply_exclusions(parse(frame))
+    assert exclusions.unfetched == 0 and "never fetched could not be excluded" in exclusions.not_applied[0]
+    assert len(kept) == len(apply_exclusions(parse(frame), relaxed=True)[0])
+
+
+def test_participants_who_never_finished_are_excluded_inferred_from_the_responses():
+    frame = parse(simulate(40, 6, 0.5, 0.5, dropout=0.3, seed=6))
+    answered = frame.groupby("participant").size()
+    left = set(answered.index[answered < answered.max()])
+    kept, exclusions = apply_exclusions(frame)
+    assert exclusions.incomplete_participants == len(left) > 0 and not set(kept.participant) & left
+    assert "inferred from the responses" in exclusions.completion and every_reason_adds_up(exclusions)
+    everyone, included = apply_exclusions(frame, rules=Rules(include_incomplete=True))
+    assert included.incomplete_participants == included.incomplete_responses == 0
+    assert set(everyone.participant) > set(kept.participant)
+    flow = participant_flow(frame, exclusions)
+    assert flow.excluded_incomplete == len(left) and flow.analysed == 40 - len(left)
+
+
+def test_participants_csv_decides_who_finished_and_the_rest_are_inferred():
+    frame = parse(simulate(10, 4, 0.5, 0.5, dropout=0.4, seed=8))
+    answered = frame.groupby("participant").size()
+    whole = list(answered.index[answered == answered.max()])
+    tested = set(frame[~frame.training & (frame.task != "attention")].participant)
+    left = [p for p in answered.index[answered < answered.max()] if p in tested]
+    # The first who answered everything had not submitted yet; the first who left is listed as completed.
+    table = pd.DataFrame({"participant": [whole[0], left[0]], "status": ["started", "Completed"]})
+    kept, exclusions = apply_exclusions(frame, participants=table)
+    assert whole[0] not in set(kept.participant) and left[0] in set(kept.participant)
+    assert set(kept.participant) == set(whole[1:]) | {left[0]}
+    assert "from participants.csv" in exclusions.completion and "8 participant(s) it does not list" \
+        in exclusions.completion and len(left) > 1
+
+
+def test_stalled_or_hidden_trials_are_excluded_over_the_threshold_only_when_asked():
+    frame = parse(simulate(30, 6, 0.5, 0.5, stalled=0.3, hidden=0.3, seed=8))
+    plain, exclusions = apply_exclusions(frame)
+    assert exclusions.stalled == exclusions.hidden == 0 and (plain.stall_ms > 4000).any()
+    kept, strict = apply_exclusions(frame, rules=Rules(max_stall_ms=4000, max_hidden_ms=10000))
+    assert strict.stalled > 0 and strict.hidden > 0 and every_reason_adds_up(strict)
+    assert (kept.stall_ms <= 4000).all() and (kept.hidden_ms <= 10000).all()
+    assert strict.stalled == (plain.stall_ms > 4000).sum()
+    assert strict.hidden == ((plain.hidden_ms > 10000) & (plain.stall_ms <= 4000)).sum()
+    relaxed, _ = apply_exclusions(frame, relaxed=True, rules=Rules(max_stall_ms=4000, max_hidden_ms=10000))
+    assert len(relaxed) == len(plain)
+
+
+@pytest.mark.parametrize("column, option", [("stall_ms", "max_stall_ms"), ("hidden_ms", "max_hidden_ms")])
+def test_a_threshold_without_its_column_is_one_clear_error(column, option):
+    frame = parse(simulate(4, 3, 0.5, 0.5, seed=0).drop(columns=[column]))
+    with pytest.raises(AnalysisError, match=f"--{option.replace('_', '-')} was given, but the responses have no "
+                                            f"{column} values"):
+        apply_exclusions(frame, rules=Rules(**{option: 1000}))
+
+
+def test_an_export_before_the_new_columns_still_reads():
+    frame = simulate(6, 4, 0.5, 0.5, seed=1)
+    older = parse(frame.drop(columns=list(OPTIONAL_COLUMNS)))
+    kept, exclusions = apply_exclusions(older)
+    assert len(kept) == len(apply_exclusions(parse(frame))[0]) and exclusions.not_applied
+
+
+def test_it_names_a_bad_count_and_its_line():
+    frame = simulate(4, 3, 0.5, 0.5, seed=0)
+    frame.loc[2, "stall_ms"] = "slow"
+    with pytest.raises(AnalysisError, match="line 4: stall_ms must be a whole number of at least 0 or empty"):
+        parse(frame)
+    frame.loc[2, "stall_ms"] = ""
+    assert parse(frame).stall_ms.isna().sum() == 1

@@ -193,3 +193,48 @@ def test_it_cautions_when_too_few_effective_stimuli_per_speaker_remain():
     assert any("effective stimuli" in note and "read it as descriptive" in note for note in sparse.notes)
     plenty = analysed(simulate(40, 24, 0.5, 0.6, 0.3, 0.3, seed=3))
     assert not any("effective stimuli" in note for note in plenty.notes)
+
+
+def test_the_new_exclusions_are_reported_with_counts_and_relaxed_in_the_sensitivity_analysis(tmp_path, capsys):
+    simulate_main(["--participants", "40", "--stimuli-per-task", "8", "--turing-rate", "0.5", "--match-rate", "0.6",
+                   "--dropout", "0.2", "--unfetched", "0.1", "--stalled", "0.2", "--hidden", "0.2", "--seed", "3",
+                   "--out", str(tmp_path / "responses.csv")])
+    header = (tmp_path / "responses.csv").read_text().splitlines()[0]
+    assert header.endswith("media_requested_at,media_bytes,stall_ms,hidden_ms,pauses,rate_changes,seek_attempts,"
+                           "system")
+    assert main([str(tmp_path / "responses.csv"), "--out", str(tmp_path / "o"), "--max-stall-ms", "3000",
+                 "--max-hidden-ms", "5000"]) == 0
+    results = strict_json(tmp_path / "o" / "results.json")
+    e = results["exclusions"]
+    assert e["incomplete_participants"] > 0 and e["unfetched"] > 0 and e["stalled"] > 0 and e["hidden"] > 0
+    text = (tmp_path / "o" / "report.md").read_text(encoding="utf-8")
+    assert f"- participants who never finished: {e['incomplete_participants']} ({e['incomplete_responses']} " \
+        "responses; completion participants.csv not given: inferred from the responses" in text
+    assert f"- trials whose clip was never fetched: {e['unfetched']}" in text
+    assert f"- trials stalled longer than 3000 ms: {e['stalled']}" in text
+    assert f"- trials hidden (tab in the background) longer than 5000 ms: {e['hidden']}" in text
+    assert f"- excluded, never finished: {e['incomplete_participants']}" in text
+    relaxed = {s["task"]: s["n_responses"] for s in results["sensitivity"]}
+    main_rates = {r["task"]: r["n_responses"] for r in results["rates"] if r["speaker"] is None}
+    assert sum(relaxed.values()) == sum(main_rates.values()) + e["incomplete_responses"] + e["unfetched"] + \
+        e["interrupted"] + e["stalled"] + e["hidden"] + e["failed_participant_responses"]
+    assert main([str(tmp_path / "responses.csv"), "--out", str(tmp_path / "k"), "--keep-unfetched",
+                 "--include-incomplete"]) == 0
+    kept = strict_json(tmp_path / "k" / "results.json")["exclusions"]
+    assert kept["unfetched"] == kept["incomplete_participants"] == kept["stalled"] == 0
+    assert kept["kept"] == e["kept"] + e["incomplete_responses"] + e["unfetched"] + e["stalled"] + e["hidden"]
+    text = (tmp_path / "k" / "report.md").read_text(encoding="utf-8")
+    assert "- trials whose clip was never fetched: kept (--keep-unfetched)" in text
+    assert "completion not applied (--include-incomplete)" in text and "too long: not applied" in text
+
+
+def test_an_older_export_says_what_it_could_not_exclude_and_refuses_a_threshold(tmp_path, capsys):
+    frame = simulate(30, 6, 0.5, 0.6, seed=2)
+    frame.drop(columns=["media_requested_at", "stall_ms", "hidden_ms", "system"]).to_csv(tmp_path / "r.csv",
+                                                                                        index=False)
+    assert main([str(tmp_path / "r.csv"), "--out", str(tmp_path / "o")]) == 0
+    assert "Trials whose clip was never fetched could not be excluded: the export has no media_requested_at" in \
+        (tmp_path / "o" / "report.md").read_text(encoding="utf-8")
+    assert main([str(tmp_path / "r.csv"), "--out", str(tmp_path / "s"), "--max-stall-ms", "2000"]) == 2
+    assert "--max-stall-ms was given, but the responses have no stall_ms values" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()

@@ -23,3 +23,15 @@ def test_it_exports_and_analyses_a_study(study, tmp_path, capsys):
 def test_a_study_with_nothing_to_analyse_is_a_command_error(study, tmp_path):
     with pytest.raises(CommandError):
         call_command("analyze", "demo", "--out", str(tmp_path / "analysis"))
+
+
+def test_it_takes_the_exclusion_options(study, tmp_path):
+    for k in range(3):
+        Walker(study, worker=f"W{k}", assignment=f"A{k}").run(attentive)
+    call_command("analyze", "demo", "--out", str(tmp_path / "a"), "--keep-unfetched", "--include-incomplete")
+    text = (tmp_path / "a" / "report.md").read_text(encoding="utf-8")
+    assert "kept (--keep-unfetched)" in text and "not applied (--include-incomplete)" in text
+    call_command("analyze", "demo", "--out", str(tmp_path / "b"))
+    results = json.loads((tmp_path / "b" / "results.json").read_text(encoding="utf-8"))
+    assert results["exclusions"]["incomplete_participants"] == 0  # every walker completed: participants.csv says so
+    assert "from participants.csv" in results["exclusions"]["completion"]

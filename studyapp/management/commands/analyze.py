@@ -14,16 +14,20 @@ class Command(BaseCommand):
                             help="equivalence margin (default: the study's recorded margin, else 0.05)")
         parser.add_argument("--margin-note", default=None, help="why the margin was chosen (default: the study's)")
         parser.add_argument("--alpha", type=float, default=None)
+        from analysis.run import add_exclusion_options
+
+        add_exclusion_options(parser)
 
     def handle(self, *args, **options):
         from analysis.data import AnalysisError
-        from analysis.run import run, summary
+        from analysis.run import rules, run, summary
 
         out = Path(options["out"])
         responses = out / "responses.csv"
         call_command("export_responses", options["study"], "--out", str(responses), stdout=self.stdout)
         try:
-            results = run(responses, out, options["margin"], options["alpha"], options["margin_note"])
+            results = run(responses, out, options["margin"], options["alpha"], options["margin_note"],
+                          rules=rules(options))
         except AnalysisError as error:
             raise CommandError(str(error)) from None
         for line in summary(results, out):
