@@ -47,6 +47,22 @@ def _count(series: pd.Series, name: str, path: object) -> pd.Series:
     return number.astype(float)
 
 
+def _systems(frame: pd.DataFrame, path: object) -> pd.Series:
+    """The system of each test trial: the export's ``system``, or, for an export without one (or with it empty
+    throughout), the one generated condition of the task-1 trials ("generated" when they name several)."""
+    test = frame.task != "attention"
+    given = frame["system"].str.strip() if "system" in frame.columns else pd.Series("", index=frame.index)
+    if (given[test] != "").any():
+        empty = test & (given == "")
+        if empty.any():
+            raise AnalysisError(f"{path}, line {_line(empty)}: empty system (other trials name theirs)")
+        return given.where(test, "")
+    turing = frame[(frame.task == "turing") & ~frame.training]
+    generated = set(np.where(turing.target_side == "left", turing.right, turing.left))
+    name = generated.pop() if len(generated) == 1 else "generated"
+    return pd.Series(np.where(test, name, ""), index=frame.index)
+
+
 def _read_csv(path: Path) -> pd.DataFrame:
     """A CSV file as strings; the delimiter (comma, semicolon or tab, as spreadsheets write them) from the header."""
     if not path.is_file():
@@ -110,6 +126,7 @@ def parse(frame: pd.DataFrame, path: object = "responses") -> pd.DataFrame:
     for name in COUNTS:
         if name in frame.columns:
             frame[name] = _count(frame[name], name, path)
+    frame["system"] = _systems(frame, path)
     repeated = frame.duplicated(["participant", "trial_index"], keep=False)
     if repeated.any():
         lines = np.flatnonzero(repeated.to_numpy())

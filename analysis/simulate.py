@@ -17,6 +17,7 @@ was hidden (the export's media_requested_at, stall_ms, hidden_ms).
 
     python -m analysis.simulate --participants 100 --stimuli-per-task 20 --turing-rate 0.525 \
         --match-rate 0.65 --sd-participant 0.4 --sd-stimulus 0.4 --seed 1 --out responses.csv
+    python -m analysis.simulate … --systems A:0.45:0.7 B:0.3:0.6 --out responses.csv
 """
 import argparse
 import sys
@@ -56,18 +57,27 @@ def simulate(participants: int, stimuli_per_task: int, turing_rate: float, match
              match_stimuli: int | None = None, training: int = 3, attention: int = 2,
              per_participant: int | None = None, allocation: str = "balanced", side_bias: float = 0.0,
              interrupted: float = 0.0, dropout: float = 0.0, unfetched: float = 0.0, stalled: float = 0.0,
-             hidden: float = 0.0) -> pd.DataFrame:
+             hidden: float = 0.0, systems: list[tuple[str, float, float]] | None = None) -> pd.DataFrame:
     """A DataFrame of responses (strings, as read from a file) with the export's columns. ``unfetched``,
     ``stalled`` and ``hidden``: the shares of test trials whose clip was never fetched, whose playback stalled
-    (0.5–8 s), or whose page was hidden (0.5–20 s); the others fetched once, never stalled or hidden."""
+    (0.5–8 s), or whose page was hidden (0.5–20 s); the others fetched once, never stalled or hidden.
+    ``systems``: (name, task-1 rate, task-2 rate) for each system, each with its own stimuli of both tasks on the
+    same fragments, every participant seeing each system's (in place of ``turing_rate`` and ``match_rate``; one
+    system "gan" when None)."""
     if allocation not in ALLOCATIONS:
         raise ValueError(f"allocation must be one of {', '.join(ALLOCATIONS)}, not {allocation!r}")
     rng = np.random.default_rng(seed)
     extra = np.random.default_rng([seed, 1])  # draws for the options, so the defaults reproduce earlier studies
+    systems = systems or [("gan", turing_rate, match_rate)]
+    names = [name for name, _, _ in systems]
+    rates = {"turing": logit([t for _, t, _ in systems]), "match": logit([m for _, _, m in systems])}
+    others = np.random.default_rng([seed, 3])  # the systems after the first, so one system reproduces earlier studies
     counts = {"turing": stimuli_per_task, "match": match_stimuli or stimuli_per_task}
     effects = {"turing": rng.normal(0, sd_stimulus, counts["turing"]),
                "match": rng.normal(0, sd_stimulus, counts["match"])}
-    shown = {task: np.zeros(n, dtype=int) for task, n in counts.items()}
+    effects = {task: np.vstack([first] + [others.normal(0, sd_stimulus, len(first)) for _ in names[1:]])
+               for task, first in effects.items()}
+    shown = {(task, k): np.zeros(n, dtype=int) for task, n in counts.items() for k in range(len(names))}
     weights = {task: extra.permutation(np.geomspace(1, 6, n)) if allocation == "skewed" else None
                for task, n in counts.items()}
     parts = []
@@ -76,19 +86,22 @@ def simulate(participants: int, stimuli_per_task: int, turing_rate: float, match
         kind = "attentive"
         if rng.random() < inattentive:
             kind = "random" if rng.random() < 0.5 else "left"
-        plan = [("turing", True, k) for k in range(training)] + [("match", True, k) for k in range(training)]
-        if per_participant is None:
-            plan += [("turing", False, k) for k in rng.permutation(counts["turing"])]
-            plan += [("match", False, k) for k in rng.permutation(counts["match"])]
-        else:
-            for name in ("turing", "match"):
-                plan += [(name, False, k) for k in _allocate(extra, counts[name], per_participant, shown[name],
-                                                             weights[name])]
+        plan = [("turing", True, k, 0) for k in range(training)] + [("match", True, k, 0) for k in range(training)]
+        for system in range(len(names)):
+            draws = rng if system == 0 else others
+            if per_participant is None:
+                plan += [("turing", False, k, system) for k in draws.permutation(counts["turing"])]
+                plan += [("match", False, k, system) for k in draws.permutation(counts["match"])]
+            else:
+                for name in ("turing", "match"):
+                    plan += [(name, False, k, system) for k in _allocate(extra, counts[name], per_participant,
+                                                                         shown[name, system], weights[name])]
         for k in range(attention):
-            plan.insert(2 * training + int(rng.integers(0, len(plan) - 2 * training + 1)), ("attention", False, k))
-        task = np.array([t for t, _, _ in plan])
-        is_training = np.array([tr for _, tr, _ in plan])
-        index = np.array([kk for _, _, kk in plan])
+            plan.insert(2 * training + int(rng.integers(0, len(plan) - 2 * training + 1)), ("attention", False, k, 0))
+        task = np.array([t for t, _, _, _ in plan])
+        is_training = np.array([tr for _, tr, _, _ in plan])
+        index = np.array([kk for _, _, kk, _ in plan])
+        of = np.array([system for _, _, _, system in plan])
         target_left = rng.random(len(plan)) < 0.5
         coin = rng.random(len(plan)) < 0.5
         if kind == "random":
@@ -99,8 +112,8 @@ def simulate(participants: int, stimuli_per_task: int, turing_rate: float, match
             effect = np.zeros(len(plan))
             for name in ("turing", "match"):
                 test = (task == name) & ~is_training
-                effect[test] = effects[name][index[test]]
-            rate = np.where(task == "turing", logit(turing_rate), logit(match_rate))
+                effect[test] = effects[name][of[test], index[test]]
+            rate = np.where(task == "turing", rates["turing"][of], rates["match"][of])
             if side_bias:
                 # The outcome's option is the other one in task 1; a left bias favours whichever is on the left.
                 outcome_left = np.where(task == "turing", ~target_left, target_left)
@@ -118,16 +131,17 @@ def simulate(participants: int, stimuli_per_task: int, turing_rate: float, match
         parts.append({"participant": np.full(length, f"p{p:04d}"), "trial_index": np.arange(length),
                       "task": task[:length], "is_training": is_training[:length], "k": index[:length],
                       "target_left": target_left[:length], "chose_target": chose_target[:length],
-                      "interrupted": (cut & (task != "attention") & ~is_training)[:length],
+                      "interrupted": (cut & (task != "attention") & ~is_training)[:length], "of": of[:length],
                       "order": np.full(length, p)})
     frame = pd.DataFrame({name: np.concatenate([part[name] for part in parts]) for name in parts[0]})
     failed = frame[(frame.task == "attention") & ~frame.chose_target].participant.unique()
-    pair = np.where(frame.is_training, "train-", "") + frame.task + "-" + frame.k.map("{:03d}".format)
+    system = np.array(names)[frame.of]
+    named = ("-" + pd.Series(system, index=frame.index)) if len(names) > 1 else ""
+    pair = np.where(frame.is_training, "train-", "") + frame.task + named + "-" + frame.k.map("{:03d}".format)
     target = np.where(frame.target_left, "left", "right")
     other = np.where(frame.target_left, "right", "left")
-    conditions = {"turing": ("ground_truth", "gan"), "match": ("gan", "gan"), "attention": ("still", "gan")}
-    target_condition = frame.task.map({t: c[0] for t, c in conditions.items()})
-    other_condition = frame.task.map({t: c[1] for t, c in conditions.items()})
+    target_condition = np.select([frame.task == "turing", frame.task == "match"], ["ground_truth", system], "still")
+    other_condition = system
     playback = np.random.default_rng([seed, 2])  # its own draws, so the responses stay those of earlier versions
     test = ~frame.is_training.to_numpy() & (frame.task != "attention").to_numpy()
     never = test & (playback.random(len(frame)) < unfetched)
@@ -156,17 +170,35 @@ def simulate(participants: int, stimuli_per_task: int, turing_rate: float, match
         "attention_failed": np.where(frame.participant.isin(failed), "true", "false"),
         "media_requested_at": np.where(never, "", iso(served + np.timedelta64(1, "s"))),
         "media_bytes": np.where(never, 0, 1_800_000), "stall_ms": stall, "hidden_ms": away, "pauses": 0,
-        "rate_changes": 0, "seek_attempts": 0, "system": np.where(frame.task == "attention", "", "gan"),
+        "rate_changes": 0, "seek_attempts": 0, "system": np.where(frame.task == "attention", "", system),
     })
     return out[COLUMNS].astype(str)
+
+
+def _systems(parser: argparse.ArgumentParser, specs: list[str]) -> list[tuple[str, float, float]]:
+    systems = []
+    for spec in specs:
+        parts = spec.split(":")
+        try:
+            name, turing, match = parts[0].strip(), float(parts[1]), float(parts[2])
+        except (IndexError, ValueError):
+            parser.error(f"--systems {spec!r}: expected NAME:TURING_RATE:MATCH_RATE, e.g. A:0.45:0.6")
+        if len(parts) != 3 or not name or not (0 < turing < 1 and 0 < match < 1):
+            parser.error(f"--systems {spec!r}: expected NAME:TURING_RATE:MATCH_RATE with both rates in (0, 1)")
+        systems.append((name, turing, match))
+    if len({name for name, _, _ in systems}) < len(systems):
+        parser.error("--systems: each system needs its own name")
+    return systems
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m analysis.simulate", description=__doc__.split("\n\n")[0])
     parser.add_argument("--participants", type=int, required=True)
     parser.add_argument("--stimuli-per-task", type=int, required=True)
-    parser.add_argument("--turing-rate", type=float, required=True, help="true rate of taking generated for real")
-    parser.add_argument("--match-rate", type=float, required=True, help="true rate of choosing the matched motion")
+    parser.add_argument("--turing-rate", type=float, default=None, help="true rate of taking generated for real")
+    parser.add_argument("--match-rate", type=float, default=None, help="true rate of choosing the matched motion")
+    parser.add_argument("--systems", nargs="+", default=None, metavar="NAME:TURING_RATE:MATCH_RATE",
+                        help="several systems, each with its true rates (in place of --turing-rate, --match-rate)")
     parser.add_argument("--sd-participant", type=float, default=0.0, help="SD of participant effects (logit)")
     parser.add_argument("--sd-stimulus", type=float, default=0.0, help="SD of stimulus effects (logit)")
     parser.add_argument("--inattentive", type=float, default=0.0, help="share of inattentive participants")
@@ -182,6 +214,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", required=True)
     args = parser.parse_args(argv)
+    systems = _systems(parser, args.systems) if args.systems else None
+    if systems:
+        if args.turing_rate is not None or args.match_rate is not None:
+            parser.error("give either --systems or --turing-rate and --match-rate, not both")
+        args.turing_rate, args.match_rate = systems[0][1], systems[0][2]
+    elif args.turing_rate is None or args.match_rate is None:
+        parser.error("--turing-rate and --match-rate are required (or --systems)")
     for name in ("turing_rate", "match_rate", "inattentive", "interrupted", "dropout", "unfetched", "stalled",
                  "hidden"):
         value = getattr(args, name)
@@ -194,7 +233,7 @@ def main(argv: list[str] | None = None) -> int:
                      args.sd_participant, args.sd_stimulus, args.inattentive, args.seed,
                      per_participant=args.per_participant, allocation=args.allocation, side_bias=args.side_bias,
                      interrupted=args.interrupted, dropout=args.dropout, unfetched=args.unfetched,
-                     stalled=args.stalled, hidden=args.hidden)
+                     stalled=args.stalled, hidden=args.hidden, systems=systems)
     frame.to_csv(args.out, index=False, encoding="utf-8")
     print(f"{len(frame)} responses of {args.participants} simulated participants to {args.out}")
     return 0
