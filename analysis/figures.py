@@ -20,7 +20,10 @@ def _png(fig: "plt.Figure", dpi: int = 120) -> bytes:
 
 
 def rates(rows: list[dict]) -> bytes:
-    """A bar per task for all speakers and one per speaker: the headline estimate with its model-based 95 % CI."""
+    """A bar per task for all speakers and one per speaker: the headline estimate with its model-based 95 % CI.
+    With several systems, a panel per task (all speakers, then each speaker) with a bar per system."""
+    if len({row.get("system") for row in rows}) > 1:
+        return _system_rates(rows)
     fig, ax = plt.subplots(figsize=(max(4.5, 1.25 * len(rows)), 3.8))
     for x, row in enumerate(rows):
         value = row["estimate"] if row["estimate"] is not None else row["rate"]
@@ -39,6 +42,37 @@ def rates(rows: list[dict]) -> bytes:
     ax.set_ylabel("rate (headline estimate, 95% CI)")
     ax.set_title("Task 1: generated taken for real · Task 2: matched chosen\n"
                  "dark edge: all speakers; n = responses, p. = participants", fontsize=8)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def _system_rates(rows: list[dict]) -> bytes:
+    tasks = [t for t in ("turing", "match") if any(r["task"] == t for r in rows)]
+    speakers = [None] + sorted({r["speaker"] for r in rows if r["speaker"] is not None})
+    systems = sorted({r["system"] for r in rows})
+    fig, axes = plt.subplots(len(tasks), len(speakers), squeeze=False, sharey=True,
+                             figsize=(max(4.0, 0.55 * len(systems) + 1.2) * len(speakers), 3.2 * len(tasks)))
+    for i, task in enumerate(tasks):
+        for j, speaker in enumerate(speakers):
+            ax = axes[i][j]
+            by_system = {r["system"]: r for r in rows if r["task"] == task and r["speaker"] == speaker}
+            for x, system in enumerate(systems):
+                row = by_system.get(system)
+                if row is None:
+                    continue
+                value = row["estimate"] if row["estimate"] is not None else row["rate"]
+                ax.bar(x, value, color=COLOURS[task], alpha=1.0 if speaker is None else 0.6)
+                if row["ci_low"] is not None:
+                    ax.errorbar(x, value, yerr=[[value - row["ci_low"]], [row["ci_high"] - value]], color="#222",
+                                capsize=3)
+                ax.text(x, 0.02, f"n={row['n_responses']}", ha="center", va="bottom", fontsize=6, color="white",
+                        rotation=90)
+            ax.set_xticks(range(len(systems)), systems, fontsize=7, rotation=45 if len(systems) > 4 else 0)
+            ax.axhline(0.5, color="#444", lw=1, ls="--")
+            ax.set_ylim(0, 1)
+            ax.set_title(f"{TASK_TITLES[task]}\n{'all speakers' if speaker is None else 'speaker ' + speaker}",
+                         fontsize=8)
+        axes[i][0].set_ylabel("rate (headline estimate, 95% CI)", fontsize=8)
     fig.tight_layout()
     return _png(fig)
 

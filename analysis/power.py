@@ -10,8 +10,13 @@ its power is the normal probability of the estimate lying within the bounds shru
 t·(estimated SE), averaged over the SE's distribution (treating the SE as known understates
 it about 2× at the paper's setting).
 
+A pairwise comparison of two systems (every participant sees S stimuli of each) differs on the logit scale by
+logit(p₁) − logit(p₂) with variance 2σs²/S + 1/(P·S·p₁(1−p₁)) + 1/(P·S·p₂(1−p₂)) (a participant's own effect is
+shared by both systems, so it cancels), t with min(P, S) − 1 df; with K systems Holm's first step tests at
+α / (K(K−1)/2), the power of a pair whose difference is the only one.
+
     python -m analysis.power --participants 100 --stimuli 20 --sd-participant 0.4 --sd-stimulus 0.4 \
-        --rate 0.525 [--margin 0.05] [--simulations 200]
+        --rate 0.525 [--margin 0.05] [--simulations 200] [--compare-rate 0.4 [--systems 3]]
 """
 import argparse
 import sys
@@ -23,7 +28,7 @@ from scipy.special import logit
 
 from .data import apply_exclusions, parse
 from .simulate import simulate
-from .stats import clustered_logit, equivalence
+from .stats import clustered_logit, equivalence, system_model
 
 
 @dataclass(frozen=True)
@@ -73,6 +78,30 @@ def simulated(participants: int, stimuli: int, sd_participant: float, sd_stimulu
     return Power(rejected / simulations, equivalent / simulations, float("nan"), min(participants, stimuli) - 1)
 
 
+def pairwise(participants: int, stimuli: int, sd_stimulus: float, rate: float, other: float,
+             alpha: float = 0.05) -> tuple[float, float, int]:
+    """(power, logit-scale SE, df) of the test that two systems' rates ``rate`` and ``other`` differ, at ``alpha``.
+    The participants' SD does not enter: each participant's effect is shared by both systems and cancels."""
+    binomial = sum(1 / (participants * stimuli * p * (1 - p)) for p in (rate, other))
+    se = np.sqrt(2 * sd_stimulus ** 2 / stimuli + binomial)
+    df = max(1, min(participants, stimuli) - 1)
+    critical = stats.t.ppf(1 - alpha / 2, df)
+    shift = (logit(rate) - logit(other)) / se
+    return float(stats.nct.sf(critical, df, shift) + stats.nct.cdf(-critical, df, shift)), float(se), int(df)
+
+
+def pairwise_simulated(participants: int, stimuli: int, sd_participant: float, sd_stimulus: float, rate: float,
+                       other: float, alpha: float = 0.05, simulations: int = 200, seed: int = 0) -> float:
+    """The pairwise power counted over simulated two-system studies analysed like real ones."""
+    rejected = 0
+    for k in range(simulations):
+        frame = simulate(participants, stimuli, rate, 0.5, sd_participant, sd_stimulus, seed=seed + k,
+                         match_stimuli=2, training=0, attention=0, systems=[("A", rate, 0.5), ("B", other, 0.5)])
+        kept, _ = apply_exclusions(parse(frame))
+        rejected += system_model(kept[kept.task == "turing"]).difference("A", "B").pvalue < alpha
+    return rejected / simulations
+
+
 def stimuli_needed(participants: int, sd_participant: float, sd_stimulus: float, rate: float,
                    margin: float = 0.05, alpha: float = 0.05, target: float = 0.8, which: str = "headline",
                    most: int = 2000) -> int | None:
@@ -94,8 +123,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--margin", type=float, default=0.05)
     parser.add_argument("--alpha", type=float, default=0.05)
     parser.add_argument("--simulations", type=int, default=200, help="simulated studies for the check (0: none)")
+    parser.add_argument("--compare-rate", type=float, default=None,
+                        help="a second system's true rate: the power of telling the two apart")
+    parser.add_argument("--systems", type=int, default=2, help="systems compared pairwise (for Holm's first step)")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
+    if args.compare_rate is not None and not 0 < args.compare_rate < 1 or args.systems < 2:
+        parser.error("--compare-rate must lie in (0, 1) and --systems be at least 2")
     if not 0 < args.rate < 1 or args.participants < 3 or args.stimuli < 3:
         parser.error("--rate must lie in (0, 1); --participants and --stimuli must be at least 3")
     design = (args.participants, args.stimuli, args.sd_participant, args.sd_stimulus, args.rate, args.margin,
@@ -114,6 +148,18 @@ def main(argv: list[str] | None = None) -> int:
         needed = stimuli_needed(args.participants, args.sd_participant, args.sd_stimulus, args.rate, args.margin,
                                 args.alpha, which=which)
         print(f"stimuli needed for 80% power, {label}: {needed if needed else 'more than 2000'}")
+    if args.compare_rate is not None:
+        pairs = args.systems * (args.systems - 1) // 2
+        base = (args.participants, args.stimuli, args.sd_stimulus, args.rate, args.compare_rate)
+        paired, se, df = pairwise(*base, alpha=args.alpha)
+        strict = pairwise(*base, alpha=args.alpha / pairs)[0]
+        print(f"pairwise comparison, {args.rate} vs {args.compare_rate}: power {paired:.3f} by formula at α = "
+              f"{args.alpha} (SE {se:.3f} on the logit scale, t with {df} df); {strict:.3f} at Holm's first step "
+              f"for {args.systems} systems (α / {pairs})")
+        if args.simulations:
+            counted = pairwise_simulated(args.participants, args.stimuli, args.sd_participant, args.sd_stimulus,
+                                         args.rate, args.compare_rate, args.alpha, args.simulations, args.seed)
+            print(f"checked by {args.simulations} simulated two-system studies: {counted:.3f}")
     return 0
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import markdown
 
 from . import figures
-from .results import TASK_NAMES, Results
+from .results import TASK_NAMES, Decision, Results
 
 FILES = ("report.html", "report.md", "results.json", "rates.png", "stimuli.png", "participants.png")
 TEST_COLUMNS = ["task", "speaker", "method", "estimate", "ci_low", "ci_high", "pvalue", "n_responses",
@@ -36,6 +36,14 @@ def _ci(row: dict, low: str = "ci_low", high: str = "ci_high") -> str:
     if row.get(low) is None:
         return "no CI"
     return f"95% CI {_percent(row[low])}–{_percent(row[high])}"
+
+
+def _label(results: Results, row: dict | Decision, short: bool = False) -> str:
+    """The task's name, and the system's when there are several."""
+    task = row["task"] if isinstance(row, dict) else row.task
+    system = row.get("system") if isinstance(row, dict) else row.system
+    name = task if short else TASK_NAMES[task]
+    return f"{name}, {system}" if len(results.systems) > 1 and system else name
 
 
 def _table(header: list[str], rows: list[list[str]]) -> list[str]:
@@ -110,9 +118,9 @@ def _mixed(results: Results) -> list[str]:
     rows = []
     for m in results.mixed_models:
         if m.get("estimate") is None:
-            rows.append([TASK_NAMES[m["task"]], m["decision"], "", "", "", "", "", ""])
+            rows.append([_label(results, m), m["decision"], "", "", "", "", "", ""])
             continue
-        rows.append([TASK_NAMES[m["task"]], _percent(m["estimate"]), _ci(m), f"{m['pvalue']:.3g}",
+        rows.append([_label(results, m), _percent(m["estimate"]), _ci(m), f"{m['pvalue']:.3g}",
                      f"{m['odds_ratio']:.3f} ({m['odds_ratio_ci'][0]:.3f}–{m['odds_ratio_ci'][1]:.3f})",
                      f"{m['sd_participant']:.3f} / {m['sd_stimulus']:.3f}",
                      f"{m['icc_participant']:.3f} / {m['icc_stimulus']:.3f}",
@@ -121,22 +129,44 @@ def _mixed(results: Results) -> list[str]:
                            "SD participant / stimulus (logit)", "ICC participant / stimulus", "converged"], rows)
 
 
+def _comparisons(results: Results) -> list[str]:
+    if len(results.systems) < 2:
+        return []
+    lines = ["## Comparisons between systems", "",
+             "Per task, every system in one logistic model (an intercept per system and the side) with participant- "
+             "and stimulus-clustered (two-way) errors, t with the fewest clusters within any one system − 1 df; Holm "
+             "across the pairs of each task. A difference is said only where the Holm-adjusted test is significant.",
+             ""] + [f"- {sentence}" for sentence in results.comparison_sentences] + ["", "### Ranking", ""]
+    lines += _table(["task", "rank", "system", "estimate", "95% CI", "responses", "significantly above"],
+                    [[TASK_NAMES[r["task"]], str(r["rank"]), _fmt(r["system"]), _percent(r["estimate"]), _ci(r),
+                      str(r["n_responses"]), ", ".join(r["significantly_above"]) or "–"] for r in results.ranking])
+    lines += ["### Pairs", ""]
+    lines += _table(["task", "pair", "difference (first − second)", "95% CI", "log odds ratio", "df", "p", "Holm p"],
+                    [[TASK_NAMES[c["task"]], f"{_fmt(c['first'])} − {_fmt(c['second'])}",
+                      f"{100 * c['difference']:+.1f} pp", f"{100 * c['ci_low']:+.1f} to {100 * c['ci_high']:+.1f} pp",
+                      f"{c['log_odds_ratio']:.3f}", f"{c['df']:g}", f"{c['pvalue']:.3g}", f"{c['pvalue_holm']:.3g}"]
+                     for c in results.comparisons])
+    return lines
+
+
 def _markdown(results: Results, source: str) -> str:
     lines = [f"# Analysis{' of ' + source if source else ''}", ""] + _margin(results) + ["## Decisions", ""]
-    for task, decision in results.decisions.items():
-        lines += [f"**{TASK_NAMES[task]}** (hypothesis: {decision.hypothesis}; decided by {decision.decided_by}). "
-                  + " ".join(decision.sentences), ""]
+    for decision in results.decisions.values():
+        lines += [f"**{_label(results, decision)}** (hypothesis: {decision.hypothesis}; decided by "
+                  f"{decision.decided_by}). " + " ".join(decision.sentences), ""]
     if results.notes:
         lines += ["**Cautions.**", ""] + [f"- {note}" for note in results.notes] + [""]
+    lines += _comparisons(results)
     lines += _flow(results)
     lines += ["## Tests", "", "Speaker *all speakers* is every speaker pooled. The headline test is the two-way "
               "cluster-robust logistic model; its df count clusters by Kish's effective number (Σn)²/Σn².", ""]
-    lines += _table(TEST_COLUMNS + ["Holm p"], [[_speaker(row.get(c)) if c == "speaker" else _fmt(row.get(c))
-                                                 for c in TEST_COLUMNS + ["pvalue_holm"]] for row in results.tests])
+    columns = (["system"] if len(results.systems) > 1 else []) + TEST_COLUMNS
+    lines += _table(columns + ["Holm p"], [[_speaker(row.get(c)) if c == "speaker" else _fmt(row.get(c))
+                                            for c in columns + ["pvalue_holm"]] for row in results.tests])
     lines += ["## Odds ratios (headline test)", "", "The odds of the outcome against even odds (1 = a rate of 50%).",
               ""]
     lines += _table(["task", "speaker", "odds ratio", "95% CI"],
-                    [[TASK_NAMES[r["task"]], _speaker(r["speaker"]), f"{r['odds_ratio']:.3f}",
+                    [[_label(results, r), _speaker(r["speaker"]), f"{r['odds_ratio']:.3f}",
                       f"{r['odds_ratio_ci'][0]:.3f}–{r['odds_ratio_ci'][1]:.3f}"]
                      for r in results.tests if r.get("odds_ratio") is not None])
     lines += _mixed(results)
@@ -144,7 +174,7 @@ def _markdown(results: Results, source: str) -> str:
               "The headline test again, keeping participants who failed an attention check or never finished, "
               "and trials interrupted, never fetched, stalled or hidden too long.", ""]
     lines += _table(["task", "participants", "responses", "estimate", "95% CI", "p", "decision", "same as main"],
-                    [[TASK_NAMES[r["task"]], str(r["n_participants"]), str(r["n_responses"]), _percent(r["estimate"]),
+                    [[_label(results, r), str(r["n_participants"]), str(r["n_responses"]), _percent(r["estimate"]),
                       _ci(r), _fmt(r["pvalue"]), r["outcome"], "yes" if r["same_outcome"] else "**no**"]
                      for r in results.sensitivity])
     lines += ["## Side bias", ""]
@@ -156,7 +186,8 @@ def _markdown(results: Results, source: str) -> str:
               "(the paper's error bars) beside it.", ""]
     lines += _table(["task", "speaker", "estimate", "95% CI", "raw rate", "SD across participants", "responses",
                      "participants"],
-                    [[r["task"], _speaker(r["speaker"]), _percent(r["estimate"]), _ci(r), f"{r['rate']:.3f}",
+                    [[_label(results, r, short=True), _speaker(r["speaker"]), _percent(r["estimate"]), _ci(r),
+                      f"{r['rate']:.3f}",
                       f"{r['spread_participants']:.3f}", str(r["n_responses"]), str(r["n_participants"])]
                      for r in results.rates])
     lines += ["## Per-participant rates", ""]
@@ -167,7 +198,7 @@ def _markdown(results: Results, source: str) -> str:
     lines += ["![per-participant rates](participants.png)", "", "## Allocation: responses per stimulus", "",
               "Effective stimuli = (Σn)²/Σn² (Kish): equal to the stimuli shown when each has as many responses.", ""]
     lines += _table(["task", "speaker", "stimuli", "responses per stimulus", "effective stimuli", "balance"],
-                    [[r["task"], _speaker(r["speaker"]), str(r["stimuli"]),
+                    [[_label(results, r, short=True), _speaker(r["speaker"]), str(r["stimuli"]),
                       f"{r['responses_min']}–{r['responses_max']}",
                       f"{r['effective_stimuli']:.1f}", f"{r['stimulus_ratio']:.2f}"] for r in results.balance])
     for task, rows in results.stimuli.items():
@@ -190,7 +221,7 @@ def render(results: Results, source: str = "") -> dict[str, bytes]:
     body = markdown.markdown(text, extensions=["tables"], output_format="html")
     page = (f"<!doctype html><html><head><meta charset='utf-8'><title>Analysis</title><style>{STYLE}</style>"
             f"</head><body>{body}</body></html>")
-    overall = {r["task"]: r["estimate"] for r in results.rates if r["speaker"] is None}
+    overall = {r["task"]: r["estimate"] for r in results.rates if r["speaker"] is None and len(results.systems) < 2}
     return {"results.json": json.dumps(data, indent=2, allow_nan=False, ensure_ascii=False).encode("utf-8"),
             "report.md": text.encode("utf-8"), "report.html": page.encode("utf-8"),
             "rates.png": figures.rates(results.rates),

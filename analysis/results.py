@@ -32,6 +32,7 @@ class Decision:
     outcome: str
     decided_by: str
     sentences: tuple[str, ...]
+    system: str | None = None
 
 
 @dataclass(frozen=True)
@@ -50,6 +51,12 @@ class Results:
     decisions: dict[str, Decision]
     notes: list[str]
     software: dict[str, str | None] = field(default_factory=dict)
+    systems: list[str] = field(default_factory=list)
+    comparisons: list[dict] = field(default_factory=list)
+    """Each pair of systems per task: the rate difference, its test and Holm across the pairs."""
+    ranking: list[dict] = field(default_factory=list)
+    """Per task, the systems from the highest rate down, with intervals from the comparison model."""
+    comparison_sentences: list[str] = field(default_factory=list)
 
     def to_json(self) -> dict[str, object]:
         """A JSON-ready dict in which a number that could not be computed is None, never NaN."""
@@ -59,8 +66,9 @@ class Results:
                 "rates": self.rates, "side_bias": self.side_bias, "stimuli": self.stimuli, "balance": self.balance,
                 "participants": self.participants, "mixed_models": self.mixed_models,
                 "sensitivity": self.sensitivity,
-                "decisions": {task: asdict(d) for task, d in self.decisions.items()}, "notes": self.notes,
-                "software": self.software}
+                "decisions": {key: asdict(d) for key, d in self.decisions.items()}, "notes": self.notes,
+                "software": self.software, "systems": self.systems, "comparisons": self.comparisons,
+                "ranking": self.ranking, "comparison_sentences": self.comparison_sentences}
         return {key: _finite(value) for key, value in data.items()}
 
 
@@ -265,24 +273,31 @@ RELAXED = ("exclusions relaxed (attention failures, participants who never finis
            "interrupted, stalled and hidden trials kept)")
 
 
-def _sensitivity(frame: pd.DataFrame, settings: Settings, main: dict[str, _TaskFit]) -> list[dict]:
+def _key(task: str, system: str, systems: list[str]) -> str:
+    """The decision's key: the task alone with one system (as before there were several), else task:system."""
+    return task if len(systems) == 1 else f"{task}:{system}"
+
+
+def _sensitivity(frame: pd.DataFrame, settings: Settings, main: dict[str, _TaskFit], systems: list[str]
+                 ) -> list[dict]:
     """The headline test again keeping everyone and every test trial (all but training and attention trials)."""
     relaxed, exclusions = apply_exclusions(frame, relaxed=True, rules=settings.rules)
     rows = []
-    for task in TASKS:
-        data = relaxed[relaxed.task == task]
+    for task, system in ((t, s) for t in TASKS for s in systems):
+        data = relaxed[(relaxed.task == task) & (relaxed.system == system)]
         if data.empty:
             continue
         fit = _task_tests(task, None, data, settings)
         decision = _decision(task, fit, settings)
-        rows.append({"task": task, "analysis": RELAXED,
+        key = _key(task, system, systems)
+        rows.append({"task": task, "system": system, "analysis": RELAXED,
                      "n_participants": int(data.participant.nunique()), "n_responses": len(data),
                      "estimate": fit.headline.estimate if fit.headline else None,
                      "ci_low": fit.headline.confidence_interval()[0] if fit.headline else None,
                      "ci_high": fit.headline.confidence_interval()[1] if fit.headline else None,
                      "pvalue": fit.headline.pvalue if fit.headline else None, "outcome": decision.outcome,
-                     "same_outcome": task in main
-                     and decision.outcome == _decision(task, main[task], settings).outcome})
+                     "same_outcome": key in main
+                     and decision.outcome == _decision(task, main[key], settings).outcome})
     return rows
 
 
@@ -326,49 +341,116 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
     decisions: dict[str, Decision] = {}
     fits: dict[str, _TaskFit] = {}
     notes: list[str] = []
+    tested = kept[kept.task.isin(TASKS)]
+    systems = sorted(tested.system.unique())
+    several = len(systems) > 1
     for task in TASKS:
-        data = kept[kept.task == task]
-        if data.empty:
-            decisions[task] = Decision(task, HYPOTHESES[task], "not tested", "none",
-                                       ("Not tested: no responses to this task are left after the exclusions.",))
-            continue
-        fit = _task_tests(task, None, data, settings)
-        fits[task] = fit
-        tests += fit.rows
-        decisions[task] = _decision(task, fit, settings)
-        rates.append(_rate(task, None, data, fit.headline))
-        balance.append(_balance(task, None, data))
+        task_data = kept[kept.task == task]
         speaker_rows = []
-        for speaker in sorted(data.speaker.unique()):
-            subset = data[data.speaker == speaker]
-            speaker_fit = _task_tests(task, speaker, subset, settings)
-            tests += speaker_fit.rows
-            speaker_rows += [r for r in speaker_fit.rows if r.get("headline") and r["pvalue"] is not None]
-            rates.append(_rate(task, speaker, subset, speaker_fit.headline))
-            balance.append(_balance(task, speaker, subset))
-            if balance[-1]["effective_stimuli"] < FEW_EFFECTIVE_STIMULI:
-                notes.append(f"{TASK_NAMES[task]}, speaker {speaker}: only {balance[-1]['effective_stimuli']:.1f} "
-                             f"effective stimuli ({balance[-1]['stimuli']} shown, {balance[-1]['responses_min']}–"
-                             f"{balance[-1]['responses_max']} responses each), fewer than in any design whose "
-                             "per-speaker error rate was checked by simulation: too few, or too unevenly allocated, "
-                             "to rely on "
-                             "the per-speaker test; read it as descriptive.")
+        for system in systems:
+            key = _key(task, system, systems)
+            data = task_data[task_data.system == system]
+            called = f"{TASK_NAMES[task]}, system {system}" if several else TASK_NAMES[task]
+            if data.empty:
+                decisions[key] = Decision(task, HYPOTHESES[task], "not tested", "none",
+                                          ("Not tested: no responses to this task are left after the exclusions.",),
+                                          system)
+                continue
+            fit = _task_tests(task, None, data, settings)
+            fits[key] = fit
+            tests += _tagged(fit.rows, system)
+            decision = _decision(task, fit, settings)
+            decisions[key] = Decision(decision.task, decision.hypothesis, decision.outcome, decision.decided_by,
+                                      decision.sentences, system)
+            rates.append(_rate(task, None, data, fit.headline) | {"system": system})
+            balance.append(_balance(task, None, data) | {"system": system})
+            for speaker in sorted(data.speaker.unique()):
+                subset = data[data.speaker == speaker]
+                speaker_fit = _task_tests(task, speaker, subset, settings)
+                tests += _tagged(speaker_fit.rows, system)
+                speaker_rows += [r for r in speaker_fit.rows if r.get("headline") and r["pvalue"] is not None]
+                rates.append(_rate(task, speaker, subset, speaker_fit.headline) | {"system": system})
+                balance.append(_balance(task, speaker, subset) | {"system": system})
+                if balance[-1]["effective_stimuli"] < FEW_EFFECTIVE_STIMULI:
+                    notes.append(f"{called}, speaker {speaker}: only {balance[-1]['effective_stimuli']:.1f} "
+                                 f"effective stimuli ({balance[-1]['stimuli']} shown, {balance[-1]['responses_min']}–"
+                                 f"{balance[-1]['responses_max']} responses each), fewer than in any design whose "
+                                 "per-speaker error rate was checked by simulation: too few, or too unevenly "
+                                 "allocated, to rely on the per-speaker test; read it as descriptive.")
+            if mixed_models:
+                models.append(_mixed(task, data, settings.alpha) | {"system": system})
+                mixed = models[-1]
+                if fit.headline and mixed.get("pvalue") is not None and \
+                        (mixed["pvalue"] < settings.alpha) != (fit.headline.pvalue < settings.alpha):
+                    notes.append(f"{called}: the crossed random-effects model (sensitivity analysis) is "
+                                 f"{mixed['decision']} (p = {mixed['pvalue']:.3g}) where the headline test is "
+                                 f"{_significance(fit.headline.pvalue, settings.alpha)} "
+                                 f"(p = {fit.headline.pvalue:.3g}).")
+        across = "systems × speakers" if several else "speakers"
         for row, adjusted in zip(speaker_rows, stats.holm([r["pvalue"] for r in speaker_rows])):
             row["pvalue_holm"] = adjusted
-            row["decision"] = _significance(adjusted, settings.alpha) + " (Holm across speakers)"
-        stimuli[task] = stats.per_stimulus(data).to_dict(orient="records")
-        accuracy[task] = _participants(data)
-        side.append(_side_bias(task, data, settings.alpha))
-        if mixed_models:
-            models.append(_mixed(task, data, settings.alpha))
-            mixed = models[-1]
-            if fit.headline and mixed.get("pvalue") is not None and \
-                    (mixed["pvalue"] < settings.alpha) != (fit.headline.pvalue < settings.alpha):
-                notes.append(f"{TASK_NAMES[task]}: the crossed random-effects model (sensitivity analysis) is "
-                             f"{mixed['decision']} (p = {mixed['pvalue']:.3g}) where the headline test is "
-                             f"{_significance(fit.headline.pvalue, settings.alpha)} (p = {fit.headline.pvalue:.3g}).")
+            row["decision"] = _significance(adjusted, settings.alpha) + f" (Holm across {across})"
+        if task_data.empty:
+            continue
+        stimuli[task] = stats.per_stimulus(task_data).to_dict(orient="records")
+        accuracy[task] = _participants(task_data)
+        side.append(_side_bias(task, task_data, settings.alpha))
+    comparisons, ranking, sentences = _compare(kept, systems, settings.alpha) if several else ([], [], [])
     return Results(settings, exclusions, flow, tests, rates, side, stimuli, balance, accuracy, models,
-                   _sensitivity(frame, settings, fits), decisions, notes, software())
+                   _sensitivity(frame, settings, fits, systems), decisions, notes, software(), systems, comparisons,
+                   ranking, sentences)
+
+
+def _tagged(rows: list[dict], system: str) -> list[dict]:
+    for row in rows:
+        row["system"] = system
+    return rows
+
+
+COMPARED = {"turing": "is taken for real more often than", "match": "is matched to its speech more often than"}
+NOT_SHOWN = {"turing": "how often each is taken for real", "match": "how often each is matched to its speech"}
+
+
+def _compare(kept: pd.DataFrame, systems: list[str], alpha: float) -> tuple[list[dict], list[dict], list[str]]:
+    """(pairwise comparisons, ranking, sentences): per task, every pair of systems in one model, Holm across pairs."""
+    comparisons: list[dict] = []
+    ranking: list[dict] = []
+    sentences: list[str] = []
+    for task in TASKS:
+        data = kept[kept.task == task]
+        try:
+            model = stats.system_model(data)
+        except stats.NotComputable as error:
+            sentences.append(f"{TASK_NAMES[task]}: the systems could not be compared: {error}.")
+            continue
+        pairs = [(a, b) for k, a in enumerate(model.systems) for b in model.systems[k + 1:]]
+        differences = [model.difference(a, b) for a, b in pairs]
+        adjusted = stats.holm([d.pvalue for d in differences])
+        for d, holm in zip(differences, adjusted):
+            significant = holm < alpha
+            comparisons.append({"task": task, "first": d.first, "second": d.second, "method": model.method,
+                                "difference": d.estimate, "ci_low": d.interval.low, "ci_high": d.interval.high,
+                                "log_odds_ratio": d.log_odds_ratio, "se": d.se, "df": d.df, "pvalue": d.pvalue,
+                                "pvalue_holm": holm, "significant": significant,
+                                "variance_note": model.variance_note})
+            higher, lower = (d.first, d.second) if d.estimate > 0 else (d.second, d.first)
+            detail = (f"{d.first} − {d.second} = {100 * d.estimate:+.1f} percentage points, unadjusted 95% CI "
+                      f"{100 * d.interval.low:+.1f} to {100 * d.interval.high:+.1f}, Holm p = {holm:.3g}")
+            if significant:
+                sentences.append(f"{TASK_NAMES[task]}: {higher} {COMPARED[task]} {lower} ({detail}).")
+            else:
+                sentences.append(f"{TASK_NAMES[task]}: the data do not show a difference between {d.first} and "
+                                 f"{d.second} in {NOT_SHOWN[task]} ({detail}).")
+        order = sorted(model.systems, key=lambda name: -model.rate(name)[0])
+        for rank, name in enumerate(order, 1):
+            rate, interval = model.rate(name)
+            above = [c["second"] if c["first"] == name else c["first"] for c in comparisons[-len(pairs):]
+                     if c["significant"] and ((c["first"] == name) == (c["difference"] > 0))
+                     and name in (c["first"], c["second"])]
+            ranking.append({"task": task, "rank": rank, "system": name, "estimate": rate, "ci_low": interval.low,
+                            "ci_high": interval.high, "n_responses": int((data.system == name).sum()),
+                            "significantly_above": sorted(above)})
+    return comparisons, ranking, sentences
 
 
 def _side_bias(task: str, data: pd.DataFrame, alpha: float) -> dict:

@@ -27,7 +27,8 @@ def run(responses: str | Path, out: str | Path, margin: float | None = None, alp
 
 def summary(results: Results, out: str | Path) -> list[str]:
     """The lines a command prints: each hypothesis's decision, and where the report is."""
-    lines = [f"{task}: {d.outcome} ({TASK_NAMES[task]}). {d.sentences[0]}" for task, d in results.decisions.items()]
+    lines = [f"{key}: {d.outcome} ({TASK_NAMES[d.task]}). {d.sentences[0]}" for key, d in results.decisions.items()]
+    lines += results.comparison_sentences
     return lines + [f"report: {Path(out) / 'report.html'} (and report.md, results.json, rates.png, stimuli.png, "
                     "participants.png)"]
 

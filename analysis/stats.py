@@ -372,3 +372,92 @@ def balance(frame: pd.DataFrame) -> Balance:
 
     return Balance(len(by_stimulus), int(by_stimulus.min()), int(by_stimulus.max()), effective(by_stimulus),
                    len(by_participant), effective(by_participant))
+
+
+@dataclass(frozen=True)
+class SystemModel:
+    """One task's responses to several systems in one logistic model, an intercept per system and the centred side,
+    with two-way cluster-robust errors (participant, stimulus) and t with fewest clusters (within any one system,
+    Kish-effective) − 1 df."""
+
+    systems: tuple[str, ...]
+    logits: np.ndarray
+    """(k,) each system's logit-scale rate (at the average side)."""
+    covariance: np.ndarray
+    """(k, k) their two-way cluster-robust covariance."""
+    df: float
+    variance_note: str | None = None
+    method: str = ("logistic, an intercept per system and the side, two-way cluster-robust (participant, stimulus), "
+                   "t with fewest clusters − 1 df")
+
+    def rate(self, system: str, confidence_level: float = 0.95) -> tuple[float, ConfidenceInterval]:
+        """(population-average rate, its interval) of one system."""
+        k = self.systems.index(system)
+        half = stats.t.ppf(0.5 + confidence_level / 2, self.df) * np.sqrt(self.covariance[k, k])
+        return float(expit(self.logits[k])), ConfidenceInterval(float(expit(self.logits[k] - half)),
+                                                                float(expit(self.logits[k] + half)))
+
+    def difference(self, first: str, second: str, confidence_level: float = 0.95) -> "Difference":
+        """first's rate − second's: tested on the logit scale (their log odds ratio), the interval of the rate
+        difference by the delta method."""
+        a, b = self.systems.index(first), self.systems.index(second)
+        contrast = np.zeros(len(self.systems))
+        contrast[[a, b]] = 1.0, -1.0
+        log_odds = float(contrast @ self.logits)
+        se = float(np.sqrt(contrast @ self.covariance @ contrast))
+        pvalue = float(2 * stats.t.sf(abs(log_odds) / se, self.df))
+        pa, pb = expit(self.logits[a]), expit(self.logits[b])
+        gradient = contrast * np.array([p * (1 - p) for p in expit(self.logits)])
+        rate_se = float(np.sqrt(gradient @ self.covariance @ gradient))
+        half = stats.t.ppf(0.5 + confidence_level / 2, self.df) * rate_se
+        return Difference(first, second, float(pa - pb), ConfidenceInterval(float(pa - pb - half),
+                                                                            float(pa - pb + half)),
+                          log_odds, se, pvalue, self.df)
+
+
+@dataclass(frozen=True)
+class Difference:
+    first: str
+    second: str
+    estimate: float
+    """first's rate − second's."""
+    interval: ConfidenceInterval
+    log_odds_ratio: float
+    se: float
+    pvalue: float
+    df: float
+
+
+def system_model(frame: pd.DataFrame, outcome: str = "outcome", side_covariate: str | None = "outcome_side"
+                 ) -> SystemModel:
+    """The comparison model on one task's kept responses (columns system, participant, pair, outcome, side)."""
+    systems = tuple(sorted(frame.system.unique()))
+    if len(systems) < 2:
+        raise NotComputable("needs at least two systems")
+    participants, pairs = _codes(frame.participant), _codes(frame.pair)
+    if min(len(np.unique(participants)), len(np.unique(pairs))) < 3:
+        raise TooFewClusters("needs at least 3 participants and 3 stimuli")
+    y = frame[outcome].to_numpy(dtype=float)
+    for system in systems:
+        answers = y[(frame.system == system).to_numpy()]
+        if answers.min() == answers.max():
+            raise AllSameAnswer(f"every response to system {system} has the same outcome, so its rate cannot be "
+                                "compared")
+    indicators = (frame.system.to_numpy()[:, None] == np.array(systems)[None, :]).astype(float)
+    side = design(frame, y, side_covariate)[:, 1:]
+    X = np.column_stack([indicators, side])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PerfectSeparationWarning)
+        fit = GLM(y, X, family=families.Binomial()).fit()
+    if side.shape[1] and abs(fit.params[-1]) > SEPARATED_LOGIT:
+        X = indicators
+        fit = GLM(y, X, family=families.Binomial()).fit()
+    covariance, note = _two_way_covariance(fit, np.column_stack([participants, pairs]))
+    k = len(systems)
+    if not np.all(np.linalg.eigvalsh(covariance[:k, :k]) > 0):
+        raise NotComputable("the systems' covariance could not be estimated")
+    # Each system's rate rests on its own stimuli: count the fewest clusters within any one system.
+    fewest = min(min(_effective(_codes(group.participant)), _effective(_codes(group.pair)))
+                 for _, group in frame.groupby("system"))
+    df = max(1.0, fewest - 1)
+    return SystemModel(systems, np.asarray(fit.params)[:k], covariance[:k, :k], df, note)

@@ -2,7 +2,7 @@
 
 Prints the in-process time (analysis + writing the report and figures), split into the
 analysis with and without the crossed GLMM and the writing, and the whole command line's
-wall time, imports included. Goal: under 5 s.
+wall time, imports included. Goal: under 5 s. Then the analysis of five systems (each 20 + 10 test stimuli).
 Run: .venv/bin/python bench/analysis_report.py
 """
 import subprocess
@@ -38,6 +38,9 @@ def main():
         full = best(lambda: analyse(data))
         writing = best(lambda: write_report(full[2], Path(out) / "report"))
         whole = best(lambda: write_report(analyse(read_responses(responses)), Path(out) / "report"))
+        several = parse(simulate(100, 20, 0.5, 0.65, 0.4, 0.4, seed=1, match_stimuli=10,
+                                 systems=[(f"S{k}", 0.3 + 0.05 * k, 0.6) for k in range(5)]))
+        systems = best(lambda: analyse(several, mixed_models=False), repeats=2)
         started = time.perf_counter()
         subprocess.run([sys.executable, "-m", "analysis", str(responses), "--out", str(Path(out) / "cli")],
                        check=True, cwd=ROOT, capture_output=True)
@@ -48,6 +51,8 @@ def main():
     print(f"writing the report and figures:                     {writing[0]:.2f}–{writing[1]:.2f} s")
     print(f"in process (read, analyse, write report + figures): {whole[0]:.2f}–{whole[1]:.2f} s")
     print(f"command line, imports included:                     {cli:.2f} s (goal < 5 s)")
+    print(f"5 systems ({len(several)} responses), analysis without the GLMM, comparisons included: "
+          f"{systems[0]:.2f}–{systems[1]:.2f} s")
 
 
 if __name__ == "__main__":

@@ -37,3 +37,16 @@ def test_the_commands_return_their_exit_status(tmp_path):
                           "0.6", "--out", str(tmp_path / "r.csv")]) == 0
     assert main(["--participants", "20", "--stimuli", "6", "--sd-participant", "0.4", "--sd-stimulus", "0.4",
                  "--rate", "0.6", "--simulations", "0"]) == 0
+
+
+def test_the_pairwise_power_agrees_with_simulation_and_the_command_prints_it(capsys):
+    from analysis.power import pairwise, pairwise_simulated
+
+    by_formula, _, df = pairwise(40, 10, 0.4, 0.5, 0.32)
+    by_simulation = pairwise_simulated(40, 10, 0.4, 0.4, 0.5, 0.32, simulations=40)
+    assert df == 9 and abs(by_formula - by_simulation) < 0.2 and 0.3 < by_formula < 0.95
+    assert abs(pairwise(40, 10, 0.4, 0.5, 0.5)[0] - 0.05) < 1e-9  # no difference: the test's own level
+    assert pairwise(40, 10, 0.4, 0.5, 0.32, alpha=0.05 / 3)[0] < by_formula
+    main(["--participants", "40", "--stimuli", "10", "--sd-participant", "0.4", "--sd-stimulus", "0.4", "--rate",
+          "0.5", "--compare-rate", "0.32", "--systems", "3", "--simulations", "0"])
+    assert f"pairwise comparison, 0.5 vs 0.32: power {by_formula:.3f}" in capsys.readouterr().out

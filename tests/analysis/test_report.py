@@ -238,3 +238,36 @@ def test_an_older_export_says_what_it_could_not_exclude_and_refuses_a_threshold(
     assert main([str(tmp_path / "r.csv"), "--out", str(tmp_path / "s"), "--max-stall-ms", "2000"]) == 2
     assert "--max-stall-ms was given, but the responses have no stall_ms values" in capsys.readouterr().err
     assert not (tmp_path / "s").exists()
+
+
+def test_several_systems_get_their_own_tests_comparisons_and_ranking(tmp_path, capsys):
+    simulate_main(["--participants", "40", "--stimuli-per-task", "10", "--systems", "A:0.5:0.7", "B:0.2:0.7",
+                   "--sd-participant", "0.3", "--sd-stimulus", "0.3", "--seed", "1",
+                   "--out", str(tmp_path / "responses.csv")])
+    assert main([str(tmp_path / "responses.csv"), "--out", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    assert "turing:A:" in out and "match:B:" in out
+    results = strict_json(tmp_path / "o" / "results.json")
+    assert results["systems"] == ["A", "B"] and set(results["decisions"]) == {"turing:A", "turing:B", "match:A",
+                                                                              "match:B"}
+    assert all(t["system"] in ("A", "B") for t in results["tests"]) and {r["system"] for r in results["rates"]} \
+        == {"A", "B"}
+    holm = [t for t in results["tests"] if "pvalue_holm" in t]
+    assert len(holm) == 8 and all("(Holm across systems × speakers)" in t["decision"] for t in holm)
+    turing, match = ([c for c in results["comparisons"] if c["task"] == task] for task in ("turing", "match"))
+    assert turing[0]["significant"] and turing[0]["difference"] > 0.15  # 50 % vs 20 % taken for real
+    assert not match[0]["significant"]  # both 70 %
+    assert [r["system"] for r in results["ranking"] if r["task"] == "turing"] == ["A", "B"]
+    text = (tmp_path / "o" / "report.md").read_text(encoding="utf-8")
+    assert "## Comparisons between systems" in text and "A is taken for real more often than B" in text
+    assert "B is taken for real more often than A" not in text and "is matched to its speech more often" not in text
+    assert "the data do not show a difference between A and B in how often each is matched" in text
+
+
+def test_one_system_is_named_from_the_export_or_from_task_1(tmp_path):
+    frame = simulate(20, 6, 0.5, 0.6, seed=4)
+    one = analysed(frame)
+    assert one.systems == ["gan"] and not one.comparisons and set(one.decisions) == {"turing", "match"}
+    assert all(t["system"] == "gan" for t in one.tests)
+    older = analysed(frame.drop(columns=["system"]).replace({"left": {"gan": "sg"}, "right": {"gan": "sg"}}))
+    assert older.systems == ["sg"] and [t["pvalue"] for t in older.tests] == [t["pvalue"] for t in one.tests]

@@ -92,3 +92,27 @@ def test_the_full_report_runs_on_100_simulated_studies():
             files = render(results, "simulated")
             assert all(len(content) > 500 for content in files.values())
     assert refused < 5
+
+
+def test_comparing_equal_systems_keeps_the_family_wise_error_rate_and_a_known_order_is_recovered():
+    """Three equal systems (three pairs, Holm) over 120 simulated studies: the family-wise rate of any pair called
+    different stays near 5 %; three systems 15 points apart are ranked in their true order."""
+    from itertools import combinations
+
+    from analysis.stats import holm, system_model
+
+    equal = [("A", 0.4, 0.6), ("B", 0.4, 0.6), ("C", 0.4, 0.6)]
+    any_rejected = 0
+    for seed in range(120):
+        data = kept(simulate(30, 8, 0.5, 0.5, 0.4, 0.4, seed=seed, training=0, attention=0, systems=equal))
+        model = system_model(data[data.task == "turing"])
+        pvalues = [model.difference(a, b).pvalue for a, b in combinations(model.systems, 2)]
+        any_rejected += min(holm(pvalues)) < 0.05
+    assert 0.01 <= any_rejected / 120 <= 0.10
+    ordered = [("low", 0.25, 0.5), ("middle", 0.4, 0.5), ("high", 0.55, 0.5)]
+    recovered = 0
+    for seed in range(10):
+        data = kept(simulate(40, 10, 0.5, 0.5, 0.3, 0.3, seed=seed, training=0, attention=0, systems=ordered))
+        model = system_model(data[data.task == "turing"])
+        recovered += sorted(model.systems, key=lambda name: model.rate(name)[0]) == ["low", "middle", "high"]
+    assert recovered >= 9
