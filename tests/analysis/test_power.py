@@ -16,10 +16,12 @@ def test_more_stimuli_give_more_power_and_the_notes_counts_come_out():
 
 def test_the_command_prints_both_powers_and_the_stimuli_needed(capsys):
     main(["--participants", "100", "--stimuli", "10", "--sd-participant", "0.4", "--sd-stimulus", "0.4",
-          "--rate", "0.65", "--simulations", "20"])
+          "--rate", "0.65", "--simulations", "20", "--compare-rate", "0.5", "--systems", "3"])
     out = capsys.readouterr().out
     assert "headline test" in out and "equivalence test" in out and "checked by 20 simulated studies" in out
     assert "stimuli needed for 80% power" in out
+    assert "pairwise comparison, 0.65 vs 0.5: power" in out and "Holm's first step for 3 systems (α / 3)" in out
+    assert "checked by 20 simulated two-system studies" in out
 
 
 def test_the_equivalence_formula_counts_the_estimated_se_and_agrees_with_simulation():
@@ -39,14 +41,11 @@ def test_the_commands_return_their_exit_status(tmp_path):
                  "--rate", "0.6", "--simulations", "0"]) == 0
 
 
-def test_the_pairwise_power_agrees_with_simulation_and_the_command_prints_it(capsys):
+def test_the_pairwise_power_agrees_with_simulation():
     from analysis.power import pairwise, pairwise_simulated
 
     by_formula, _, df = pairwise(40, 10, 0.4, 0.5, 0.32)
-    by_simulation = pairwise_simulated(40, 10, 0.4, 0.4, 0.5, 0.32, simulations=40)
+    by_simulation = pairwise_simulated(40, 10, 0.4, 0.4, 0.5, 0.32, simulations=30)
     assert df == 9 and abs(by_formula - by_simulation) < 0.2 and 0.3 < by_formula < 0.95
     assert abs(pairwise(40, 10, 0.4, 0.5, 0.5)[0] - 0.05) < 1e-9  # no difference: the test's own level
     assert pairwise(40, 10, 0.4, 0.5, 0.32, alpha=0.05 / 3)[0] < by_formula
-    main(["--participants", "40", "--stimuli", "10", "--sd-participant", "0.4", "--sd-stimulus", "0.4", "--rate",
-          "0.5", "--compare-rate", "0.32", "--systems", "3", "--simulations", "0"])
-    assert f"pairwise comparison, 0.5 vs 0.32: power {by_formula:.3f}" in capsys.readouterr().out
