@@ -346,8 +346,11 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
     several = len(systems) > 1
     for task in TASKS:
         task_data = kept[kept.task == task]
+        in_export = set(frame.system[frame.task == task])
         speaker_rows = []
         for system in systems:
+            if several and system not in in_export:
+                continue  # e.g. ground truth, tested as a "system" in task 2 only
             key = _key(task, system, systems)
             data = task_data[task_data.system == system]
             called = f"{TASK_NAMES[task]}, system {system}" if several else TASK_NAMES[task]
@@ -392,9 +395,12 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
             row["decision"] = _significance(adjusted, settings.alpha) + f" (Holm across {across})"
         if task_data.empty:
             continue
-        stimuli[task] = stats.per_stimulus(task_data).to_dict(orient="records")
+        system_of = task_data.groupby("pair").system.first()
+        stimuli[task] = [row | {"system": system_of[row["pair"]]}
+                         for row in stats.per_stimulus(task_data).to_dict(orient="records")]
         accuracy[task] = _participants(task_data)
-        side.append(_side_bias(task, task_data, settings.alpha))
+        # Pooled over the systems when there are several: None, as for every speaker pooled (a system may be "all").
+        side.append(_side_bias(task, task_data, settings.alpha) | {"system": None if several else systems[0]})
     comparisons, ranking, sentences = _compare(kept, systems, settings.alpha) if several else ([], [], [])
     return Results(settings, exclusions, flow, tests, rates, side, stimuli, balance, accuracy, models,
                    _sensitivity(frame, settings, fits, systems), decisions, notes, software(), systems, comparisons,

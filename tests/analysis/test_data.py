@@ -207,3 +207,11 @@ def test_it_names_a_bad_count_and_its_line():
         parse(frame)
     frame.loc[2, "stall_ms"] = ""
     assert parse(frame).stall_ms.isna().sum() == 1
+
+
+def test_a_test_trial_without_a_system_when_others_have_one_is_refused():
+    frame = simulate(4, 3, 0.5, 0.5, seed=0)
+    line = int(frame.index[(frame.task == "match") & (frame.training == "false")][0])
+    frame.loc[line, "system"] = " "
+    with pytest.raises(AnalysisError, match=f"line {line + 2}: empty system"):
+        parse(frame)

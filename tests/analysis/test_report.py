@@ -271,3 +271,15 @@ def test_one_system_is_named_from_the_export_or_from_task_1(tmp_path):
     assert all(t["system"] == "gan" for t in one.tests)
     older = analysed(frame.drop(columns=["system"]).replace({"left": {"gan": "sg"}, "right": {"gan": "sg"}}))
     assert older.systems == ["sg"] and [t["pvalue"] for t in older.tests] == [t["pvalue"] for t in one.tests]
+
+
+def test_ground_truth_tested_as_a_system_in_task_2_only_gets_no_task_1_decision():
+    frame = simulate(30, 8, 0.5, 0.6, 0.3, 0.3, seed=5, systems=[("A", 0.4, 0.6), ("ground_truth", 0.4, 0.8)])
+    frame = frame[~((frame.system == "ground_truth") & (frame.task == "turing"))].copy()
+    frame["trial_index"] = frame.groupby("participant").cumcount().astype(str)
+    results = analysed(frame)
+    assert set(results.decisions) == {"turing:A", "match:A", "match:ground_truth"}
+    assert {r["system"] for r in results.rates if r["task"] == "turing"} == {"A"}
+    assert [r["system"] for r in results.ranking if r["task"] == "match"][0] == "ground_truth"
+    assert {s["system"] for s in results.stimuli["match"]} == {"A", "ground_truth"}
+    assert all(row["system"] is None for row in results.side_bias)
