@@ -36,3 +36,15 @@ def test_the_margin_recorded_with_the_study_reaches_the_report(study, tmp_path):
     results = json.loads((tmp_path / "analysis" / "results.json").read_text(encoding="utf-8"))
     assert results["margin_justification"] == "±8 pp, fixed before data collection (pilot SD)"
     assert "±8 pp, fixed before data collection" in (tmp_path / "analysis" / "report.md").read_text(encoding="utf-8")
+
+
+def test_it_takes_the_exclusion_options(study, tmp_path):
+    for k in range(3):
+        Walker(study, worker=f"W{k}", assignment=f"A{k}").run(attentive)
+    call_command("analyze", "demo", "--out", str(tmp_path / "a"), "--keep-unfetched", "--include-incomplete")
+    text = (tmp_path / "a" / "report.md").read_text(encoding="utf-8")
+    assert "kept (--keep-unfetched)" in text and "not applied (--include-incomplete)" in text
+    call_command("analyze", "demo", "--out", str(tmp_path / "b"))
+    results = json.loads((tmp_path / "b" / "results.json").read_text(encoding="utf-8"))
+    assert results["exclusions"]["incomplete_participants"] == 0  # every walker completed: participants.csv says so
+    assert "from participants.csv" in results["exclusions"]["completion"]
