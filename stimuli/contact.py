@@ -1,4 +1,5 @@
 """Contact sheets: frames sampled across each clip, one row per stimulus, for checking a set at a glance."""
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +14,7 @@ def sample_frames(frame_count: int, count: int = 6) -> list[int]:
     return sorted({int(round(i)) for i in np.linspace(0, frame_count - 1, count)})
 
 
-def stimulus_row(frames: list[np.ndarray], label_lines: list[str]) -> Image.Image:
+def stimulus_row(frames: Sequence[np.ndarray], label_lines: list[str]) -> Image.Image:
     """One row: a label column, then the sampled top-down RGB frames side by side."""
     thumbs = [Image.fromarray(f).resize((THUMB_WIDTH, max(1, round(THUMB_WIDTH * f.shape[0] / f.shape[1]))),
                                         Image.Resampling.LANCZOS) for f in frames]
