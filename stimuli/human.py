@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from . import makehuman
-from .retarget import AvatarPose, retarget
+from .retarget import AvatarPose, axis_angle, retarget
 from .skeleton import FINGER_JOINTS, FINGERS, JOINT_NAMES, SIDES
 
 RIG_SIDE = {"right": "R", "left": "L"}
@@ -81,15 +81,6 @@ KEYPOINT_BONES = _keypoint_table()
 PART_BONES = _part_table()
 
 
-def _axis_angle(axis, angle):
-    """(N, 3, 3) rotations by angle (N,) about unit axis (N, 3)."""
-    k = np.zeros(axis.shape[:-1] + (3, 3))
-    k[..., 0, 1], k[..., 0, 2], k[..., 1, 2] = -axis[..., 2], axis[..., 1], -axis[..., 0]
-    k[..., 1, 0], k[..., 2, 0], k[..., 2, 1] = axis[..., 2], -axis[..., 1], axis[..., 0]
-    s, c = np.sin(angle)[..., None, None], np.cos(angle)[..., None, None]
-    return np.eye(3) + s * k + (1 - c) * (k @ k)
-
-
 def _axis_and_angle(rotation):
     """Unit axes (N, 3) and angles (N,) of rotations (N, 3, 3); any axis where the angle is 0."""
     vee = np.stack([rotation[:, 2, 1] - rotation[:, 1, 2], rotation[:, 0, 2] - rotation[:, 2, 0],
@@ -105,7 +96,7 @@ def _spread(delta, fraction):
     if fraction == 1.0:
         return delta
     axis, angle = _axis_and_angle(delta)
-    return _axis_angle(axis, fraction * angle)
+    return axis_angle(axis, fraction * angle)
 
 
 def _twist(delta, parent, rest_direction, fraction):
@@ -118,11 +109,11 @@ def _twist(delta, parent, rest_direction, fraction):
     axis = np.cross(rest_direction, posed)
     sin = np.linalg.norm(axis, axis=1)
     axis = np.where(sin[:, None] > 1e-9, axis / np.where(sin > 1e-9, sin, 1.0)[:, None], [1.0, 0.0, 0.0])
-    swing = _axis_angle(axis, np.arctan2(sin, posed @ rest_direction))
+    swing = axis_angle(axis, np.arctan2(sin, posed @ rest_direction))
     twist = delta @ np.transpose(swing, (0, 2, 1))
     twist_axis, angle = _axis_and_angle(twist)
     angle = np.where(np.sum(twist_axis * posed, axis=1) < 0, -angle, angle)
-    return parent @ _axis_angle(posed, fraction * angle) @ swing
+    return parent @ axis_angle(posed, fraction * angle) @ swing
 
 
 def _shrug(pose, side):
@@ -134,7 +125,7 @@ def _shrug(pose, side):
     outwards = pose.rotations[f"{side}_clavicle"][:, :, 1]
     axis = np.cross(outwards, [0.0, 1.0, 0.0])
     axis /= np.linalg.norm(axis, axis=1, keepdims=True).clip(1e-9)
-    return _axis_angle(axis, lift)
+    return axis_angle(axis, lift)
 
 
 @dataclass(frozen=True)

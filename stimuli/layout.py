@@ -19,7 +19,7 @@ from .audio import AUDIO_TOLERANCE_S, read_audio_info
 from .errors import InputError
 from .pairs import STILL
 from .readers import load_motion
-from .source import COLUMNS, GROUND_TRUTH
+from .source import COLUMNS, GROUND_TRUTH, speakers_of, systems_of
 
 AUDIO = "audio"
 POSE_SUFFIXES = (".txt", ".npz", ".bvh")  # the suffixes readers.read_poses reads
@@ -60,11 +60,11 @@ class Layout:
 
     @property
     def systems(self) -> list[str]:
-        return sorted({r.condition for r in self.rows if r.condition != GROUND_TRUTH})
+        return systems_of(self.rows)
 
     @property
     def speakers(self) -> list[str]:
-        return list(dict.fromkeys(r.speaker for r in self.rows))
+        return speakers_of(self.rows)
 
     @property
     def fragments(self) -> list[tuple[str, str]]:

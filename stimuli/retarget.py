@@ -75,10 +75,11 @@ def _swing(a, b):
     cos = np.sum(a * b, axis=-1)
     angle = np.arctan2(sin, cos)
     axis = _unit(axis, fallback=np.array([1.0, 0.0, 0.0]))
-    return _axis_angle(axis, angle)
+    return axis_angle(axis, angle)
 
 
-def _axis_angle(axis, angle):
+def axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) rotations by angle (N,) radians about unit axis (N, 3) (Rodrigues)."""
     k = np.zeros(axis.shape[:-1] + (3, 3))
     k[..., 0, 1], k[..., 0, 2], k[..., 1, 2] = -axis[..., 2], axis[..., 1], -axis[..., 0]
     k[..., 1, 0], k[..., 2, 0], k[..., 2, 1] = axis[..., 2], -axis[..., 1], axis[..., 0]
@@ -94,7 +95,7 @@ def _limit_swing(a, b, max_deg):
     if not over.any():
         return b
     axis = _unit(np.cross(a, b), fallback=np.array([1.0, 0.0, 0.0]))
-    limited = np.einsum("nij,nj->ni", _axis_angle(axis, np.full(len(a), limit)), a)
+    limited = np.einsum("nij,nj->ni", axis_angle(axis, np.full(len(a), limit)), a)
     return np.where(over[:, None], limited, b)
 
 

@@ -56,11 +56,21 @@ class Source:
 
     @property
     def systems(self) -> list[str]:
-        return sorted({r.condition for r in self.rows if r.condition != GROUND_TRUTH})
+        return systems_of(self.rows)
 
     @property
     def speakers(self) -> list[str]:
-        return list(dict.fromkeys(r.speaker for r in self.rows))
+        return speakers_of(self.rows)
+
+
+def systems_of(rows) -> list[str]:
+    """The generated conditions among rows with a ``condition``, sorted."""
+    return sorted({r.condition for r in rows if r.condition != GROUND_TRUTH})
+
+
+def speakers_of(rows) -> list[str]:
+    """The speakers among rows with a ``speaker``, in their first order."""
+    return list(dict.fromkeys(r.speaker for r in rows))
 
 
 def read_source(path: str | Path, seconds: float, silent: bool = False) -> Source:
