@@ -13,7 +13,7 @@ TASKS = ("turing", "match", "attention")
 BOOLEANS = ("training", "chose_target", "interrupted", "attention_failed")
 DELIMITERS = {",": "comma", ";": "semicolon", "\t": "tab"}
 # Whole numbers the export leaves empty when unknown; read as floats, NaN for unknown.
-COUNTS = ("media_bytes", "stall_ms", "hidden_ms", "pauses", "rate_changes", "seek_attempts")
+COUNTS = ("media_bytes", "stalls", "stall_ms", "hidden_ms", "pauses", "rate_changes", "seek_attempts")
 FINISHED = ("completed", "submitted")
 
 

@@ -169,7 +169,8 @@ def simulate(participants: int, stimuli_per_task: int, turing_rate: float, match
         "interrupted": np.where(frame.interrupted, "true", "false"),
         "attention_failed": np.where(frame.participant.isin(failed), "true", "false"),
         "media_requested_at": np.where(never, "", iso(served + np.timedelta64(1, "s"))),
-        "media_bytes": np.where(never, 0, 1_800_000), "stall_ms": stall, "hidden_ms": away, "pauses": 0,
+        "media_bytes": np.where(never, 0, 1_800_000), "window_seen": "false",
+        "stalls": (np.asarray(stall) > 0).astype(int), "stall_ms": stall, "hidden_ms": away, "pauses": 0,
         "rate_changes": 0, "seek_attempts": 0, "system": np.where(frame.task == "attention", "", system),
     })
     return out[COLUMNS].astype(str)
