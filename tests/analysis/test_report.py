@@ -1,6 +1,7 @@
 import json
 
 from analysis.__main__ import main
+from analysis.columns import RESPONSE_COLUMNS
 from analysis.simulate import main as simulate_main
 from analysis.simulate import simulate
 
@@ -200,8 +201,7 @@ def test_the_new_exclusions_are_reported_with_counts_and_relaxed_in_the_sensitiv
                    "--dropout", "0.2", "--unfetched", "0.1", "--stalled", "0.2", "--hidden", "0.2", "--seed", "3",
                    "--out", str(tmp_path / "responses.csv")])
     header = (tmp_path / "responses.csv").read_text().splitlines()[0]
-    assert header.endswith("media_requested_at,media_bytes,stall_ms,hidden_ms,pauses,rate_changes,seek_attempts,"
-                           "system")
+    assert header == ",".join(RESPONSE_COLUMNS)  # the simulation writes every column the server exports
     assert main([str(tmp_path / "responses.csv"), "--out", str(tmp_path / "o"), "--max-stall-ms", "3000",
                  "--max-hidden-ms", "5000"]) == 0
     results = strict_json(tmp_path / "o" / "results.json")
