@@ -4,10 +4,15 @@ With SCREENSHOTS=DIR the tests keep one screenshot per page type there (the READ
 """
 import os
 import shutil
+import socket
+import subprocess
+import threading
 import time
 from pathlib import Path
 
+import imageio_ffmpeg
 import pytest
+from django.conf import settings
 
 from loadtest.listen import count_tones
 from studyapp.export import response_rows
@@ -122,9 +127,63 @@ def throttle(cdp, bytes_per_s):
                                                    "downloadThroughput": bytes_per_s, "uploadThroughput": -1})
 
 
+class Line:
+    """A TCP relay between the browser and the live server whose speed the test sets: ``rate`` bytes per second
+    (None: as fast as it goes), and ``cut`` to stop passing bytes. Chromium's own emulation cannot cut a response
+    mid-way: changing its conditions hands over what it held back."""
+
+    def __init__(self, target):
+        self.target, self.rate, self.cut = target, None, threading.Event()
+        self.listener = socket.create_server(("127.0.0.1", 0))
+        self.url = f"http://localhost:{self.listener.getsockname()[1]}"
+        threading.Thread(target=self.accept, daemon=True).start()
+
+    def accept(self):
+        while True:
+            try:
+                browser, _ = self.listener.accept()
+            except OSError:
+                return
+            server = socket.create_connection(self.target)
+            threading.Thread(target=self.pump, args=(browser, server, False), daemon=True).start()
+            threading.Thread(target=self.pump, args=(server, browser, True), daemon=True).start()
+
+    def pump(self, source, sink, downstream):
+        try:
+            while data := source.recv(4096):
+                while downstream and self.cut.is_set():
+                    time.sleep(0.02)
+                if downstream and self.rate:
+                    time.sleep(len(data) / self.rate)
+                sink.sendall(data)
+        except OSError:
+            pass
+        finally:
+            for end in (source, sink):
+                try:
+                    end.shutdown(socket.SHUT_RDWR)
+                except OSError:
+                    pass
+
+    def close(self):
+        self.listener.close()
+
+
+def lengthen(stimulus, times):
+    """Loops the stimulus's clip files ``times`` over in place: long enough that Chromium plays before it has them."""
+    for relative in filter(None, [stimulus.mp4, stimulus.webm]):
+        path = Path(settings.MEDIA_ROOT) / relative
+        longer = path.with_name("longer" + path.suffix)
+        subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-nostdin", "-y", "-loglevel", "error", "-stream_loop",
+                        str(times - 1), "-i", str(path), "-c", "copy", "-movflags", "+faststart", str(longer)],
+                       check=True)
+        longer.replace(path)
+
+
 def test_a_participant_completes_the_study_in_chromium(live_server, live_study, browser_page, snap):
     page = browser_page
-    enter(page, live_server.url)
+    line = Line((live_server.thread.host, live_server.thread.port))
+    enter(page, line.url)
     snap(page, "consent")
     page.click("text=I agree to take part")
     page.wait_for_selector("text=Instructions")
@@ -136,7 +195,7 @@ def test_a_participant_completes_the_study_in_chromium(live_server, live_study, 
     page.fill("#count", str(heard_tones(page, live_server.url)))
     page.click("#send-count")
     total = Participant.objects.get(worker_id="WB").trials.count()
-    blocks, reloaded, throttled = [], False, None
+    blocks, reloaded, throttled, stalled = [], False, None, None
     for number in range(total):
         if marker(page) == "block":
             blocks.append(page.inner_text("h1"))
@@ -157,6 +216,11 @@ def test_a_participant_completes_the_study_in_chromium(live_server, live_study, 
             cdp = page.context.new_cdp_session(page)
             cdp.send("Network.enable")
             throttle(cdp, 4000)  # a slow line: the 26-kB clip takes seconds to arrive
+        if number == 5:
+            stalled = trial.index
+            lengthen(trial.stimulus, 8)
+            size = (Path(settings.MEDIA_ROOT) / trial.stimulus.mp4).stat().st_size
+            line.rate = size * 3 // 16  # 1.5 times the bit rate: Chromium plays before the whole file is there
         page.click("#play")
         if number == 4:
             page.wait_for_selector("#loading:not([hidden])", timeout=5000)
@@ -166,6 +230,15 @@ def test_a_participant_completes_the_study_in_chromium(live_server, live_study, 
         if number == 4:
             throttle(cdp, -1)
             cdp.detach()
+        if number == 5:
+            line.cut.set()  # the line drops: playback runs out of data
+            page.wait_for_selector("#stalled:not([hidden])", timeout=20000)
+            assert page.is_visible("text=Waiting for the video…")
+            snap(page, "stalled")
+            time.sleep(0.5)
+            line.rate = None
+            line.cut.clear()
+            page.wait_for_selector("#stalled", state="hidden", timeout=20000)
         if number == 0:
             snap(page, "trial")
         if number == 2 and not reloaded:
@@ -188,6 +261,7 @@ def test_a_participant_completes_the_study_in_chromium(live_server, live_study, 
         wait_until(page, f"!document.querySelector('#answer[data-trial=\"{trial.index}\"]')")
     page.wait_for_selector("text=Thank you!")
     snap(page, "done")
+    line.close()
     assert blocks == ["Practice for part 1", "Practice for part 2", "Part 1 of 2", "Part 2 of 2"]
     assert page.locator("form#mturk-submit").get_attribute("action") == \
         "https://workersandbox.mturk.com/mturk/externalSubmit"
@@ -208,6 +282,9 @@ def test_a_participant_completes_the_study_in_chromium(live_server, live_study, 
     assert loaded - next(e["t"] for e in events if e["type"] == "play") > 1000
     row = next(r for r in response_rows(live_study) if r["trial_index"] == throttled)
     assert {"stalls", "stall_ms", "hidden_ms", "pauses", "rate_changes", "seek_attempts"} <= set(row)
+    row = next(r for r in response_rows(live_study) if r["trial_index"] == stalled)
+    assert row["stalls"] >= 1 and row["stall_ms"] > 500
+    assert trials.get(index=stalled).media_bytes <= trials.get(index=stalled).media_allowance(size)
 
 
 def test_a_muted_participant_fails_the_sound_check_and_is_told_to_return_the_hit(live_server, live_study,
