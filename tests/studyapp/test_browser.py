@@ -218,7 +218,7 @@ def test_a_participant_completes_the_study_in_chromium(live_server, live_study, 
             throttle(cdp, 4000)  # a slow line: the 26-kB clip takes seconds to arrive
         if number == 5:
             stalled = trial.index
-            lengthen(trial.stimulus, 8)
+            lengthen(trial.stimulus, 5)
             size = (Path(settings.MEDIA_ROOT) / trial.stimulus.mp4).stat().st_size
             line.rate = size * 3 // 16  # 1.5 times the bit rate: Chromium plays before the whole file is there
         page.click("#play")
