@@ -145,6 +145,6 @@ def test_the_stimulus_id_follows_the_renderer_the_inputs_and_the_settings(packag
     edited.write_text(edited.read_text() + "\n")
     ids = {stimulus_id(spec, SETTINGS), stimulus_id(spec, SETTINGS, source_fingerprint(package_copy)),
            stimulus_id(ClipSpec(Excerpt(str(gt()), 1.0), None, None), SETTINGS),
-           stimulus_id(spec, RenderSettings(seconds=2.0, width=500, height=180, avatar="human"))}
+           stimulus_id(spec, dataclasses.replace(SETTINGS, avatar="mannequin" if SETTINGS.avatar == "human" else "human"))}
     assert len(ids) == 4
     assert stimulus_id(spec, SETTINGS) == stimulus_id(spec, SETTINGS, renderer_fingerprint())
