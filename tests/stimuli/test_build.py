@@ -143,8 +143,8 @@ def test_the_stimulus_id_follows_the_renderer_the_inputs_and_the_settings(packag
     spec = ClipSpec(Excerpt(str(gt())), None, None)
     edited = package_copy / "clip.py"
     edited.write_text(edited.read_text() + "\n")
+    other_avatar = dataclasses.replace(SETTINGS, avatar="mannequin" if SETTINGS.avatar == "human" else "human")
     ids = {stimulus_id(spec, SETTINGS), stimulus_id(spec, SETTINGS, source_fingerprint(package_copy)),
-           stimulus_id(ClipSpec(Excerpt(str(gt()), 1.0), None, None), SETTINGS),
-           stimulus_id(spec, dataclasses.replace(SETTINGS, avatar="mannequin" if SETTINGS.avatar == "human" else "human"))}
+           stimulus_id(ClipSpec(Excerpt(str(gt()), 1.0), None, None), SETTINGS), stimulus_id(spec, other_avatar)}
     assert len(ids) == 4
     assert stimulus_id(spec, SETTINGS) == stimulus_id(spec, SETTINGS, renderer_fingerprint())
