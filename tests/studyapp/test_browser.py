@@ -60,12 +60,14 @@ def live_study(transactional_db, tiny_manifest, settings, tmp_path):
     yield import_study("demo", tiny_manifest, COUNTS, platform="mturk")
     # A media request cut off by the page reload leaves the live server's request thread holding its
     # connection; on PostgreSQL that session would block dropping the test database.
-    from django.db import connection
+    from django.db import connection, connections
 
     if connection.vendor == "postgresql":
         with connection.cursor() as cursor:
             cursor.execute("SELECT pg_terminate_backend(pid) FROM pg_stat_activity "
                            "WHERE datname = current_database() AND pid <> pg_backend_pid()")
+        # Every thread's connection is opened anew by the next test, none reused from before the cut.
+        connections.close_all()
 
 
 def wait_until(page, expression, timeout=10.0):
