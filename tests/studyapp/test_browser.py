@@ -63,11 +63,11 @@ def live_study(transactional_db, tiny_manifest, settings, tmp_path):
     from django.db import connection, connections
 
     if connection.vendor == "postgresql":
+        connections.close_all()  # this thread's sessions too: the next test opens its own, none from before the cut
         with connection.cursor() as cursor:
             cursor.execute("SELECT pg_terminate_backend(pid) FROM pg_stat_activity "
                            "WHERE datname = current_database() AND pid <> pg_backend_pid()")
-        # Every thread's connection is opened anew by the next test, none reused from before the cut.
-        connections.close_all()
+        connection.close()
 
 
 def wait_until(page, expression, timeout=10.0):
