@@ -1,3 +1,4 @@
+import re
 from datetime import timedelta
 
 import pytest
@@ -195,12 +196,18 @@ def test_events_are_stored_with_the_trial(walker):
 def test_nothing_a_participant_receives_names_a_condition(study):
     walker = Walker(study, worker="W9")
     walker.run(attentive)
-    received = b"".join(walker.received).lower()
-    assert received.count(b"<video") >= 7
-    forbidden = [b"ground_truth", b"gan", b"gruber", b"1845", b"3821", b"target", b"mismatch", b"pair-"]
-    forbidden += [s.key.encode() for s in study.stimuli.all()]
-    for word in forbidden:
-        assert word not in received, word
+    binary = (b"ftyp", b"\x1a\x45\xdf\xa3", b"\xff\xd8\xff")  # MP4, WebM, the JPEG poster
+    media = [body for body in walker.received if any(magic in body[:12] for magic in binary)]
+    text = b"".join(chunk for chunk in walker.received if not any(chunk is m for m in media)).lower()
+    text = re.sub(rb"'content-length': '\d+'", b"", text)  # a size, not a name
+    assert text.count(b"<video") >= 7 and media
+    keys = [s.key.encode() for s in study.stimuli.all()]
+    # Whole words only: random tokens and request ids are hex and may hold "3821" by chance.
+    for word in [b"ground_truth", b"gan", b"gruber", b"1845", b"3821", b"target", b"mismatch", b"pair-", *keys]:
+        assert not re.search(rb"(?<![0-9a-z])" + re.escape(word) + rb"(?![0-9a-z])", text), word
+    # Clips are binary, where short words occur by chance; their metadata must not name a condition either.
+    for word in [b"ground_truth", b"gruber", b"mismatch", *keys]:
+        assert not any(word in body.lower() for body in media), word
 
 
 def test_each_step_of_a_trial_takes_few_queries(walker, django_assert_max_num_queries):
