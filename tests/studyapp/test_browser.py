@@ -54,26 +54,25 @@ def snap(tmp_path):
     return save
 
 
-# On PostgreSQL a test after the first finds its own session cut (AdminShutdown) by the cut of the live server's
-# sessions above; not yet understood, so these run on SQLite only (the server's rules run on both elsewhere).
-sqlite_only = pytest.mark.skipif(os.environ.get("DATABASE_URL", "").startswith("postgres"),
-                                 reason="a later browser test's session is cut on PostgreSQL (open issue)")
+@pytest.fixture(scope="module", autouse=True)
+def leftover_sessions_cut(django_db_setup, django_db_blocker):
+    """A media request cut off by a page reload leaves the live server's request thread holding its connection;
+    on PostgreSQL that session would block dropping the test database, so the module's end cuts what is left.
+    Not after each test: a test's body runs in a context Playwright's greenlets carry over to the next test's
+    body, with the Django connection made there, and cutting it would fail the next test (AdminShutdown)."""
+    yield
+    from django.db import connection
+
+    if connection.vendor == "postgresql":
+        with django_db_blocker.unblock(), connection.cursor() as cursor:
+            cursor.execute("SELECT pg_terminate_backend(pid) FROM pg_stat_activity "
+                           "WHERE datname = current_database() AND pid <> pg_backend_pid()")
 
 
 @pytest.fixture
 def live_study(transactional_db, tiny_manifest, settings, tmp_path):
     settings.MEDIA_ROOT = tmp_path / "media"
-    yield import_study("demo", tiny_manifest, COUNTS, platform="mturk")
-    # A media request cut off by the page reload leaves the live server's request thread holding its
-    # connection; on PostgreSQL that session would block dropping the test database.
-    from django.db import connection, connections
-
-    if connection.vendor == "postgresql":
-        connections.close_all()  # this thread's sessions too: the next test opens its own, none from before the cut
-        with connection.cursor() as cursor:
-            cursor.execute("SELECT pg_terminate_backend(pid) FROM pg_stat_activity "
-                           "WHERE datname = current_database() AND pid <> pg_backend_pid()")
-        connection.close()
+    return import_study("demo", tiny_manifest, COUNTS, platform="mturk")
 
 
 def wait_until(page, expression, timeout=10.0):
@@ -295,7 +294,6 @@ def test_a_participant_completes_the_study_in_chromium(live_server, live_study, 
     assert trials.get(index=stalled).media_bytes <= trials.get(index=stalled).media_allowance(size)
 
 
-@sqlite_only
 def test_a_muted_participant_fails_the_sound_check_and_is_told_to_return_the_hit(live_server, live_study,
                                                                                   browser_page, snap):
     page = browser_page
@@ -318,7 +316,6 @@ def test_a_muted_participant_fails_the_sound_check_and_is_told_to_return_the_hit
     assert participant.trials.filter(served_at__isnull=False).count() == 0
 
 
-@sqlite_only
 def test_a_misclicked_decline_can_be_undone(live_server, live_study, browser_page, snap):
     page = browser_page
     enter(page, live_server.url, worker="WD")
@@ -330,7 +327,6 @@ def test_a_misclicked_decline_can_be_undone(live_server, live_study, browser_pag
     assert Participant.objects.get(worker_id="WD").status == "consented"
 
 
-@sqlite_only
 def test_a_phone_held_upright_is_asked_to_rotate(live_server, live_study, browser_page, snap):
     page = browser_page
     page.set_viewport_size({"width": 390, "height": 844})
