@@ -98,22 +98,22 @@ def test_clip_response_times_do_not_tell_the_conditions_apart(live_server, clip_
     _time_to_headers(live_server, urls, 1, rng)  # warm-up: the first request of each trial also records it
     groups = _by_target_side(_time_to_headers(live_server, urls, 5, rng), clip_urls)
     assert min(len(groups["left"]), len(groups["right"])) >= 100
-    # A strict threshold, so that chance alone fails this one run in 10,000; a real difference of 1 ms
-    # gives p around 1e-40 here (below).
+    # A strict threshold, so that chance alone fails this one run in 10,000.
     assert mannwhitneyu(groups["left"], groups["right"]).pvalue > 1e-4
 
-    # The same measurement finds a 1-ms difference, had the server one.
+    # The same measurement, at the same threshold, finds a 2-ms difference had the server one. With other work
+    # on both cores (load 5) p was 1e-19 to 1e-29 for 2 ms, but once 0.003 for 1 ms (1e-40 on a quiet machine).
     left_files = {stimulus.mp4 for stimulus in Stimulus.objects.filter(study__slug="timing", target_side="left")}
     serve = media.serve
 
     def leaky(request, relative, *args, **kwargs):
         if relative in left_files:
-            time.sleep(0.001)
+            time.sleep(0.002)
         return serve(request, relative, *args, **kwargs)
 
     monkeypatch.setattr(media, "serve", leaky)
     leaked = _by_target_side(_time_to_headers(live_server, urls, 5, rng), clip_urls)
-    assert mannwhitneyu(leaked["left"], leaked["right"]).pvalue < 1e-6
+    assert mannwhitneyu(leaked["left"], leaked["right"]).pvalue < 1e-4
 
 
 def _body(response):
