@@ -1,15 +1,22 @@
 """Each participant's design: which stimuli, in which order, on which side. Pure functions.
 
 - blocks in the paper's order: training task 1, training task 2, task 1, task 2;
-- each block split evenly across speakers, the remainder given to speakers at random;
-- within a speaker, pairs whose window (the speech heard) the participant has not met in an earlier block
-  first: task 2's matched side is the very motion and audio of task 1's generated side for that window, so
-  meeting a window twice would give task 1's answer away; then the least-shown pairs (counts over participants
-  still active), ties broken at random, so across participants every pair is shown about equally often;
+- each block split evenly across systems (the generated condition judged: task 1's pairs are ground truth vs a
+  system, task 2's a system vs itself), the counts per system differing by at most one, the remainder given to
+  systems at random; a test block that cannot be split so is refused when the study is created
+  (:func:`check_balance`), a training block is split as evenly as its pairs allow;
+- within that, each block split evenly across speakers, the remainder given to speakers at random, and each
+  system's share spread across the speakers;
+- within a system and speaker, pairs whose window (the speech heard) the participant has not met yet first:
+  task 2's matched side is the very motion and audio of task 1's generated side for that window, and with several
+  systems a window has a task-1 pair per system, whose shared ground truth would tell which side is real; then the
+  least-shown pairs (counts over participants still active), ties broken at random, so across participants every
+  pair of a system is shown about equally often;
 - the target on the left in half of each block's trials (±1), then the order shuffled;
-- attention checks at random positions in the two test blocks.
+- attention checks at random positions in the two test blocks (not a system question: split across speakers only).
 """
 import random
+from collections import Counter
 from dataclasses import dataclass
 
 from .blocks import ATTENTION, BLOCKS, DRAWS_ON, TEST_BLOCKS
@@ -26,31 +33,130 @@ class Candidate:
     target_side: str
     stimulus: object
     window: tuple = ()  # the speech heard: (speaker, fragment, start_s)
+    system: str = ""  # the generated condition judged (Stimulus.system); "" for attention checks
+
+    @classmethod
+    def of(cls, stimulus):
+        """The candidate for a Stimulus (saved or not)."""
+        return cls(stimulus.pair, stimulus.task, stimulus.training, stimulus.speaker, stimulus.target_side, stimulus,
+                   stimulus.window, stimulus.system)
 
 
-def _pick_pairs(pairs, count, shown, rng, windows=None, used=frozenset()):
-    """count pairs split evenly across speakers, pairs of windows not in ``used`` first, then least shown first."""
+class Unbalanced(ValueError):
+    pass
+
+
+def split(available, count, rng):
+    """{key: n}: count split as evenly as ``available`` {key: most it can take} allows, each remainder to keys at
+    random."""
+    quotas = {key: 0 for key in available}
+    left = min(count, sum(available.values()))
+    while left:
+        open_ = sorted(key for key in available if quotas[key] < available[key])
+        level = min(quotas[key] for key in open_)
+        lowest = [key for key in open_ if quotas[key] == level]
+        for key in rng.sample(lowest, min(left, len(lowest))):
+            quotas[key] += 1
+            left -= 1
+    return quotas
+
+
+def most_balanced(available):
+    """The largest count that splits over the systems with counts differing by at most one, given ``available``
+    {system: pairs}: every system takes the fewest any has, those with more one pair more."""
+    fewest = min(available.values())
+    return fewest * len(available) + sum(n > fewest for n in available.values())
+
+
+def _cells(pairs, systems, speakers, rng):
+    """{(system, speaker): n} for one block: systems' totals as given, each spread over its speakers, the remainder
+    to the speakers whose pairs of the system were shown least; then speakers' totals as even as the pairs allow.
+
+    pairs : {(system, speaker): [how often each pair was shown], least first}; systems, speakers : {name: quota}
+    """
+    cells = Counter()
+    left = dict(systems)
+    speaker_left = dict(speakers)
+
+    def key(cell):
+        taken = cells[cell]
+        return taken, pairs[cell][taken], -speaker_left[cell[1]], rng.random()
+
+    while any(left.values()):
+        most = max(left.values())
+        system = rng.choice(sorted(s for s, n in left.items() if n == most))
+        cell = min((c for c, shown in sorted(pairs.items()) if c[0] == system and cells[c] < len(shown)), key=key)
+        cells[cell] += 1
+        left[system] -= 1
+        speaker_left[cell[1]] -= 1
+    _even_speakers(cells, pairs, speakers, rng)
+    return cells
+
+
+def _even_speakers(cells, pairs, speakers, rng):
+    """Moves trials between speakers within systems, along a chain of speakers, until no speaker over its quota can
+    give one to a speaker under it (augmenting paths: the most even split the pairs allow); of the moves possible,
+    those to the least-shown pairs first."""
+    while True:
+        given = Counter()
+        for (_, k), n in cells.items():
+            given[k] += n
+        over = [k for k in sorted(speakers) if given[k] > speakers[k]]
+        under = {k for k in speakers if given[k] < speakers[k]}
+        moves = sorted((c for c in pairs if cells[c] < len(pairs[c])), key=lambda c: (pairs[c][cells[c]], rng.random()))
+        path = _chain(cells, moves, over, under)
+        if not path:
+            return
+        for system, source, target in path:
+            cells[(system, source)] -= 1
+            cells[(system, target)] += 1
+
+
+def _chain(cells, moves, over, under):
+    """[(system, from speaker, to speaker)] leading from a speaker in ``over`` to one in ``under`` through cells
+    that can take one more (``moves``, in the order to try them), or None."""
+    reached = {k: [] for k in over}
+    frontier = list(over)
+    while frontier:
+        following = []
+        for source in frontier:
+            for system, target in moves:
+                if target not in reached and cells[(system, source)] > 0:
+                    reached[target] = reached[source] + [(system, source, target)]
+                    if target in under:
+                        return reached[target]
+                    following.append(target)
+        frontier = following
+    return None
+
+
+def _pick_pairs(pairs, count, shown, rng, windows=None, used=None):
+    """count pairs split as evenly as they allow across systems, then speakers; pairs of windows not in ``used``
+    first, then least shown first. ``pairs`` are (pair, speaker, system); ``used`` (a set) gains the chosen pairs'
+    windows."""
     windows = windows or {}
-
-    def rank(n):
-        return (windows.get(n) in used, shown.get(n, 0), rng.random())
-
-    by_speaker = {}
-    for pair in pairs:
-        by_speaker.setdefault(pair[1], []).append(pair[0])
-    speakers = sorted(by_speaker)
-    if not speakers or count <= 0:
+    used = set() if used is None else used
+    if not pairs or count <= 0:
         return []
-    quotas = {s: count // len(speakers) for s in speakers}
-    for speaker in rng.sample(speakers, count % len(speakers)):
-        quotas[speaker] += 1
-    ranked = {s: sorted(names, key=rank) for s, names in by_speaker.items()}
+    by_cell = {}
+    for name, speaker, system in pairs:
+        by_cell.setdefault((system, speaker), []).append(name)
+    available = Counter()
+    for (system, _), names in by_cell.items():
+        available[system] += len(names)
+    systems = split(available, count, rng)
+    speakers = split(Counter(k for _, k, _ in pairs), count, rng)
+    cells = _cells({cell: sorted(shown.get(n, 0) for n in names) for cell, names in by_cell.items()}, systems,
+                   speakers, rng)
+    draws = {name: rng.random() for name, _, _ in pairs}
+    turns = [cell for cell in sorted(cells) for _ in range(cells[cell])]
+    rng.shuffle(turns)  # cells take turns, so that none is first to the windows not met yet
     chosen = []
-    for speaker in speakers:
-        chosen += ranked[speaker][:quotas[speaker]]
-    if len(chosen) < count:  # a speaker with too few pairs: fill from the others, least shown first
-        rest = sorted((n for s in speakers for n in ranked[s] if n not in chosen), key=rank)
-        chosen += rest[:count - len(chosen)]
+    for cell in turns:
+        name = min(by_cell[cell], key=lambda n: (windows.get(n) in used, shown.get(n, 0), draws[n]))
+        by_cell[cell].remove(name)
+        chosen.append(name)
+        used.add(windows.get(name))
     return chosen
 
 
@@ -62,6 +168,51 @@ def _balanced_sides(count, rng):
     return sides
 
 
+def _by_pair(stimuli):
+    by_pair = {}
+    for candidate in stimuli:
+        by_pair.setdefault((candidate.task, candidate.training, candidate.pair), {})[candidate.target_side] = candidate
+    return by_pair
+
+
+def _pairs_for(by_pair, count):
+    """[(pair, speaker, system)] of the pairs in both orders a count draws on, and {pair: window}."""
+    task, training = DRAWS_ON[count]
+    chosen = {p: next(iter(sides.values())) for (t, tr, p), sides in by_pair.items()
+              if t == task and tr == training and len(sides) == 2}
+    pairs = sorted((p, c.speaker, "" if count == ATTENTION else c.system) for p, c in chosen.items())
+    return pairs, {p: c.window for p, c in chosen.items()}
+
+
+def check_balance(stimuli, counts):
+    """Raises Unbalanced, saying what would work, where a test block's trials cannot be split over its systems with
+    counts differing by at most one (a system has too few pairs for its share)."""
+    by_pair = _by_pair(stimuli)
+    for block in BLOCKS:
+        if block.training:
+            continue
+        pairs, _ = _pairs_for(by_pair, block.count)
+        available = Counter(system for _, _, system in pairs)
+        count = counts[block.count]
+        if not available or count <= most_balanced(available):
+            continue
+        share, rest = divmod(count, len(available))
+        listing = ", ".join(f"{system} {n}" for system, n in sorted(available.items()))
+        short = sorted(s for s, n in available.items() if n < share)
+        if short:
+            why = "but " + " and ".join(f"{s} has {available[s]}" for s in short)
+        else:
+            short = sorted(s for s, n in available.items() if n == share)
+            spare = len(available) - len(short)
+            why = f"but {f'only {spare}' if spare else 'none'} {'has' if spare < 2 else 'have'} more than {share}"
+        option = f"--{block.count.replace('_', '-')}"
+        raise Unbalanced(
+            f"{option} {count} cannot be split evenly over {len(available)} systems (the counts per system within one "
+            f"of each other; {block.label} pairs: {listing}): {count} trials need {share} pairs of every system"
+            f"{f' and one more of {rest} of them' if rest else ''}, {why}; use {option} {most_balanced(available)} "
+            f"or fewer, or render more windows of {', '.join(short)} (more fragments, or a shorter --stride)")
+
+
 def design(stimuli, counts, shown, seed):
     """[(block, stimulus)] for one participant.
 
@@ -70,31 +221,19 @@ def design(stimuli, counts, shown, seed):
     shown   : {pair: how many active participants were given it}
     """
     rng = random.Random(seed)
-    by_pair = {}
-    for candidate in stimuli:
-        by_pair.setdefault((candidate.task, candidate.training, candidate.pair), {})[candidate.target_side] = candidate
-
+    by_pair = _by_pair(stimuli)
     used = set()
-
-    def pairs_of(count):
-        task, training = DRAWS_ON[count]
-        pairs = sorted({(p, next(iter(sides.values())).speaker) for (t, tr, p), sides in by_pair.items()
-                        if t == task and tr == training})
-        windows = {p: next(iter(sides.values())).window for (t, tr, p), sides in by_pair.items()
-                   if t == task and tr == training}
-        picked = _pick_pairs(pairs, counts[count], shown, rng, windows, frozenset(used))
-        used.update(windows[p] for p in picked)
-        return picked
-
     blocks = {}
     for block in BLOCKS:
-        picked = pairs_of(block.count)
+        pairs, windows = _pairs_for(by_pair, block.count)
+        picked = _pick_pairs(pairs, counts[block.count], shown, rng, windows, used)
         blocks[block.name] = [by_pair[(block.task, block.training, p)][side]
                               for p, side in zip(picked, _balanced_sides(len(picked), rng))]
         rng.shuffle(blocks[block.name])
     test_blocks = list(TEST_BLOCKS)
     rng.shuffle(test_blocks)
-    for k, pair in enumerate(pairs_of(ATTENTION)):
+    pairs, windows = _pairs_for(by_pair, ATTENTION)
+    for k, pair in enumerate(_pick_pairs(pairs, counts[ATTENTION], shown, rng, windows, used)):
         into = blocks[test_blocks[k % len(test_blocks)]]
         lefts = sum(c.target_side == "left" for c in into)
         rights = len(into) - lefts

@@ -51,12 +51,26 @@ def available_pairs(stimuli):
 
 
 def check_counts(stimuli, counts):
-    """Each block needs that many pairs, each in both orders."""
+    """Each block needs that many pairs, each in both orders, and a test block's trials split over its systems
+    within one of each other (studyapp.design.check_balance)."""
     available = available_pairs(stimuli)
     for name, (task, training) in DRAWS_ON.items():
         if counts[name] > available[name]:
             raise ManifestError(f"--{name.replace('_', '-')} {counts[name]} needs {counts[name]} pairs, but the "
                                f"manifest has {available[name]} {task}{' training' if training else ''} pairs")
+    try:
+        design.check_balance([design.Candidate.of(_stimulus(entry)) for entry in stimuli], counts)
+    except design.Unbalanced as error:
+        raise ManifestError(str(error)) from None
+
+
+def _stimulus(entry, **fields):
+    """The manifest entry's Stimulus, not saved."""
+    return Stimulus(key=entry["id"], pair=entry["pair"], task=entry["task"], training=bool(entry["training"]),
+                    speaker=entry["speaker"], fragment=entry["fragment"], start_s=entry["start_s"],
+                    duration_s=entry["duration_s"], left=entry["left"], right=entry["right"],
+                    target_side=entry["target_side"], mismatch_fragment=entry.get("mismatch_fragment") or "",
+                    **fields)
 
 
 def import_study(slug, manifest_path, counts, platform="pilot", link=False):
@@ -78,12 +92,7 @@ def import_study(slug, manifest_path, counts, platform="pilot", link=False):
             for entry in manifest["stimuli"]:
                 files = {kind: _store(manifest_path.parent / rel, storage, link) if rel else ""
                          for kind, rel in entry["files"].items() if kind in ("mp4", "webm", "poster")}
-                Stimulus.objects.create(
-                    study=study, key=entry["id"], pair=entry["pair"], task=entry["task"],
-                    training=bool(entry["training"]), speaker=entry["speaker"], fragment=entry["fragment"],
-                    start_s=entry["start_s"], duration_s=entry["duration_s"], left=entry["left"],
-                    right=entry["right"], target_side=entry["target_side"],
-                    mismatch_fragment=entry.get("mismatch_fragment") or "", **files)
+                _stimulus(entry, study=study, **files).save()
             check_servable(study)
     except BaseException:
         shutil.rmtree(storage, ignore_errors=True)

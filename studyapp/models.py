@@ -146,8 +146,7 @@ class Study(models.Model):
         return {name: getattr(self, name) for name in COUNTS}
 
     def candidates(self):
-        return [design.Candidate(s.pair, s.task, s.training, s.speaker, s.target_side, s, s.window)
-                for s in Stimulus.objects.filter(study=self)]
+        return [design.Candidate.of(s) for s in Stimulus.objects.filter(study=self)]
 
     def pair_counts(self, now, exclude=None):
         """{pair: how many participants still active were given it}, leaving out ``exclude``."""

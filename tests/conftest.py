@@ -28,6 +28,17 @@ def all_sequences():
     return [gt(f) for f in FRAGMENTS] + [prediction(f) for f in FRAGMENTS]
 
 
+def delayed(source, target, seconds=1.0, fps=15):
+    """A second system made from the first, for tests that need two: the authors' text motion (one pose a line)
+    delayed by ``seconds`` (its first pose held that long, its end cut), so that it still lasts as long as the speech
+    and is as smooth as the original, but lags behind the speech it is heard with."""
+    lines = source.read_text().splitlines(keepends=True)
+    shift = round(seconds * fps)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text("".join([lines[0]] * shift + lines[:-shift]))
+    return target
+
+
 def write_source(path, rows):
     with open(path, "w", newline="") as handle:
         writer = csv.writer(handle)

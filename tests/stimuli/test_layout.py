@@ -5,7 +5,7 @@ from stimuli.layout import LayoutError, scan_layout, write_source_csv
 from stimuli.readers import read_poses
 from stimuli.skeleton import JOINT_NAMES
 from stimuli.source import read_source
-from tests.conftest import gt, prediction, speech, truncated_text
+from tests.conftest import delayed, gt, prediction, speech, truncated_text
 
 
 def copy(source, target):
@@ -19,16 +19,6 @@ def as_npz(source, target):
     sequence = read_poses(source)
     target.parent.mkdir(parents=True, exist_ok=True)
     np.savez(target, keypoints=sequence.keypoints, fps=sequence.fps, joint_names=np.array(JOINT_NAMES))
-    return target
-
-
-def delayed(source, target, seconds=1.0, fps=15):
-    """A second system made from the first: the authors' text motion delayed by ``seconds`` (its first pose held
-    that long, its end cut), so that it still lasts as long as the speech."""
-    lines = source.read_text().splitlines(keepends=True)
-    shift = round(seconds * fps)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    target.write_text("".join([lines[0]] * shift + lines[:-shift]))
     return target
 
 
