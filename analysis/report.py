@@ -180,7 +180,7 @@ def _markdown(results: Results, source: str) -> str:
     lines += ["## Side bias", ""]
     for row in results.side_bias:
         tested = f"{_ci(row)}, p = {row['pvalue']:.3g}" if row["pvalue"] is not None else row["decision"]
-        lines.append(f"- {TASK_NAMES[row['task']]}: chose left {_percent(row['estimate'])} ({tested}); "
+        lines.append(f"- {_label(results, row)}: chose left {_percent(row['estimate'])} ({tested}); "
                      "the side is also a covariate of the headline model.")
     lines += ["", "## Rates", "", "The headline estimate with its 95% CI; the raw share and the SD across participants "
               "(the paper's error bars) beside it.", ""]

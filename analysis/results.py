@@ -14,6 +14,7 @@ from .data import AnalysisError, Exclusions, Flow, apply_exclusions, participant
 from .settings import Settings
 
 TASKS = ("turing", "match")
+ALL = "all"  # the system of a row pooled over every system
 TASK_NAMES = {"turing": "task 1 (generated taken for real)", "match": "task 2 (matched motion chosen)"}
 HYPOTHESES = {"turing": "generated motion cannot be told from real motion",
               "match": "the generated motion fits the speech it was made for"}
@@ -399,8 +400,8 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
         stimuli[task] = [row | {"system": system_of[row["pair"]]}
                          for row in stats.per_stimulus(task_data).to_dict(orient="records")]
         accuracy[task] = _participants(task_data)
-        # Pooled over the systems when there are several: None, as for every speaker pooled (a system may be "all").
-        side.append(_side_bias(task, task_data, settings.alpha) | {"system": None if several else systems[0]})
+        # Which side is chosen is the participant's habit, not a system's: pooled over the systems.
+        side.append(_side_bias(task, task_data, settings.alpha) | {"system": ALL if several else systems[0]})
     comparisons, ranking, sentences = _compare(kept, systems, settings.alpha) if several else ([], [], [])
     return Results(settings, exclusions, flow, tests, rates, side, stimuli, balance, accuracy, models,
                    _sensitivity(frame, settings, fits, systems), decisions, notes, software(), systems, comparisons,

@@ -21,6 +21,8 @@ was hidden (the export's media_requested_at, stall_ms, hidden_ms).
 """
 import argparse
 import sys
+from collections.abc import Callable
+from typing import NoReturn
 
 import numpy as np
 import pandas as pd
@@ -176,19 +178,20 @@ def simulate(participants: int, stimuli_per_task: int, turing_rate: float, match
     return out[COLUMNS].astype(str)
 
 
-def _systems(parser: argparse.ArgumentParser, specs: list[str]) -> list[tuple[str, float, float]]:
+def system_rates(error: Callable[[str], NoReturn], specs: list[str]) -> list[tuple[str, float, float]]:
+    """[(name, task-1 rate, task-2 rate)] from NAME:TURING_RATE:MATCH_RATE specs; ``error(message)`` must raise."""
     systems = []
     for spec in specs:
         parts = spec.split(":")
         try:
             name, turing, match = parts[0].strip(), float(parts[1]), float(parts[2])
         except (IndexError, ValueError):
-            parser.error(f"--systems {spec!r}: expected NAME:TURING_RATE:MATCH_RATE, e.g. A:0.45:0.6")
+            error(f"--systems {spec!r}: expected NAME:TURING_RATE:MATCH_RATE, e.g. A:0.45:0.6")
         if len(parts) != 3 or not name or not (0 < turing < 1 and 0 < match < 1):
-            parser.error(f"--systems {spec!r}: expected NAME:TURING_RATE:MATCH_RATE with both rates in (0, 1)")
+            error(f"--systems {spec!r}: expected NAME:TURING_RATE:MATCH_RATE with both rates in (0, 1)")
         systems.append((name, turing, match))
     if len({name for name, _, _ in systems}) < len(systems):
-        parser.error("--systems: each system needs its own name")
+        error("--systems: each system needs its own name")
     return systems
 
 
@@ -215,7 +218,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", required=True)
     args = parser.parse_args(argv)
-    systems = _systems(parser, args.systems) if args.systems else None
+    systems = system_rates(parser.error, args.systems) if args.systems else None
     if systems:
         if args.turing_rate is not None or args.match_rate is not None:
             parser.error("give either --systems or --turing-rate and --match-rate, not both")

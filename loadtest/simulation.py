@@ -10,14 +10,15 @@ from .report import KINDS, Latency, Report
 
 
 def simulate(study, n, url, concurrency=10, turing_rate=0.5, match_rate=0.5, faults=False, seed=0, prefix="SIM",
-             arrival_seconds=0.0):
+             arrival_seconds=0.0, systems=None):
     """Runs n simulated participants (worker ids PREFIX-0, PREFIX-1, ...) against the server at url; a Report.
+    ``systems``: {name: (turing_rate, match_rate)} for systems answered at rates of their own.
 
     Needs Django set up on the server's database: the answers are decided, and what was stored is checked, there.
     """
     from django.db import connection
 
-    tally, choose = Tally(), oracle(turing_rate, match_rate, seed)
+    tally, choose = Tally(), oracle(turing_rate, match_rate, seed, systems)
     workers = [f"{prefix}-{k}" for k in range(n)]
     began = time.monotonic()
 

@@ -262,6 +262,8 @@ def test_several_systems_get_their_own_tests_comparisons_and_ranking(tmp_path, c
     assert "## Comparisons between systems" in text and "A is taken for real more often than B" in text
     assert "B is taken for real more often than A" not in text and "is matched to its speech more often" not in text
     assert "the data do not show a difference between A and B in how often each is matched" in text
+    assert [row["system"] for row in results["side_bias"]] == ["all", "all"]  # pooled over the systems
+    assert "- task 1 (generated taken for real), all: chose left" in text
 
 
 def test_one_system_is_named_from_the_export_or_from_task_1(tmp_path):
@@ -282,4 +284,4 @@ def test_ground_truth_tested_as_a_system_in_task_2_only_gets_no_task_1_decision(
     assert {r["system"] for r in results.rates if r["task"] == "turing"} == {"A"}
     assert [r["system"] for r in results.ranking if r["task"] == "match"][0] == "ground_truth"
     assert {s["system"] for s in results.stimuli["match"]} == {"A", "ground_truth"}
-    assert all(row["system"] is None for row in results.side_bias)
+    assert [row["system"] for row in results.side_bias] == ["all", "all"]  # pooled over the systems

@@ -14,6 +14,8 @@ class Command(BaseCommand):
         parser.add_argument("--concurrency", type=int, default=10)
         parser.add_argument("--turing-rate", type=float, default=0.5, help="generated taken for real")
         parser.add_argument("--match-rate", type=float, default=0.5, help="matched motion chosen")
+        parser.add_argument("--systems", nargs="+", default=None, metavar="NAME:TURING_RATE:MATCH_RATE",
+                            help="systems answered at rates of their own (the others at --turing-rate, --match-rate)")
         parser.add_argument("--faults", action="store_true")
         parser.add_argument("--url", default="http://127.0.0.1:8000", help="the running server")
         parser.add_argument("--seed", type=int, default=0)
@@ -23,6 +25,7 @@ class Command(BaseCommand):
         parser.add_argument("--report", help="also write the report as JSON to this file (loadtest.report.Report)")
 
     def handle(self, *args, **options):
+        from analysis.simulate import system_rates
         from loadtest.simulation import simulate
 
         study = study_named(options["study"])
@@ -33,7 +36,9 @@ class Command(BaseCommand):
         report = simulate(study, options["n"], options["url"], concurrency=options["concurrency"],
                           turing_rate=options["turing_rate"], match_rate=options["match_rate"],
                           faults=options["faults"], seed=options["seed"], prefix=options["prefix"],
-                          arrival_seconds=options["arrival_seconds"])
+                          arrival_seconds=options["arrival_seconds"],
+                          systems={name: (turing, match) for name, turing, match in
+                                   system_rates(_refuse, options["systems"] or [])})
         if options["report"]:
             report.write(options["report"])
         for line in report.lines():
@@ -43,3 +48,7 @@ class Command(BaseCommand):
         if not report.ok:
             raise CommandError(f"{len(report.failures)} simulated participants failed, "
                                f"{report.lost} acknowledged answers lost")
+
+
+def _refuse(message):
+    raise CommandError(message)
