@@ -1,5 +1,5 @@
 """python -m analysis responses.csv --out DIR [--margin 0.05] [--margin-note TEXT] [--alpha 0.05]
-[--keep-unfetched] [--include-incomplete] [--max-stall-ms N] [--max-hidden-ms N]"""
+[--keep-unfetched] [--include-incomplete] [--max-stall-ms N] [--max-hidden-ms N] [--pool-systems]"""
 import argparse
 import sys
 
@@ -20,6 +20,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--participants", default=None,
                         help="participants.csv for the participant flow (default: the one beside the responses)")
     parser.add_argument("--study", default=None, help="the study's settings file (default: study.json beside them)")
+    parser.add_argument("--pool-systems", action="store_true",
+                        help="with several systems, also analyse each task pooled over them all (system 'all')")
     add_exclusion_options(parser)
     args = parser.parse_args(argv)
     # Decision sentences use ±, α and dashes: never let a C or Latin-1 locale turn them into a crash.
@@ -29,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
             reconfigure(errors="backslashreplace")
     try:
         results = run(args.responses, args.out, args.margin, args.alpha, args.margin_note, args.participants,
-                      args.study, rules(args))
+                      args.study, rules(args), args.pool_systems)
     except AnalysisError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -323,9 +323,11 @@ def software() -> dict[str, str | None]:
 
 
 def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants: pd.DataFrame | None = None,
-            mixed_models: bool = True) -> Results:
+            mixed_models: bool = True, pool_systems: bool = False) -> Results:
     """Every number of the report. ``frame`` as ``data.parse`` returns it; ``participants`` participants.csv, for the
-    flow; ``mixed_models`` False skips the GLMM (the slowest part). Raises AnalysisError when nobody is left."""
+    flow; ``mixed_models`` False skips the GLMM (the slowest part); ``pool_systems`` adds, where there are several
+    systems, each task's analysis pooled over them all (system ``all``, outside the Holm family of the systems).
+    Raises AnalysisError when nobody is left."""
     settings = settings or Settings()
     kept, exclusions = apply_exclusions(frame, rules=settings.rules, participants=participants)
     flow = participant_flow(frame, exclusions, participants)
@@ -345,15 +347,18 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
     tested = kept[kept.task.isin(TASKS)]
     systems = sorted(tested.system.unique())
     several = len(systems) > 1
+    if several and ALL in systems:
+        raise AnalysisError(f"a system is named {ALL!r}, the name results.json gives rows pooled over every system: "
+                            "rename it in the export's system column")
     for task in TASKS:
         task_data = kept[kept.task == task]
-        in_export = set(frame.system[frame.task == task])
+        in_export = set(frame.system[frame.task == task]) | {ALL}
         speaker_rows = []
-        for system in systems:
+        for system in systems + ([ALL] if several and pool_systems else []):
             if several and system not in in_export:
                 continue  # e.g. ground truth, tested as a "system" in task 2 only
             key = _key(task, system, systems)
-            data = task_data[task_data.system == system]
+            data = task_data if system == ALL else task_data[task_data.system == system]
             called = f"{TASK_NAMES[task]}, system {system}" if several else TASK_NAMES[task]
             if data.empty:
                 decisions[key] = Decision(task, HYPOTHESES[task], "not tested", "none",
@@ -372,7 +377,8 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
                 subset = data[data.speaker == speaker]
                 speaker_fit = _task_tests(task, speaker, subset, settings)
                 tests += _tagged(speaker_fit.rows, system)
-                speaker_rows += [r for r in speaker_fit.rows if r.get("headline") and r["pvalue"] is not None]
+                if system != ALL:
+                    speaker_rows += [r for r in speaker_fit.rows if r.get("headline") and r["pvalue"] is not None]
                 rates.append(_rate(task, speaker, subset, speaker_fit.headline) | {"system": system})
                 balance.append(_balance(task, speaker, subset) | {"system": system})
                 if balance[-1]["effective_stimuli"] < FEW_EFFECTIVE_STIMULI:

@@ -10,17 +10,17 @@ from .settings import STUDY_FILE, resolve
 
 def run(responses: str | Path, out: str | Path, margin: float | None = None, alpha: float | None = None,
         margin_note: str | None = None, participants: str | Path | None = None,
-        study_file: str | Path | None = None, rules: Rules | None = None) -> Results:
+        study_file: str | Path | None = None, rules: Rules | None = None, pool_systems: bool = False) -> Results:
     """Reads responses.csv (and participants.csv and study.json beside it, when there), analyses, writes the report
-    into ``out``; ``rules``: the switchable exclusions. Raises AnalysisError, before writing anything, for bad input
-    or nothing to analyse."""
+    into ``out``; ``rules``: the switchable exclusions; ``pool_systems``: also each task pooled over the systems.
+    Raises AnalysisError, before writing anything, for bad input or nothing to analyse."""
     responses = Path(responses)
     settings = resolve(study_file or responses.with_name(STUDY_FILE), margin, alpha, margin_note, rules)
     frame = read_responses(responses)
     beside = responses.with_name("participants.csv")
     table = read_participants(participants) if participants else read_participants(beside) if beside.is_file() \
         else None
-    results = analyse(frame, settings, table)
+    results = analyse(frame, settings, table, pool_systems=pool_systems)
     write_report(results, out, source=str(responses))
     return results
 

@@ -47,7 +47,7 @@ def two_systems(tmp_path):
     source = tmp_path / "source.csv"
     call_command("make_source", str(researchers_folder(tmp_path / "study")), "--out", str(source))
     call_command("render_stimuli", str(source), str(tmp_path / "set"), "--seconds", "1", "--width", "320",
-                 "--height", "116", "--stride", "8", "--training", "2", "--attention", "1", "--workers", "2",
+                 "--height", "116", "--stride", "10", "--training", "1", "--attention", "1", "--workers", "2",
                  "--no-webm", verbosity=0)
     return tmp_path / "set" / "manifest.json"
 
@@ -56,6 +56,18 @@ def test_two_systems_from_folder_to_per_system_rates(live_server, transactional_
     settings.MEDIA_ROOT = tmp_path / "media"
     with pytest.raises(CommandError, match="--turing 11 needs 11 pairs, but the manifest has 10 turing pairs"):
         call_command("create_study", "e2e", str(two_systems), *COUNTS[:4], "--turing", "11")
+    manifest = json.loads(two_systems.read_text())
+    late = sorted({s["pair"] for s in manifest["stimuli"] if s["task"] == "turing" and not s["training"]
+                   and "late" in (s["left"], s["right"])})
+    fewer = two_systems.with_name("fewer-late.json")  # the same clips, late's task-1 pairs but one left out
+    fewer.write_text(json.dumps({**manifest, "stimuli": [s for s in manifest["stimuli"] if s["pair"] not in late[1:]]}))
+    with pytest.raises(CommandError) as refused:
+        call_command("create_study", "e2e", str(fewer), *COUNTS)
+    assert str(refused.value) == (
+        "--turing 6 cannot be split evenly over 2 systems (the counts per system within one of each other; task 1 "
+        "pairs: gan 5, late 1): 6 trials need 3 pairs of every system, but late has 1; use --turing 3 or fewer, or "
+        "render more windows of late (more fragments, or a shorter --stride)")
+    assert not Study.objects.exists()
     call_command("create_study", "e2e", str(two_systems), *COUNTS, "--platform", "mturk")
     study = Study.objects.get(slug="e2e")
     systems = [f"{name}:{turing}:{match}" for name, (turing, match) in TRUE_RATES.items()]

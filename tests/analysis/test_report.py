@@ -285,3 +285,29 @@ def test_ground_truth_tested_as_a_system_in_task_2_only_gets_no_task_1_decision(
     assert [r["system"] for r in results.ranking if r["task"] == "match"][0] == "ground_truth"
     assert {s["system"] for s in results.stimuli["match"]} == {"A", "ground_truth"}
     assert [row["system"] for row in results.side_bias] == ["all", "all"]  # pooled over the systems
+
+
+def test_systems_are_pooled_as_all_only_when_asked(tmp_path):
+    import pytest
+
+    from analysis.data import AnalysisError
+
+    frame = simulate(30, 8, 0.5, 0.6, seed=6, systems=[("A", 0.5, 0.7), ("B", 0.2, 0.6)])
+    separate = analysed(frame)
+    assert {r["system"] for r in separate.rates} == {"A", "B"} and "turing:all" not in separate.decisions
+    pooled = analysed(frame, pool_systems=True)
+    overall = {r["task"]: r for r in pooled.rates if r["system"] == "all" and r["speaker"] is None}
+    for task in ("turing", "match"):
+        by_system = [r for r in pooled.rates if r["task"] == task and r["speaker"] is None and r["system"] != "all"]
+        assert overall[task]["n_responses"] == sum(r["n_responses"] for r in by_system)
+        assert min(r["rate"] for r in by_system) <= overall[task]["rate"] <= max(r["rate"] for r in by_system)
+    assert {"turing:all", "match:all"} <= set(pooled.decisions)
+    holm = [t for t in pooled.tests if "pvalue_holm" in t]
+    assert {t["system"] for t in holm} == {"A", "B"}  # the pooled rows are no part of the systems' Holm family
+    assert pooled.comparisons == separate.comparisons
+    frame.to_csv(tmp_path / "r.csv", index=False)
+    assert main([str(tmp_path / "r.csv"), "--out", str(tmp_path / "o"), "--pool-systems"]) == 0
+    results = strict_json(tmp_path / "o" / "results.json")
+    assert "all" in {r["system"] for r in results["rates"]} and "turing:all" in results["decisions"]
+    with pytest.raises(AnalysisError, match="a system is named 'all', the name results.json gives rows pooled"):
+        analysed(frame.replace({"system": {"B": "all"}}))
