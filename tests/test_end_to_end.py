@@ -5,9 +5,10 @@ export_responses → python -m analysis.
 
 How many participants: each gets 6 task-1 trials, 3 of each system (the design balances every block over the
 systems), so 36 participants give 108 task-1 responses per system: a standard error of 4.8 points at 50 % and 3.8 at
-20 %, so the two systems' 95 % intervals (about ±10 and ±8 points) lie far apart, and the comparison between them
-(30 points, about 5 standard errors) is significant with power above 99 %. An interval misses the true rate 5 % of
-the time whatever the count, so the test is deterministic instead of merely likely: each system's k-th trial of a
+20 %, so the two systems' intervals lie apart and the ranking puts gan first (30 points, about 5 standard errors;
+whether the pairwise test calls it significant is left out, as with 5 task-1 pairs per system its t has 4 df and
+its power is about 95 %, too little for a test that must not fail). An interval misses the true rate 5 % of the
+time whatever the count, so the test is deterministic instead of merely likely: each system's k-th trial of a
 block is answered from a draw seeded by the worker and k (loadtest.oracle), so how many of each system's trials are
 taken for real is the same whatever the server's allocation or the threads' timing; with seed 1 the four raw rates
 (two systems, two tasks) lie within 0.6 standard errors of the truth (with seed 3 one lies 2.2 away), and the
@@ -93,5 +94,6 @@ def test_two_systems_from_folder_to_per_system_rates(live_server, transactional_
             assert row["ci_low"] <= row["estimate"] <= row["ci_high"]
             assert row["ci_low"] < rates[index] < row["ci_high"], (task, system, row)
     turing, = (c for c in results["comparisons"] if c["task"] == "turing")
-    assert turing["significant"] and turing["difference"] > 0  # gan is taken for real more often than late
-    assert "gan is taken for real more often than late" in (tmp_path / "out" / "report.md").read_text()
+    assert (turing["first"], turing["second"]) == ("gan", "late") and turing["difference"] > 0.15
+    assert [r["system"] for r in results["ranking"] if r["task"] == "turing"] == ["gan", "late"]
+    assert [r["system"] for r in results["side_bias"]] == ["all", "all"]
