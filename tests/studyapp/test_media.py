@@ -72,9 +72,11 @@ def _time_to_headers(server, urls, rounds, rng):
 
 
 def _by_target_side(times, sides):
+    """Each clip's fastest time, by the side its target is on: as an attacker would time, the minimum of repeated
+    requests, which other work on the machine only ever lengthens."""
     groups = {"left": [], "right": []}
     for url, values in times.items():
-        groups[sides[url]].extend(values)
+        groups[sides[url]].append(min(values))
     return groups
 
 
@@ -97,18 +99,18 @@ def test_clip_response_times_do_not_tell_the_conditions_apart(live_server, clip_
     urls, rng = sorted(clip_urls), random.Random(5)
     _time_to_headers(live_server, urls, 1, rng)  # warm-up: the first request of each trial also records it
     groups = _by_target_side(_time_to_headers(live_server, urls, 5, rng), clip_urls)
-    assert min(len(groups["left"]), len(groups["right"])) >= 100
+    assert min(len(groups["left"]), len(groups["right"])) >= 20
     # A strict threshold, so that chance alone fails this one run in 10,000.
     assert mannwhitneyu(groups["left"], groups["right"]).pvalue > 1e-4
 
-    # The same measurement, at the same threshold, finds a 2-ms difference had the server one. With other work
-    # on both cores (load 5) p was 1e-19 to 1e-29 for 2 ms, but once 0.003 for 1 ms (1e-40 on a quiet machine).
+    # The same measurement, at the same threshold, finds a 1-ms difference had the server one (with other work on
+    # both cores: p from 1e-11 to 5e-7; all times pooled instead of each clip's fastest, once 0.003).
     left_files = {stimulus.mp4 for stimulus in Stimulus.objects.filter(study__slug="timing", target_side="left")}
     serve = media.serve
 
     def leaky(request, relative, *args, **kwargs):
         if relative in left_files:
-            time.sleep(0.002)
+            time.sleep(0.001)
         return serve(request, relative, *args, **kwargs)
 
     monkeypatch.setattr(media, "serve", leaky)
