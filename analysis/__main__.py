@@ -20,8 +20,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--participants", default=None,
                         help="participants.csv for the participant flow (default: the one beside the responses)")
     parser.add_argument("--study", default=None, help="the study's settings file (default: study.json beside them)")
-    parser.add_argument("--pool-systems", action="store_true",
-                        help="with several systems, also analyse each task pooled over them all (system 'all')")
     add_exclusion_options(parser)
     args = parser.parse_args(argv)
     # Decision sentences use ±, α and dashes: never let a C or Latin-1 locale turn them into a crash.

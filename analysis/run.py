@@ -34,7 +34,10 @@ def summary(results: Results, out: str | Path) -> list[str]:
 
 
 def add_exclusion_options(parser: argparse.ArgumentParser) -> None:
-    """The switchable exclusions, shared by ``python -m analysis`` and ``manage.py analyze``."""
+    """The switchable exclusions and the pooling over systems, shared by ``python -m analysis`` and
+    ``manage.py analyze``."""
+    parser.add_argument("--pool-systems", action="store_true",
+                        help="with several systems, also analyse each task pooled over them all (system 'all')")
     parser.add_argument("--keep-unfetched", action="store_true",
                         help="keep trials whose clip was never fetched (default: excluded)")
     parser.add_argument("--include-incomplete", action="store_true",

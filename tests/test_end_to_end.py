@@ -14,6 +14,7 @@ taken for real is the same whatever the server's allocation or the threads' timi
 (two systems, two tasks) lie within 0.6 standard errors of the truth (with seed 3 one lies 2.2 away), and the
 intervals, two standard errors or more either side, contain it whichever stimuli the allocation gave each answer.
 """
+import io
 import json
 import subprocess
 import sys
@@ -97,3 +98,8 @@ def test_two_systems_from_folder_to_per_system_rates(live_server, transactional_
     assert (turing["first"], turing["second"]) == ("gan", "late") and turing["difference"] > 0.15
     assert [r["system"] for r in results["ranking"] if r["task"] == "turing"] == ["gan", "late"]
     assert [r["system"] for r in results["side_bias"]] == ["all", "all"]
+
+    call_command("analyze", "e2e", "--out", str(tmp_path / "pooled"), "--pool-systems", stdout=io.StringIO())
+    pooled = json.loads((tmp_path / "pooled" / "results.json").read_text())
+    overall, = (r for r in pooled["rates"] if (r["task"], r["system"], r["speaker"]) == ("turing", "all", None))
+    assert overall["n_responses"] == 2 * PARTICIPANTS * 3 and "turing:all" in pooled["decisions"]

@@ -27,7 +27,7 @@ class Command(BaseCommand):
         call_command("export_responses", options["study"], "--out", str(responses), stdout=self.stdout)
         try:
             results = run(responses, out, options["margin"], options["alpha"], options["margin_note"],
-                          rules=rules(options))
+                          rules=rules(options), pool_systems=options["pool_systems"])
         except AnalysisError as error:
             raise CommandError(str(error)) from None
         for line in summary(results, out):
