@@ -79,8 +79,10 @@ class SimulatedParticipant:
                 self.browser.request("GET", page.poster, kind="media")
             if page.clip:
                 self.browser.request("POST", page.start, {"token": self.token}, kind="start")
-                _, _, clip = self.browser.request("GET", page.clip, kind="media", headers={"Range": "bytes=0-"})
-                playing_s = mp4.duration_s(clip)
+                status, _, clip = self.browser.request("GET", page.clip, kind="media", headers={"Range": "bytes=0-"})
+                # Refused (410): the bytes counted for a response cut off by a server restart spent the allowance;
+                # the page's video fails and the participant answers once the server's clock allows (425 until).
+                playing_s = mp4.duration_s(clip) if status in (200, 206) else None
             if self.fault(0.1):  # a reload mid-trial: the page comes back without the video
                 self.browser.request("GET", location, kind="page")
             if self.fault(0.05):
