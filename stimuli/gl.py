@@ -94,7 +94,7 @@ class FrameRenderer:
         if antialias == "fxaa":
             self._msaa = _texture_framebuffer(width, height)
             self._fxaa = _FxaaPass(width, height)
-        elif antialias != "none":
+        elif antialias not in ("none", "edges"):
             self._msaa = _framebuffer(width * self.scale, height * self.scale, samples)
         if self._msaa is not None:
             renderer._configure_forward_pass_viewport = self._bind_own_framebuffer
@@ -140,13 +140,17 @@ class FrameRenderer:
         return pixels
 
     def update_vertices(self, primitive, positions: np.ndarray, normals: np.ndarray):
-        """Overwrites a primitive's vertex buffer in place (pyrender interleaves position, normal, colour)."""
+        """Overwrites the first K vertices of a primitive's vertex buffer in place (pyrender interleaves
+        position, normal, colour); the rest keep what they were given.
+
+        positions, normals : (K, 3) float32
+        """
         data = self._vertex_data
-        if data is None:
+        if data is None or len(data) != len(positions):
             data = self._vertex_data = np.empty((len(positions), 10 if primitive.color_0 is not None else 6),
                                                 np.float32)
             if primitive.color_0 is not None:
-                data[:, 6:] = primitive.color_0
+                data[:, 6:] = primitive.color_0[:len(positions)]
         data[:, :3] = positions
         data[:, 3:6] = normals
         self._offscreen._platform.make_current()

@@ -136,6 +136,7 @@ class Human:
     faces : (F, 3) int
     colors : (V, 4) float32, RGBA
     head_rows, hand_rows : (K,) int, vertices of the head and of both hands
+    head_outline_rows : (K,) int, the head's vertices that can be its lowest in the picture in any pose
     still_rows : (K,) int, vertices that never move (the legs)
     """
 
@@ -144,6 +145,7 @@ class Human:
     faces: np.ndarray
     colors: np.ndarray
     head_rows: np.ndarray
+    head_outline_rows: np.ndarray
     hand_rows: np.ndarray
     still_rows: np.ndarray
     chin_height: float
@@ -154,6 +156,7 @@ class Human:
     slot_directions: np.ndarray  # (S, 3) unit rest directions
     bone_slots: dict  # every rig bone's slot: its own, or its nearest driven ancestor's
     _palettes: dict = field(default_factory=dict, repr=False, compare=False)
+    _subsets: dict = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
     @lru_cache(maxsize=1)
@@ -193,7 +196,8 @@ class Human:
         rest_keypoints = np.array([_bone_point(data, name) for name in JOINT_NAMES])[None]
         chin = float(data.vertices[head_rows, 1].min())
         still_rows = np.flatnonzero(np.asarray(slot_weights[:, 1:].sum(axis=1)).ravel() < 1e-6)
-        return cls(vertices, normals, faces, _colors(data), head_rows, hand_rows, still_rows, chin,
+        return cls(vertices, normals, faces, _colors(data), head_rows, _outline(head_rows, vertices, slot_weights),
+                   hand_rows, still_rows, chin,
                    retarget(rest_keypoints), slot_weights, tuple(slots), heads, directions, slot_of)
 
     @property
@@ -243,16 +247,36 @@ class Human:
         self._palettes[id(pose)] = (pose, palettes)
         return palettes
 
-    def pose(self, pose: AvatarPose, frame: int, offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Vertices and normals (V, 3) float32 in the world for one frame, the avatar moved by offset."""
+    def pose(self, pose: AvatarPose, frame: int, offset: np.ndarray,
+             rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Vertices and normals (V, 3) float32 in the world for one frame, the avatar moved by offset.
+
+        rows : (K,) int, optional: only these vertices, in this order (then (K, 3) each).
+        """
         palette = self.palettes(pose)[frame]
-        blended = (self.slot_weights @ palette.reshape(len(palette), 12)).reshape(-1, 3, 4)
-        positions = np.einsum("vij,vj->vi", blended[:, :, :3], self.vertices) + blended[:, :, 3]
+        weights, vertices, normals = self._rows(rows)
+        blended = weights @ palette.reshape(len(palette), 12)  # (K, 12): per vertex a 3x4 transform, row-major
+        x, y, z = vertices[:, 0:1], vertices[:, 1:2], vertices[:, 2:3]
+        positions = blended[:, 0::4] * x + blended[:, 1::4] * y + blended[:, 2::4] * z + blended[:, 3::4]
         positions += offset.astype(np.float32)
         # Normals turn with each vertex's blended transform (exact for rigid parts; cheaper than faces).
-        normals = np.einsum("vij,vj->vi", blended[:, :, :3], self.normals)
-        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-        return positions, normals
+        x, y, z = normals[:, 0:1], normals[:, 1:2], normals[:, 2:3]
+        turned = blended[:, 0::4] * x + blended[:, 1::4] * y + blended[:, 2::4] * z
+        turned /= np.sqrt(np.einsum("ij,ij->i", turned, turned))[:, None]
+        return positions, turned
+
+    def _rows(self, rows):
+        """Weights, vertices and normals of those rows (all for None); the last few subsets are kept."""
+        if rows is None:
+            return self.slot_weights, self.vertices, self.normals
+        cached = self._subsets.get(id(rows))
+        if cached is not None and cached[0] is rows:
+            return cached[1]
+        subset = (self.slot_weights[rows], self.vertices[rows], self.normals[rows])
+        if len(self._subsets) >= 8:
+            self._subsets.pop(next(iter(self._subsets)))
+        self._subsets[id(rows)] = (rows, subset)
+        return subset
 
     def joints(self, pose: AvatarPose, frame: int, offset: np.ndarray | None = None) -> np.ndarray:
         """(49, 3) the posed rig's joints at the skeleton's keypoints (``skeleton.JOINT_NAMES``), metres."""
@@ -283,6 +307,24 @@ def _descendants(bones, root):
 def _bone_point(data, keypoint):
     bone, end = KEYPOINT_BONES[keypoint]
     return getattr(data.bones[bone], end)
+
+
+def _outline(rows, vertices, weights):
+    """Of those rows: the convex hull of each set that moves rigidly with one bone, and every blended vertex.
+
+    A rigid motion keeps a set's lowest point on its hull, so no other vertex can be the first to
+    enter the picture through its top edge (the plane at the camera's height).
+    """
+    from scipy.spatial import ConvexHull
+
+    weights = weights[rows]
+    single = np.diff(weights.indptr) == 1
+    keep = [rows[~single]]
+    slot = weights.indices[weights.indptr[:-1]]
+    for s in np.unique(slot[single]):
+        group = rows[single & (slot == s)]
+        keep.append(group[ConvexHull(vertices[group]).vertices] if len(group) > 3 else group)
+    return np.sort(np.concatenate(keep))
 
 
 def _vertex_normals(vertices, faces):

@@ -178,15 +178,29 @@ class Mannequin:
         return np.concatenate([np.arange(lo, hi) for name, lo, hi in self.parts
                                if name.split("_")[1:2] in (["hand"],) + tuple([f] for f in FINGERS)])
 
-    def pose(self, pose: AvatarPose, frame: int, offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Vertices and normals (V, 3) float32 in the world for one frame, the avatar moved by offset."""
+    @property
+    def head_outline_rows(self) -> np.ndarray:
+        """(K,) int: all the head's vertices (few, on one rigid part)."""
+        return np.arange(len(self.vertices))[self.head_rows]
+
+    @property
+    def still_rows(self) -> np.ndarray:
+        """(0,) int: every part may move."""
+        return np.zeros(0, np.int64)
+
+    def pose(self, pose: AvatarPose, frame: int, offset: np.ndarray,
+             rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Vertices and normals (V, 3) float32 in the world for one frame, the avatar moved by offset.
+
+        rows : (K,) int, optional: only these vertices, in this order (then (K, 3) each).
+        """
         positions = np.empty_like(self.vertices)
         normals = np.empty_like(self.normals)
         for name, lo, hi in self.parts:
             rotation = pose.rotations[name][frame].astype(np.float32)
             positions[lo:hi] = self.vertices[lo:hi] @ rotation.T + (pose.origins[name][frame] + offset)
             normals[lo:hi] = self.normals[lo:hi] @ rotation.T
-        return positions, normals
+        return (positions, normals) if rows is None else (positions[rows], normals[rows])
 
 
 def _head_rows(chest_mesh, start):

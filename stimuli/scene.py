@@ -108,17 +108,24 @@ class Stage:
             "cam_pos": framing.camera_position,
         }, antialias=antialias)
         self.scene = pyrender.Scene(bg_color=list(BACKGROUND) + [1.0], ambient_light=[0, 0, 0])
-        # Only vertices of faces that can be seen go to GL: llvmpipe's cost grows with them.
-        faces = self.body.visible_faces(framing.lowest_visible)
-        self._drawn_rows, faces = np.unique(faces, return_inverse=True)
-        faces = faces.reshape(-1, 3)
-        count = len(self._drawn_rows)
-        colors = getattr(self.body, "colors", None)
+        self.avatars = tuple(_AvatarRows.build(self.body, framing, offset) for offset in framing.offsets)
+        # One vertex buffer: both avatars' moving vertices first (rewritten every frame), then their still ones.
+        moving, still, colors = [], [], getattr(self.body, "colors", None)
+        start = [0, sum(len(a.moving) for a in self.avatars)]
+        faces = []
+        for avatar in self.avatars:
+            slot = np.empty(len(self.body.vertices), np.int64)
+            slot[avatar.moving] = start[0] + np.arange(len(avatar.moving))
+            slot[avatar.still] = start[1] + np.arange(len(avatar.still))
+            start = [start[0] + len(avatar.moving), start[1] + len(avatar.still)]
+            faces.append(slot[avatar.faces])
+            moving.append(avatar.moving)
+            still.append(avatar.still)
+        rows = np.concatenate(moving + still)
+        offsets = np.concatenate([np.repeat([o], len(r), axis=0) for o, r in zip(framing.offsets * 2, moving + still)])
         self.primitive = pyrender.Primitive(
-            positions=np.concatenate([self.body.vertices[self._drawn_rows]] * 2),
-            normals=np.concatenate([self.body.normals[self._drawn_rows]] * 2),
-            color_0=None if colors is None else np.concatenate([colors[self._drawn_rows]] * 2),
-            indices=np.concatenate([faces, faces + count]), mode=4)
+            positions=self.body.vertices[rows] + offsets.astype(np.float32), normals=self.body.normals[rows],
+            color_0=None if colors is None else colors[rows], indices=np.concatenate(faces), mode=4)
         self.scene.add(pyrender.Mesh([self.primitive]))
         f = framing.focal * self.renderer.scale
         camera = pyrender.IntrinsicsCamera(fx=f, fy=f, cx=framing.width * self.renderer.scale / 2, cy=0.0,
@@ -129,9 +136,10 @@ class Stage:
         self.renderer.render_bottom_up(self.scene)  # uploads the mesh, so its buffer can be rewritten
 
     def pose_both(self, poses: tuple[AvatarPose, AvatarPose], frame: int) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Per avatar (left, right): world vertices and normals (V, 3) at the frame; a one-frame pose holds still."""
-        return [self.body.pose(pose, frame if pose.frame_count > 1 else 0, offset)
-                for pose, offset in zip(poses, self.framing.offsets)]
+        """Per avatar (left, right): world positions and normals (K, 3) at the frame of the vertices it skins
+        (``_AvatarRows.skinned``: the drawn moving ones, then the head and hands); a one-frame pose holds still."""
+        return [self.body.pose(pose, frame if pose.frame_count > 1 else 0, offset, avatar.skinned)
+                for pose, offset, avatar in zip(poses, self.framing.offsets, self.avatars)]
 
     def render(self, poses: tuple[AvatarPose, AvatarPose], frame: int, check: FrameCheck | None = None) -> np.ndarray:
         """(H, W, 4) uint8 bottom-up RGBA pixels of one frame (a view valid until the next render).
@@ -140,25 +148,61 @@ class Stage:
         """
         posed = self.pose_both(poses, frame)
         if check is not None:
-            for positions, _ in posed:
-                self._check(positions, frame, check)
-        rows = self._drawn_rows
-        self.renderer.update_vertices(self.primitive, np.concatenate([p[rows] for p, _ in posed]),
-                                      np.concatenate([n[rows] for _, n in posed]))
+            for (positions, _), avatar in zip(posed, self.avatars):
+                self._check(positions[avatar.head], positions[avatar.hands], frame, check)
+        drawn = [len(avatar.moving) for avatar in self.avatars]
+        self.renderer.update_vertices(self.primitive, np.concatenate([p[:n] for (p, _), n in zip(posed, drawn)]),
+                                      np.concatenate([v[:n] for (_, v), n in zip(posed, drawn)]))
         return self.renderer.render_bottom_up(self.scene)
 
-    def _check(self, positions, frame, check):
+    def _check(self, head, hands, frame, check):
         framing = self.framing
-        head = framing.project(positions[self.body.head_rows])
-        if (head[:, 1] >= 0).any():
+        if (framing.project(head)[:, 1] >= 0).any():
             check.head_visible.append(frame)
-        hands = framing.project(positions[self.body.hand_rows])
+        hands = framing.project(hands)
         if ((hands[:, 0] < 0) | (hands[:, 0] >= framing.width) | (hands[:, 1] < 0)
                 | (hands[:, 1] >= framing.height)).any():
             check.hand_outside.append(frame)
 
     def close(self):
         self.renderer.close()
+
+
+@dataclass(frozen=True)
+class _AvatarRows:
+    """Which of the body's vertices one avatar draws and skins.
+
+    faces : (F, 3) int, the faces drawn: those ``visible_faces`` keeps, less the still ones facing away
+        from the camera (GL would cull them every frame anyway)
+    moving, still : (K,) int, the drawn vertices that move and those that never do
+    skinned : (M,) int, ``moving`` then the head's outline and hands' vertices (checked every frame)
+    head, hands : (H,) int, where the head's outline and hands' vertices are in ``skinned``
+    """
+
+    faces: np.ndarray
+    moving: np.ndarray
+    still: np.ndarray
+    skinned: np.ndarray
+    head: np.ndarray
+    hands: np.ndarray
+
+    @classmethod
+    def build(cls, body: Human | Mannequin, framing: Framing, offset: np.ndarray) -> "_AvatarRows":
+        faces = body.visible_faces(framing.lowest_visible)
+        still = np.zeros(len(body.vertices), bool)
+        still[body.still_rows] = True
+        corners = body.vertices[faces].astype(float) + offset
+        normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+        away = np.einsum("ij,ij->i", normals, framing.camera_position - corners[:, 0]) < 0
+        faces = faces[~(still[faces].all(axis=1) & away)]
+        drawn = np.unique(faces)
+        moving, still_drawn = drawn[~still[drawn]], drawn[still[drawn]]
+        head, hands = body.head_outline_rows, body.hand_rows
+        extra = np.setdiff1d(np.union1d(head, hands), moving)
+        skinned = np.concatenate([moving, extra])
+        where = np.empty(len(body.vertices), np.int64)
+        where[skinned] = np.arange(len(skinned))
+        return cls(faces, moving, still_drawn, skinned, where[head], where[hands])
 
 
 def top_down_rgb(bottom_up_rgba: np.ndarray) -> np.ndarray:
