@@ -248,13 +248,20 @@ EDGE_CONTRAST = 24  # green-channel step (of 255) that counts as an edge
 def soften_edges(pixels: np.ndarray) -> None:
     """Blends each pixel on a hard edge a quarter of the way towards its neighbour across the edge, in place.
 
-    pixels : (H, W, 4) uint8. Only the few edge pixels are touched: about a millisecond a frame.
+    pixels : (H, W, 4) uint8, C-contiguous. Only the few edge pixels are touched: about a millisecond a frame.
     """
+    if not pixels.flags.c_contiguous:
+        raise ValueError("soften_edges needs C-contiguous pixels (it rewrites them through a flat view)")
     green = pixels[:, :, 1].astype(np.int16)
-    rgb = pixels[:, :, :3]
+    width = pixels.shape[1]
+    whole = pixels.reshape(-1).view(np.uint32)  # one pixel per item, so an edge's pixels move in one gather
     for step, axis in ((green[:, 1:] - green[:, :-1], 1), (green[1:] - green[:-1], 0)):
-        rows, cols = np.divmod(np.flatnonzero((step > EDGE_CONTRAST) | (step < -EDGE_CONTRAST)), step.shape[1])
-        next_rows, next_cols = (rows, cols + 1) if axis == 1 else (rows + 1, cols)
-        a, b = rgb[rows, cols].astype(np.uint16), rgb[next_rows, next_cols].astype(np.uint16)
-        rgb[rows, cols] = (3 * a + b) // 4
-        rgb[next_rows, next_cols] = (a + 3 * b) // 4
+        np.abs(step, out=step)
+        first = np.flatnonzero(step > EDGE_CONTRAST)
+        if axis == 1:
+            first += first // (width - 1)  # rows of the horizontal steps are one shorter
+        second = first + (1 if axis == 1 else width)
+        a, b = (whole[k].view(np.uint8).astype(np.uint16) for k in (first, second))
+        total = a + b
+        whole[first] = ((total + 2 * a) >> 2).astype(np.uint8).view(np.uint32)
+        whole[second] = ((total + 2 * b) >> 2).astype(np.uint8).view(np.uint32)

@@ -55,6 +55,9 @@ SHA256 = {
 # that middle the chest still reads as female, so the cup size and nipples go to their minimum.
 TARGET_WEIGHTS = {path: (1 / len(RACES)) * 0.5 for path in TARGETS} | {FLAT_CHEST: 1.0, FLAT_NIPPLES: 1.0}
 DECIMETRE = 0.1
+# Even at the minimum the chest keeps faint nipples and a pectoral edge, which a shirt would hide:
+# the vertices the nipple target moves are smoothed this many times.
+SMOOTHING = 20
 
 
 def data_dir() -> Path:
@@ -115,7 +118,8 @@ def _parse_obj(text):
     return np.array(vertices, float), groups
 
 
-def _target(name):
+def read_target(name: str) -> tuple[np.ndarray, np.ndarray]:
+    """A shape target: the rows it moves (K,) int and their offsets (K, 3) in decimetres."""
     rows = [line.split() for line in gzip.decompress(read_checked(name)).decode().splitlines()
             if line and not line.startswith("#")]
     return np.array([int(r[0]) for r in rows]), np.array([[float(x) for x in r[1:4]] for r in rows])
@@ -139,7 +143,7 @@ def load() -> HumanData:
 
     vertices, groups = _parse_obj(read_checked(MESH).decode())
     for name, weight in TARGET_WEIGHTS.items():
-        rows, offsets = _target(name)
+        rows, offsets = read_target(name)
         vertices[rows] += weight * offsets
     quads = np.array(groups["body"])
     body_count = int(quads.max()) + 1
@@ -173,4 +177,20 @@ def load() -> HumanData:
     weights = sparse.csr_matrix((values, (rows, cols)), shape=(body_count, len(names)))
     weights = sparse.diags(1.0 / np.asarray(weights.sum(axis=1)).ravel()) @ weights
     faces = np.stack([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]], axis=1).reshape(-1, 3)  # neighbours stay near
-    return HumanData(to_metres(vertices[:body_count]), faces, bones, weights.tocsr(), names)
+    chest = np.unique(read_target(FLAT_NIPPLES)[0])
+    body = _smoothed(vertices[:body_count], faces, chest[chest < body_count])
+    return HumanData(to_metres(body), faces, bones, weights.tocsr(), names)
+
+
+def _smoothed(vertices, faces, rows, iterations=SMOOTHING):
+    """(V, 3) the vertices with those rows moved, step by step, halfway to their neighbours' mean."""
+    from scipy import sparse
+
+    edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    adjacency = sparse.csr_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(len(vertices),) * 2)
+    adjacency = ((adjacency + adjacency.T) > 0).astype(float)
+    mean = sparse.diags(1.0 / np.asarray(adjacency.sum(axis=1)).ravel()) @ adjacency
+    smoothed = vertices.copy()
+    for _ in range(iterations):
+        smoothed[rows] += 0.5 * ((mean @ smoothed)[rows] - smoothed[rows])
+    return smoothed

@@ -188,3 +188,23 @@ def test_a_missing_wheel_says_how_to_install_it(monkeypatch):
     monkeypatch.setattr(makehuman.importlib.util, "find_spec", lambda name: None)
     with pytest.raises(InputError, match=r"pip install --no-deps anny==0.6.2"):
         makehuman.data_dir()
+
+
+def relief(vertices, faces):
+    """(V,) how far each vertex stands out from the mean of its neighbours, along its normal (m)."""
+    from scipy import sparse
+
+    from stimuli.human import _vertex_normals
+
+    edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    adjacency = sparse.csr_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(len(vertices),) * 2)
+    adjacency = ((adjacency + adjacency.T) > 0).astype(float)
+    mean = sparse.diags(1.0 / np.asarray(adjacency.sum(axis=1)).ravel()) @ adjacency
+    return np.einsum("ij,ij->i", vertices - mean @ vertices, _vertex_normals(vertices, faces))
+
+
+def test_the_chest_shows_no_nipples(human):
+    rows, _ = makehuman.read_target(makehuman.FLAT_NIPPLES)
+    rows = rows[rows < len(human.vertices)]
+    # Unsmoothed, a nipple stands 6.4 mm out of its neighbours; elsewhere on the chest under 0.5 mm.
+    assert np.abs(relief(human.vertices.astype(float), human.faces)[rows]).max() < 0.002

@@ -33,6 +33,17 @@ def test_the_head_never_enters_the_picture(stage, path):
             assert rows.max() < 0, f"head visible in frame {frame}"
 
 
+def test_the_heads_outline_holds_its_lowest_point_in_every_frame(stage):
+    # Each frame checks only the outline (the picture's top edge is a horizontal plane), so it must
+    # reach as low as the whole head does.
+    pose = pose_of(gt(), seconds=12.0)
+    avatar = stage.body
+    assert len(avatar.head_outline_rows) < len(np.arange(len(avatar.vertices))[avatar.head_rows]) / 4
+    for frame in range(pose.frame_count):
+        vertices, _ = avatar.pose(pose, frame, np.zeros(3))
+        assert vertices[avatar.head_outline_rows, 1].min() == vertices[avatar.head_rows, 1].min(), frame
+
+
 def test_the_picture_shows_the_body_from_below_the_hips_to_the_neck(stage):
     rgb = top_down_rgb(stage.render((standing_still(), standing_still()), 0))
     mask = foreground(rgb)
