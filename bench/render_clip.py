@@ -4,7 +4,9 @@ Prints, for the human body and the old mannequin (with and without anti-aliasing
 in one run, interleaved so that all see the same machine load, the wall time as a
 ratio to the clip's 12 s (goal: <= 0.5), split into pose processing, skinning (posing the
 vertices), rendering and encoding (time spent waiting on ffmpeg), for the full stimulus
-(MP4 + WebM + poster) and for the MP4 alone, plus the process's peak memory.
+(MP4 + WebM + poster) and for the MP4 alone, plus the process's peak memory. It also prints
+the CPU seconds the clip took in this process (Python, numpy and llvmpipe's threads) and in
+ffmpeg: on 2 cores shared with other work, that total is what the wall time follows.
 With --antialias it instead compares the anti-aliasing options on one frame: milliseconds
 per frame and the error against a 4×4 supersampled reference.
 Run: .venv/bin/python bench/render_clip.py [--antialias] [--runs N] [DATA_DIR]
@@ -38,6 +40,12 @@ def skinning_seconds(stage, poses, frames):
     return time.perf_counter() - started
 
 
+def cpu_seconds():
+    """(this process, its finished children): user + system CPU seconds so far."""
+    own, children = (resource.getrusage(who) for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
+    return own.ru_utime + own.ru_stime, children.ru_utime + children.ru_stime
+
+
 def speed(data, runs):
     spec = clip_spec(data)
     stages = {}
@@ -56,19 +64,20 @@ def speed(data, runs):
             ratios: dict[str, list] = {name: [] for name in stages}
             for _ in range(runs):
                 for name, (settings, stage) in stages.items():  # interleaved, so all see the same load
-                    t0 = time.perf_counter()
+                    t0, (own, children) = time.perf_counter(), cpu_seconds()
                     result = render_clip(stage, spec, settings, Path(out) / "clip.mp4",
                                          Path(out) / "clip.webm" if webm else None)
-                    ratios[name].append(((time.perf_counter() - t0) / settings.seconds, result))
+                    ratio = (time.perf_counter() - t0) / settings.seconds
+                    ratios[name].append((ratio, result, np.subtract(cpu_seconds(), (own, children))))
             for name, (settings, stage) in stages.items():
                 poses = (pose_for(spec.left, settings), pose_for(spec.right, settings))
                 skin = skinning_seconds(stage, poses, settings.frame_count)
-                values = sorted(r for r, _ in ratios[name])
-                best = min(ratios[name], key=lambda item: item[0])[1]
+                values = sorted(r for r, _, _ in ratios[name])
+                _, best, cpu = min(ratios[name], key=lambda item: item[0])
                 print(f"{label:16s} {name:27s} ratio {values[0]:.2f}-{values[-1]:.2f} ({runs} runs: "
-                      f"{', '.join(f'{r:.2f}' for r, _ in ratios[name])})  best split: pose {best.pose_s:.2f} s, "
+                      f"{', '.join(f'{r:.2f}' for r, _, _ in ratios[name])})  best split: pose {best.pose_s:.2f} s, "
                       f"skinning {skin:.2f} s, GL render {best.render_s - skin:.2f} s, "
-                      f"encode wait {best.encode_s:.2f} s")
+                      f"encode wait {best.encode_s:.2f} s; CPU {cpu[0]:.2f} s here + {cpu[1]:.2f} s ffmpeg")
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"peak memory of the rendering process: {peak:.0f} MB")
     for _, stage in stages.values():

@@ -143,8 +143,8 @@ def load() -> HumanData:
 
     vertices, groups = _parse_obj(read_checked(MESH).decode())
     for name, weight in TARGET_WEIGHTS.items():
-        rows, offsets = read_target(name)
-        vertices[rows] += weight * offsets
+        moved, offsets = read_target(name)
+        vertices[moved] += weight * offsets
     quads = np.array(groups["body"])
     body_count = int(quads.max()) + 1
     cubes = {name: np.unique(np.concatenate(faces)) for name, faces in groups.items() if name.startswith("joint-")}
