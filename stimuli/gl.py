@@ -111,8 +111,10 @@ class FrameRenderer:
     def platform(self) -> str:
         return os.environ["PYOPENGL_PLATFORM"]
 
-    def render_bottom_up(self, scene) -> np.ndarray:
+    def render_bottom_up(self, scene, columns: tuple[tuple[int, int], ...] | None = None) -> np.ndarray:
         """(H, W, 4) uint8 RGBA, bottom row first, as GL leaves them: a view valid until the next render.
+
+        columns : where anything can have been drawn, for the edge softening (``soften_edges``).
 
         Only the colour is read (pyrender's own readback also reads and linearises
         depth), and on OSMesa the pixels are already in memory.
@@ -136,7 +138,7 @@ class FrameRenderer:
             raw = GL.glReadPixels(0, 0, self.width, self.height, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE)
             pixels = np.frombuffer(raw, np.uint8).reshape(self.height, self.width, 4).copy()
         if self.antialias == "edges":
-            soften_edges(pixels)
+            soften_edges(pixels, columns)
         return pixels
 
     def update_vertices(self, primitive, positions: np.ndarray, normals: np.ndarray):
@@ -245,23 +247,25 @@ class _FxaaPass:
 EDGE_CONTRAST = 24  # green-channel step (of 255) that counts as an edge
 
 
-def soften_edges(pixels: np.ndarray) -> None:
+def soften_edges(pixels: np.ndarray, columns: tuple[tuple[int, int], ...] | None = None) -> None:
     """Blends each pixel on a hard edge a quarter of the way towards its neighbour across the edge, in place.
 
-    pixels : (H, W, 4) uint8, C-contiguous. Only the few edge pixels are touched: about a millisecond a frame.
+    pixels : (H, W, 4) uint8, C-contiguous. columns : half-open column ranges (lo, hi) outside which
+    nothing was drawn (default: the whole width). Only the few edge pixels are touched.
     """
     if not pixels.flags.c_contiguous:
         raise ValueError("soften_edges needs C-contiguous pixels (it rewrites them through a flat view)")
-    green = pixels[:, :, 1].astype(np.int16)
     width = pixels.shape[1]
     whole = pixels.reshape(-1).view(np.uint32)  # one pixel per item, so an edge's pixels move in one gather
-    for step, axis in ((green[:, 1:] - green[:, :-1], 1), (green[1:] - green[:-1], 0)):
-        np.abs(step, out=step)
-        first = np.flatnonzero(step > EDGE_CONTRAST)
-        if axis == 1:
-            first += first // (width - 1)  # rows of the horizontal steps are one shorter
-        second = first + (1 if axis == 1 else width)
-        a, b = (whole[k].view(np.uint8).astype(np.uint16) for k in (first, second))
-        total = a + b
-        whole[first] = ((total + 2 * a) >> 2).astype(np.uint8).view(np.uint32)
-        whole[second] = ((total + 2 * b) >> 2).astype(np.uint8).view(np.uint32)
+    for lo, hi in columns or ((0, width),):
+        green = pixels[:, lo:hi, 1].astype(np.int16)
+        band = hi - lo
+        for step, axis in ((green[:, 1:] - green[:, :-1], 1), (green[1:] - green[:-1], 0)):
+            np.abs(step, out=step)
+            rows, cols = np.divmod(np.flatnonzero(step > EDGE_CONTRAST), band - 1 if axis == 1 else band)
+            first = rows * width + lo + cols
+            second = first + (1 if axis == 1 else width)
+            a, b = (whole[k].view(np.uint8).astype(np.uint16) for k in (first, second))
+            total = a + b
+            whole[first] = ((total + 2 * a) >> 2).astype(np.uint8).view(np.uint32)
+            whole[second] = ((total + 2 * b) >> 2).astype(np.uint8).view(np.uint32)

@@ -153,7 +153,23 @@ class Stage:
         drawn = [len(avatar.moving) for avatar in self.avatars]
         self.renderer.update_vertices(self.primitive, np.concatenate([p[:n] for (p, _), n in zip(posed, drawn)]),
                                       np.concatenate([v[:n] for (_, v), n in zip(posed, drawn)]))
-        return self.renderer.render_bottom_up(self.scene)
+        return self.renderer.render_bottom_up(self.scene, self._columns([p[:n] for (p, _), n in zip(posed, drawn)]))
+
+    def _columns(self, moving: list[np.ndarray]) -> tuple[tuple[int, int], ...]:
+        """Half-open column ranges that hold both avatars' pixels this frame (one where they overlap)."""
+        spans = []
+        for positions, avatar in zip(moving, self.avatars):
+            columns = self.framing.project(positions)[:, 0]
+            lo, hi = min(columns.min(), avatar.still_columns[0]), max(columns.max(), avatar.still_columns[1])
+            spans.append((max(int(np.floor(lo)) - 2, 0), min(int(np.ceil(hi)) + 2, self.framing.width)))
+        spans.sort()
+        merged = [spans[0]]
+        for lo, hi in spans[1:]:
+            if lo <= merged[-1][1]:
+                merged[-1] = (merged[-1][0], max(merged[-1][1], hi))
+            else:
+                merged.append((lo, hi))
+        return tuple(merged)
 
     def _check(self, head, hands, frame, check):
         framing = self.framing
@@ -177,6 +193,7 @@ class _AvatarRows:
     moving, still : (K,) int, the drawn vertices that move and those that never do
     skinned : (M,) int, ``moving`` then the head's outline and hands' vertices (checked every frame)
     head, hands : (H,) int, where the head's outline and hands' vertices are in ``skinned``
+    still_columns : the picture columns the still vertices span (lowest, highest), as floats
     """
 
     faces: np.ndarray
@@ -185,6 +202,7 @@ class _AvatarRows:
     skinned: np.ndarray
     head: np.ndarray
     hands: np.ndarray
+    still_columns: tuple[float, float]
 
     @classmethod
     def build(cls, body: Human | Mannequin, framing: Framing, offset: np.ndarray) -> "_AvatarRows":
@@ -202,7 +220,9 @@ class _AvatarRows:
         skinned = np.concatenate([moving, extra])
         where = np.empty(len(body.vertices), np.int64)
         where[skinned] = np.arange(len(skinned))
-        return cls(faces, moving, still_drawn, skinned, where[head], where[hands])
+        columns = framing.project(body.vertices[still_drawn].astype(float) + offset)[:, 0]
+        still_columns = (float(columns.min()), float(columns.max())) if len(columns) else (np.inf, -np.inf)
+        return cls(faces, moving, still_drawn, skinned, where[head], where[hands], still_columns)
 
 
 def top_down_rgb(bottom_up_rgba: np.ndarray) -> np.ndarray:
