@@ -25,8 +25,11 @@ void main()
     vec4 world = M * inst_m * vec4(position, 1.0);
     gl_Position = P * V * world;
     vec3 n = normalize(mat3(M * inst_m) * normal);
-    float facing = dot(n, normalize(cam_pos - world.xyz));
-    if (facing < 0.0) { n = -n; facing = -facing; }
+    vec3 view = normalize(cam_pos - world.xyz);
+    float facing = dot(n, view);
+    // Past the silhouette (a vertex normal turned away, where the surface curves out of sight) the
+    // normal is laid onto the silhouette, not flipped: flipped, it lit outline pixels dark.
+    if (facing < 0.0) { n = normalize(n - (facing - 0.001) * view); facing = 0.0; }
 #ifdef COLOR_0_LOC
     vec3 albedo = color_0.rgb;
 #else
