@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from . import decimate, makehuman
+from . import makehuman
 from .retarget import AvatarPose, axis_angle, retarget
 from .skeleton import FINGER_JOINTS, FINGERS, JOINT_NAMES, SIDES
 
@@ -35,10 +35,6 @@ SHOE_HEIGHT = 0.075
 # The picture's top edge sits this far below the chin: the chest's roll lowers the jaw by at most
 # 1.8 mm on the sample data, and every frame is checked anyway.
 CHIN_MARGIN = 0.008
-# Of the vertices away from the hands, the head and the colour borders, up to half are merged into a
-# neighbour, none where that moves the surface by more than the tolerance (m): 26,756 -> 21,228 triangles.
-DECIMATION = 0.35
-DECIMATION_TOLERANCE = 0.002
 SHRUG = (0.3, 60.0, 20.0)  # degrees of clavicle lift per degree of arm elevation above 60°, at most 20°
 
 
@@ -139,7 +135,6 @@ class Human:
     vertices, normals : (V, 3) float32, metres, rest pose
     faces : (F, 3) int
     colors : (V, 4) float32, RGBA
-    source_rows : (V,) int, each vertex's row in the MakeHuman mesh (``makehuman.load``)
     head_rows, hand_rows : (K,) int, vertices of the head and of both hands
     head_outline_rows : (K,) int, the head's vertices that can be its lowest in the picture in any pose
     still_rows : (K,) int, vertices that never move (the legs)
@@ -149,7 +144,6 @@ class Human:
     normals: np.ndarray
     faces: np.ndarray
     colors: np.ndarray
-    source_rows: np.ndarray
     head_rows: np.ndarray
     head_outline_rows: np.ndarray
     hand_rows: np.ndarray
@@ -187,31 +181,23 @@ class Human:
         directions = np.array([[0.0, 1.0, 0.0] if b is None else _unit(data.bones[b].tail - data.bones[b].head)
                                for b, *_ in slots])
 
+        faces = data.faces
+        vertices = data.vertices.astype(np.float32)
+        normals = _vertex_normals(vertices, faces)
+
         subtree = _descendants(data.bones, "head")
         head_share = np.asarray(data.weights[:, [data.bone_names.index(n) for n in subtree]].sum(axis=1)).ravel()
+        head_rows = np.flatnonzero(head_share > 0.5)
         hand_bones = set()
         for side in SIDES:
             hand_bones |= _descendants(data.bones, f"wrist.{RIG_SIDE[side]}")
         hand_share = np.asarray(data.weights[:, [data.bone_names.index(n) for n in hand_bones]].sum(axis=1)).ravel()
-        colors = _colors(data)
-        # Fewer triangles where the shirt and trousers are smooth: the hands, the head (checked against
-        # the picture's top edge) and the colour borders keep the mesh's own resolution.
-        fixed = (hand_share > 0) | (head_share > 0.5) | _border(colors, data.faces)
-        faces = decimate.collapse(data.vertices, data.faces, ~fixed, DECIMATION, DECIMATION_TOLERANCE)
-        source_rows = np.unique(faces)
-        row = np.full(len(data.vertices), -1)
-        row[source_rows] = np.arange(len(source_rows))
-        faces = row[faces]
-        vertices = data.vertices[source_rows].astype(np.float32)
-        normals = _vertex_normals(vertices, faces)
-        slot_weights = slot_weights[source_rows]
-        head_rows = np.flatnonzero(head_share[source_rows] > 0.5)
-        hand_rows = np.flatnonzero(hand_share[source_rows] > 0.5)
+        hand_rows = np.flatnonzero(hand_share > 0.5)
         rest_keypoints = np.array([_bone_point(data, name) for name in JOINT_NAMES])[None]
-        chin = float(vertices[head_rows, 1].min())
+        chin = float(data.vertices[head_rows, 1].min())
         still_rows = np.flatnonzero(np.asarray(slot_weights[:, 1:].sum(axis=1)).ravel() < 1e-6)
-        return cls(vertices, normals, faces, colors[source_rows], source_rows, head_rows,
-                   _outline(head_rows, vertices, slot_weights), hand_rows, still_rows, chin,
+        return cls(vertices, normals, faces, _colors(data), head_rows, _outline(head_rows, vertices, slot_weights),
+                   hand_rows, still_rows, chin,
                    retarget(rest_keypoints), slot_weights, tuple(slots), heads, directions, slot_of)
 
     @property
@@ -349,17 +335,6 @@ def _vertex_normals(vertices, faces):
     a, b, c = (vertices[faces[:, k]] for k in range(3))
     normals = incidence @ np.cross(b - a, c - a)  # area-weighted
     return (normals / np.linalg.norm(normals, axis=1, keepdims=True).clip(1e-12)).astype(np.float32)
-
-
-def _border(colors, faces):
-    """(V,) bool the vertices on a colour blend and their neighbours."""
-    rgb = colors[:, :3]
-    blended = np.ones(len(rgb), bool)
-    for color in (SHIRT, TROUSERS, SHOES, SKIN):
-        blended &= np.abs(rgb - np.array(color)).max(axis=1) > 1e-3
-    border = blended.copy()
-    border[faces[blended[faces].any(axis=1)].ravel()] = True
-    return border
 
 
 def _smoothstep(edge0, edge1, x):
