@@ -18,11 +18,10 @@ from pathlib import Path
 from .audio import AUDIO_TOLERANCE_S, read_audio_info
 from .errors import InputError
 from .pairs import STILL
-from .readers import load_motion
+from .readers import POSE_SUFFIXES, load_motion
 from .source import COLUMNS, GROUND_TRUTH, speakers_of, systems_of
 
 AUDIO = "audio"
-POSE_SUFFIXES = (".txt", ".npz", ".bvh")  # the suffixes readers.read_poses reads
 AUDIO_SUFFIX = ".wav"
 
 

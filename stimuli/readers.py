@@ -23,12 +23,13 @@ TEXT_FPS = 15.0
 # The authors' axes are the source camera's (y down, z away from the camera); the
 # world frame is y up with the speaker facing the camera, a rotation of 180° about x.
 TEXT_TO_WORLD = np.array([1.0, -1.0, -1.0])
+POSE_SUFFIXES = (".txt", ".npz", ".bvh")  # the formats read_poses reads, in its order
 
 
 def read_poses(path: str | Path) -> PoseSequence:
     """The pose file at ``path``, read by the reader its suffix names (.txt, .npz or .bvh)."""
     path = Path(path)
-    readers = {".txt": read_keypoint_text, ".npz": read_npz, ".bvh": read_bvh}
+    readers = dict(zip(POSE_SUFFIXES, (read_keypoint_text, read_npz, read_bvh)))
     reader = readers.get(path.suffix.lower())
     if reader is None:
         raise InputError(path, f"unknown pose format {path.suffix!r} (expected .txt, .npz or .bvh)")
