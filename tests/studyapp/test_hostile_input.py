@@ -39,6 +39,13 @@ def snapshot():
             list(Participant.objects.order_by("pk").values_list("status", "attention_failures")))
 
 
+def post_raw(victim, endpoint, raw):
+    """A raw body posted to an endpoint of the victim's current trial, as a hostile client sends it."""
+    trial = victim.participant.current_trial()
+    return victim.client.post(f"/p/{victim.token}/trial/{trial.index}/{endpoint}", raw,
+                              content_type="application/json")
+
+
 def check(response):
     assert 400 <= response.status_code < 500, (response.status_code, response.content[:200])
     if response["Content-Type"].startswith("application/json"):
@@ -85,10 +92,8 @@ def test_choices_other_than_a_or_b_are_refused(victim, choice):
 @HYPOTHESIS
 @given(raw=st.binary(max_size=300), endpoint=st.sampled_from(ENDPOINTS))
 def test_malformed_bodies_are_refused(victim, raw, endpoint):
-    trial = victim.participant.current_trial()
     before = snapshot()
-    response = victim.client.post(f"/p/{victim.token}/trial/{trial.index}/{endpoint}", raw,
-                                  content_type="application/json")
+    response = post_raw(victim, endpoint, raw)
     try:
         body = json.loads(raw) if raw else {}  # the server reads an empty body as {}
     except ValueError:
@@ -209,12 +214,10 @@ def test_large_requests_and_large_events_are_refused(victim):
 
 @pytest.mark.parametrize("endpoint", ENDPOINTS)
 def test_deeply_nested_json_is_refused(victim, endpoint):
-    trial = victim.participant.current_trial()
     before = snapshot()
     for depth in (1000, 50, 9):
         raw = '{"events": [' + "[" * depth + "]" * depth + '], "token": "' + victim.token + '"}'
-        response = victim.client.post(f"/p/{victim.token}/trial/{trial.index}/{endpoint}", raw,
-                                      content_type="application/json")
+        response = post_raw(victim, endpoint, raw)
         check(response)
         assert response.status_code == 400 and b"nested" in response.content
     assert snapshot() == before
@@ -224,10 +227,8 @@ def test_deeply_nested_json_is_refused(victim, endpoint):
 @pytest.mark.parametrize("raw", ['{"choice": "A\\u0000", "events": [{"type": "a\\u0000b"}]}',
                                  '{"events": [{"\\u0000": 1}]}', '{"events": [{"type": "\\ud800"}]}'])
 def test_nul_characters_and_lone_surrogates_in_a_body_are_refused(victim, endpoint, raw):
-    trial = victim.participant.current_trial()
     before = snapshot()
-    response = victim.client.post(f"/p/{victim.token}/trial/{trial.index}/{endpoint}", raw,
-                                  content_type="application/json")
+    response = post_raw(victim, endpoint, raw)
     check(response)
     assert response.status_code == 400 and snapshot() == before
 
@@ -300,10 +301,8 @@ IDENTIFIER = st.text(st.characters(exclude_categories=("Cs",)), max_size=260) | 
 def test_deep_json_is_always_a_400(victim, depth, opener, endpoint):
     closer = "]" if opener == "[" else "}"
     raw = '{"events": [], "x": ' + opener * depth + "1" + closer * depth + "}"
-    trial = victim.participant.current_trial()
     before = snapshot()
-    response = victim.client.post(f"/p/{victim.token}/trial/{trial.index}/{endpoint}", raw,
-                                  content_type="application/json")
+    response = post_raw(victim, endpoint, raw)
     check(response)
     assert response.status_code == 400 and snapshot() == before
 
