@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from stimuli import scene
+from stimuli.gl import ANTIALIAS
 from stimuli.motion import prepare
 from stimuli.readers import read_poses
 from stimuli.retarget import retarget, standing_still
@@ -137,3 +138,22 @@ def test_a_hand_in_front_of_the_chest_stands_out_against_it(stage):
     assert on_hand.sum() > 200 and surround.sum() > 200
     contrast = np.linalg.norm(rgb[on_hand].mean(axis=0) - rgb[surround].mean(axis=0))
     assert contrast > 40, contrast
+
+
+@pytest.mark.parametrize("antialias", [name for name in ANTIALIAS if name not in ("edges", "none")])
+def test_each_other_anti_aliasing_option_draws_the_same_figures_with_softer_edges(antialias):
+    """The default (edges) and none are what every other test renders; the options the bench compares must draw
+    the same picture, differing only along the outlines."""
+    poses = (pose_of(gt(), seconds=1.0),) * 2
+    frames = {}
+    for name in ("none", antialias):
+        stage = scene.Stage(Framing(width=400, height=144), antialias=name)
+        try:
+            frames[name] = top_down_rgb(stage.render(poses, 10)).astype(int)
+        finally:
+            stage.close()
+    plain, smooth = frames["none"], frames[antialias]
+    assert plain.shape == smooth.shape == (144, 400, 3)
+    assert (foreground(plain) != foreground(smooth)).mean() < 0.02
+    changed = np.abs(plain - smooth).sum(axis=2) > 30
+    assert 0 < changed.mean() < 0.05  # softened outline pixels, not a different picture
