@@ -4,13 +4,9 @@ OUT_DIR/media/     ID.mp4, ID.webm, ID.jpg (poster) per stimulus: opaque names, 
 OUT_DIR/contact/   ID.png, one labelled contact-sheet row per stimulus (experimenters only)
 OUT_DIR/contact_sheet_NN.png, OUT_DIR/manifest.json
 
-A stimulus's ID is a hash of everything that decides its bytes: the input files' contents,
-the windows, the settings, and the renderer's own source and data files (every file of this
-package), so a rerun finds finished stimuli by name and renders only what changed, and
-any change to the renderer renders everything again. Everything is checked before the
-first file is written.
+Stimuli are named by content (``stimuli.stimulus.stimulus_id``), so a rerun renders only what
+changed. Everything is checked before the first file is written.
 """
-import hashlib
 import json
 import multiprocessing
 import os
@@ -19,14 +15,22 @@ from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from datetime import UTC, datetime
-from functools import cache, lru_cache
 from pathlib import Path
 
 from .clip import ClipSpec, Excerpt, RenderSettings
 from .pairs import STILL, PairOrder, Side, plan
 from .source import Fragment, Source, read_source
+from .stimulus import (
+    PlannedStimulus,
+    finished,
+    hand_outside_frames,
+    manifest_entry,
+    new_stage,
+    render_stimulus,
+    renderer_fingerprint,
+    stimulus_id,
+)
 
-PACKAGE = Path(__file__).resolve().parent
 CREDIT = ("Pose data and audio: mrebol/Gestures-From-Speech, published with 'Passing a Non-verbal "
           "Turing Test: Evaluating Gesture Animations Generated from Speech' (Rebol, Gütl, Pietroszek).")
 
@@ -40,59 +44,6 @@ class BuildSummary:
     sheets: tuple[Path, ...]
     seconds: float
     hand_outside_stimuli: int
-
-
-@dataclass(frozen=True)
-class PlannedStimulus:
-    """One stimulus before rendering: the pair order it shows, the clip that shows it, and its ID."""
-
-    order: PairOrder
-    spec: ClipSpec
-    id: str
-
-
-def source_fingerprint(package: str | Path) -> str:
-    """Hash of a package's files: relative paths and contents in path order, without caches or hidden files."""
-    package = Path(package)
-    files = {}
-    for path in package.rglob("*"):
-        parts = path.relative_to(package).parts
-        if path.is_file() and not any(part == "__pycache__" or part.startswith(".") for part in parts):
-            files["/".join(parts)] = path
-    digest = hashlib.sha256()
-    for name in sorted(files):
-        digest.update(name.encode() + b"\0" + hashlib.sha256(files[name].read_bytes()).digest())
-    return digest.hexdigest()[:20]
-
-
-@lru_cache(maxsize=1)
-def renderer_fingerprint() -> str:
-    """The fingerprint of this package's source and data files, read once per process."""
-    return source_fingerprint(PACKAGE)
-
-
-@cache
-def _hash_of(path: str, mtime_ns: int, size: int) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
-def _file_hash(path: str | Path) -> str:
-    stat = os.stat(path)
-    return _hash_of(str(path), stat.st_mtime_ns, stat.st_size)
-
-
-def stimulus_id(spec: ClipSpec, settings: RenderSettings, renderer: str | None = None) -> str:
-    """20 hex digits naming the clip's bytes; ``renderer`` defaults to this renderer's fingerprint."""
-    def side(excerpt):
-        return None if excerpt is None else [_file_hash(excerpt.path), excerpt.start_s]
-    key = json.dumps({"renderer": renderer or renderer_fingerprint(), "settings": asdict(settings),
-                      "left": side(spec.left), "right": side(spec.right), "audio": side(spec.audio),
-                      "attention": spec.attention_side}, sort_keys=True)
-    return hashlib.sha256(key.encode()).hexdigest()[:20]
 
 
 def _spec(order: PairOrder, fragments: dict[tuple, Fragment]) -> ClipSpec:
@@ -122,41 +73,7 @@ def plan_stimuli(source_csv: str | Path, settings: RenderSettings, stride: float
     return source, planned
 
 
-def _entry(order: PairOrder, sid: str, settings: RenderSettings, hand_outside_frames: int | None) -> dict:
-    pair, window = order.pair, order.pair.window
-    mismatch = pair.other if pair.task == "match" else None
-    return {
-        "id": sid, "pair": pair.pair, "task": pair.task, "training": pair.training,
-        "speaker": window.speaker, "fragment": window.fragment,
-        "start_s": window.start_s, "duration_s": settings.seconds,
-        "left": order.left.condition, "right": order.right.condition,
-        "left_fragment": order.left.fragment, "right_fragment": order.right.fragment,
-        "left_start_s": order.left.start_s if order.left.fragment else None,
-        "right_start_s": order.right.start_s if order.right.fragment else None,
-        "mismatch_fragment": mismatch.fragment if mismatch else None,
-        "mismatch_start_s": mismatch.start_s if mismatch else None,
-        "target_side": order.target_side,
-        "hand_outside_frames": hand_outside_frames,
-        "files": {"mp4": f"media/{sid}.mp4", "webm": f"media/{sid}.webm" if settings.webm else None,
-                  "poster": f"media/{sid}.jpg", "contact": f"contact/{sid}.png"},
-    }
-
-
-def _label(entry: dict) -> list[str]:
-    training = " (training)" if entry["training"] else ""
-    line = f"{entry['task']}{training}  {entry['pair']}  target {entry['target_side']}"
-    where = f"{entry['speaker']} / {entry['fragment']} @ {entry['start_s']:g} s"
-    sides = f"L: {entry['left']} {entry['left_fragment'] or ''}  R: {entry['right']} {entry['right_fragment'] or ''}"
-    return [entry["id"], line, where, sides, f"hand outside frame: {entry['hand_outside_frames']} frames"]
-
-
 _stage = None
-
-
-def new_stage(settings: RenderSettings):
-    """A GL context and scene for the settings' picture (stimuli.gl picks EGL or OSMesa on first import)."""
-    from .scene import Stage
-    return Stage(settings.framing)
 
 
 def _init_worker(settings, gl_threads):
@@ -166,34 +83,8 @@ def _init_worker(settings, gl_threads):
     _stage = new_stage(settings)
 
 
-def render_stimulus(stage, spec: ClipSpec, settings: RenderSettings, out_dir: Path, sid: str, label_stub: dict) -> int:
-    """Renders one stimulus's media and contact row into OUT_DIR (its .json last); returns its hand-outside frames."""
-    from .clip import render_clip
-    from .contact import stimulus_row
-    media = out_dir / "media"
-    result = render_clip(stage, spec, settings, media / f"{sid}.mp4",
-                         media / f"{sid}.webm" if settings.webm else None, media / f"{sid}.jpg")
-    row = stimulus_row(result.contact_frames, _label({**label_stub, "hand_outside_frames": result.hand_outside_frames}))
-    contact = out_dir / "contact" / f"{sid}.png"
-    contact.parent.mkdir(parents=True, exist_ok=True)
-    partial = contact.with_name(f".partial-{contact.name}")
-    row.save(partial, format="PNG")
-    os.replace(partial, contact)
-    meta = contact.with_suffix(".json")
-    meta.write_text(json.dumps({"hand_outside_frames": result.hand_outside_frames}))
-    return result.hand_outside_frames
-
-
 def _render_one(spec, settings, out_dir, sid, label_stub):
     return sid, render_stimulus(_stage, spec, settings, out_dir, sid, label_stub)
-
-
-def finished(out_dir: Path, sid: str, settings: RenderSettings) -> bool:
-    """Whether all of the stimulus's files are in OUT_DIR."""
-    names = [f"media/{sid}.mp4", f"media/{sid}.jpg", f"contact/{sid}.png", f"contact/{sid}.json"]
-    if settings.webm:
-        names.append(f"media/{sid}.webm")
-    return all((out_dir / n).is_file() for n in names)
 
 
 def render_missing(planned: list[PlannedStimulus], out_dir: Path, settings: RenderSettings, workers: int | None = None,
@@ -220,8 +111,8 @@ def render_missing(planned: list[PlannedStimulus], out_dir: Path, settings: Rend
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker,
                              initargs=(settings, gl_threads)) as pool:
-        futures = [pool.submit(_render_one, s.spec, settings, out_dir, s.id, _entry(s.order, s.id, settings, None))
-                   for s in todo.values()]
+        futures = [pool.submit(_render_one, s.spec, settings, out_dir, s.id,
+                               manifest_entry(s.order, s.id, settings, None)) for s in todo.values()]
         for future in as_completed(futures):
             error = future.exception()
             if error is not None:
@@ -231,10 +122,6 @@ def render_missing(planned: list[PlannedStimulus], out_dir: Path, settings: Rend
             if progress:
                 progress(1)
     return len(todo)
-
-
-def _hand_outside_frames(out_dir: Path, sid: str) -> int:
-    return json.loads((out_dir / "contact" / f"{sid}.json").read_text())["hand_outside_frames"]
 
 
 def write_contact_sheets(entries: list[dict], out_dir: Path, title: str) -> list[Path]:
@@ -290,7 +177,7 @@ def build_stimulus_set(source_csv: str | Path, out_dir: str | Path, settings: Re
     source, planned = plan_stimuli(source_csv, settings, stride, seed, training_windows, attention_pairs, silent)
     out_dir.mkdir(parents=True, exist_ok=True)
     rendered = render_missing(planned, out_dir, settings, workers, progress, scheduler, send_files)
-    entries = [_entry(s.order, s.id, settings, _hand_outside_frames(out_dir, s.id)) for s in planned]
+    entries = [manifest_entry(s.order, s.id, settings, hand_outside_frames(out_dir, s.id)) for s in planned]
     sheets = write_contact_sheets(entries, out_dir, f"{source.path.name}: {len(entries)} stimuli")
     manifest = write_manifest(out_dir, {
         "format": 1, "created": datetime.now(UTC).isoformat(timespec="seconds"),

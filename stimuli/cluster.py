@@ -19,9 +19,17 @@ from dataclasses import replace
 from pathlib import Path
 from urllib.parse import urlsplit
 
-from .build import PlannedStimulus, _entry, _file_hash, finished, new_stage, render_stimulus, renderer_fingerprint
 from .clip import ClipSpec, Excerpt, RenderSettings
 from .errors import InputError
+from .stimulus import (
+    PlannedStimulus,
+    file_hash,
+    finished,
+    manifest_entry,
+    new_stage,
+    render_stimulus,
+    renderer_fingerprint,
+)
 
 CONNECT_TIMEOUT_S = 30.0
 
@@ -120,7 +128,7 @@ def _absolute(spec: ClipSpec) -> dict[str, str]:
 def _input_files(todo: list[PlannedStimulus]) -> dict[str, tuple[str, bytes]]:
     """Original path -> (name by content hash, bytes) of every file the stimuli read."""
     paths = {e.path for s in todo for e in (s.spec.left, s.spec.right, s.spec.audio) if e is not None}
-    return {path: (_file_hash(path)[:32] + Path(path).suffix.lower(), Path(path).read_bytes())
+    return {path: (file_hash(path)[:32] + Path(path).suffix.lower(), Path(path).read_bytes())
             for path in sorted(paths)}
 
 
@@ -160,7 +168,7 @@ def render_on_cluster(todo: list[PlannedStimulus], out_dir: Path, settings: Rend
                 spec, out = s.spec, None
                 inputs = {e.path: sent[e.path] for e in (s.spec.left, s.spec.right, s.spec.audio) if e is not None}
             futures.append(client.submit(
-                _render_task, spec, settings, out, s.id, _entry(s.order, s.id, settings, None),
+                _render_task, spec, settings, out, s.id, manifest_entry(s.order, s.id, settings, None),
                 renderer_fingerprint(), processes_per_host, inputs, pure=False))
         pending = set(futures)
         done = as_completed(futures, loop=client.loop)

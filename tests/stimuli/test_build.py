@@ -7,16 +7,10 @@ from pathlib import Path
 import pytest
 
 import stimuli
-from stimuli.build import (
-    build_stimulus_set,
-    plan_stimuli,
-    render_missing,
-    renderer_fingerprint,
-    source_fingerprint,
-    stimulus_id,
-)
+from stimuli.build import build_stimulus_set, plan_stimuli, render_missing
 from stimuli.clip import ClipSpec, Excerpt, RenderSettings
 from stimuli.errors import InputError
+from stimuli.stimulus import renderer_fingerprint, source_fingerprint, stimulus_id
 from tests.conftest import gt, source_rows, truncated_text, write_source
 
 SETTINGS = RenderSettings(seconds=2.0, width=500, height=180)

@@ -127,3 +127,9 @@ def test_the_renderer_and_its_command_line_do_not_import_distributed():
     code = "import sys, stimuli.cli, stimuli.build, stimuli.layout; print('distributed' in sys.modules)"
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert (done.returncode, done.stdout) == (0, "False\n")
+
+
+def test_the_cluster_module_does_not_import_the_set_builder():
+    code = "import sys, stimuli.cluster; print('stimuli.build' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert (done.returncode, done.stdout) == (0, "False\n")
