@@ -18,7 +18,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from .clip import ClipSpec, Excerpt, RenderSettings
-from .pairs import STILL, PairOrder, Side, plan
+from .pairs import PairOrder, Side, plan
 from .source import Fragment, Source, read_source
 from .stimulus import (
     PlannedStimulus,
@@ -30,6 +30,7 @@ from .stimulus import (
     renderer_fingerprint,
     stimulus_id,
 )
+from .tasks import STILL
 
 CREDIT = ("Pose data and audio: mrebol/Gestures-From-Speech, published with 'Passing a Non-verbal "
           "Turing Test: Evaluating Gesture Animations Generated from Speech' (Rebol, Gütl, Pietroszek).")
@@ -57,7 +58,7 @@ def _spec(order: PairOrder, fragments: dict[tuple, Fragment]) -> ClipSpec:
     audio = fragments[(window.speaker, window.fragment)].audio
     return ClipSpec(left=motion(order.left), right=motion(order.right),
                     audio=Excerpt(str(audio), window.start_s) if audio else None,
-                    attention_side=order.target_side if order.pair.task == "attention" else None)
+                    attention_side=order.target_side if order.pair.task.target == STILL else None)
 
 
 def plan_stimuli(source_csv: str | Path, settings: RenderSettings, stride: float, seed: int, training_windows: int,

@@ -28,7 +28,7 @@ from .encode import EncodeError
 from .errors import InputError, RenderError
 from .layout import LayoutError, scan_layout, write_source_csv
 from .scene import Stage
-from .source import GROUND_TRUTH
+from .tasks import GROUND_TRUTH
 
 AVATARS = ("human", "mannequin")
 RENDER_SET_HELP = ("Renders the study's stimulus set (task-1, task-2, training and attention-check clips, "

@@ -17,9 +17,9 @@ from pathlib import Path
 
 from .audio import AUDIO_TOLERANCE_S, read_audio_info
 from .errors import InputError
-from .pairs import STILL
 from .readers import POSE_SUFFIXES, load_motion
-from .source import COLUMNS, GROUND_TRUTH, speakers_of, systems_of
+from .source import COLUMNS, speakers_of, systems_of
+from .tasks import GROUND_TRUTH, STILL
 
 AUDIO = "audio"
 AUDIO_SUFFIX = ".wav"

@@ -11,8 +11,8 @@ from pathlib import Path
 from .audio import AUDIO_TOLERANCE_S, read_audio_info
 from .errors import InputError
 from .readers import load_motion
+from .tasks import GROUND_TRUTH
 
-GROUND_TRUTH = "ground_truth"
 COLUMNS = ("speaker", "fragment", "condition", "poses", "audio")
 
 

@@ -76,9 +76,9 @@ def stimulus_id(spec: ClipSpec, settings: RenderSettings, renderer: str | None =
 def manifest_entry(order: PairOrder, sid: str, settings: RenderSettings, hand_outside_frames: int | None) -> dict:
     """The stimulus's entry in manifest.json (``hand_outside_frames`` None before it is rendered)."""
     pair, window = order.pair, order.pair.window
-    mismatch = pair.other if pair.task == "match" else None
+    mismatch = pair.other if pair.task.target is None else None
     return {
-        "id": sid, "pair": pair.pair, "task": pair.task, "training": pair.training,
+        "id": sid, "pair": pair.id, "task": pair.task.name, "training": pair.training,
         "speaker": window.speaker, "fragment": window.fragment,
         "start_s": window.start_s, "duration_s": settings.seconds,
         "left": order.left.condition, "right": order.right.condition,

@@ -1,7 +1,11 @@
+import dataclasses
+
 import pytest
 
-from stimuli.pairs import STILL, plan, windows
-from stimuli.source import GROUND_TRUTH, read_source
+from stimuli import pairs as pairs_module
+from stimuli.pairs import plan, windows
+from stimuli.source import read_source
+from stimuli.tasks import ATTENTION, GROUND_TRUTH, MATCH, STILL, TURING
 from tests.conftest import source_rows, write_source
 
 
@@ -18,7 +22,7 @@ def test_windows_overlap_with_a_stride_and_fit_in_the_fragment():
 
 
 def test_task_1_pairs_ground_truth_with_each_system_in_the_same_window(source):
-    pairs = [p for p in plan(source, 12.0, 2.0, seed=1) if p.task == "turing"]
+    pairs = [p for p in plan(source, 12.0, 2.0, seed=1) if p.task == TURING]
     assert len(pairs) == 10  # 3 + 3 + 4 windows, one system
     for pair in pairs:
         assert pair.target == pair.target.__class__(GROUND_TRUTH, pair.window.fragment, pair.window.start_s)
@@ -27,7 +31,7 @@ def test_task_1_pairs_ground_truth_with_each_system_in_the_same_window(source):
 
 
 def test_task_2_pairs_the_same_system_for_another_fragment_of_the_speaker(source):
-    pairs = [p for p in plan(source, 12.0, 2.0, seed=1) if p.task == "match"]
+    pairs = [p for p in plan(source, 12.0, 2.0, seed=1) if p.task == MATCH]
     assert len(pairs) == 10
     for pair in pairs:
         assert pair.target.condition == pair.other.condition == "gan"
@@ -38,13 +42,13 @@ def test_task_2_pairs_the_same_system_for_another_fragment_of_the_speaker(source
 def test_training_pairs_come_from_windows_no_test_pair_uses(source):
     pairs = plan(source, 12.0, 2.0, seed=1, training_windows=3)
     training = {p.window for p in pairs if p.training}
-    test = {p.window for p in pairs if not p.training and p.task != "attention"}
+    test = {p.window for p in pairs if not p.training and p.task != ATTENTION}
     assert len(training) == 3 and not training & test
-    assert {p.task for p in pairs if p.training} == {"turing", "match"}
+    assert {p.task for p in pairs if p.training} == {TURING, MATCH}
 
 
 def test_attention_checks_show_a_still_avatar_on_the_target_side(source):
-    pairs = [p for p in plan(source, 12.0, 2.0, seed=1, attention_pairs=2) if p.task == "attention"]
+    pairs = [p for p in plan(source, 12.0, 2.0, seed=1, attention_pairs=2) if p.task == ATTENTION]
     assert len(pairs) == 2 and not any(p.training for p in pairs)
     for order in (o for p in pairs for o in p.orders()):
         target = order.left if order.target_side == "left" else order.right
@@ -61,3 +65,13 @@ def test_every_pair_comes_in_both_orders(source):
 def test_the_seed_makes_it_reproducible(source):
     assert plan(source, 12.0, 2.0, seed=7) == plan(source, 12.0, 2.0, seed=7)
     assert plan(source, 12.0, 2.0, seed=7) != plan(source, 12.0, 2.0, seed=8)
+
+
+def test_a_new_task_gets_its_pairs_from_its_registry_fields_alone(source, monkeypatch):
+    twin = dataclasses.replace(MATCH, name="match_again", number=3)
+    monkeypatch.setattr(pairs_module, "TASKS", (TURING, MATCH, twin, ATTENTION))
+    planned = plan(source, 12.0, 2.0, seed=1)
+    by_task = {task: [(p.window, p.target.condition) for p in planned if p.task == task] for task in (MATCH, twin)}
+    assert len(by_task[twin]) == 10 and [w for w, _ in by_task[twin]] == [w for w, _ in by_task[MATCH]]
+    assert all(p.target.fragment != p.other.fragment for p in planned if p.task == twin)
+    assert len({p.id for p in planned}) == len(planned)
