@@ -349,16 +349,23 @@ def _rotate_up_to_y(keypoints, up_vectors):
 
 
 @lru_cache(maxsize=32)
-def _load(path, mtime_ns):
-    return read_poses(path)
+def _load(path: str, mtime_ns: int, size: int) -> PoseSequence:
+    sequence = read_poses(path)
+    # Every caller gets this same sequence: read-only keypoints (as trimesh's caches make theirs) turn a caller's
+    # in-place edit into an error there instead of a silent change to every later clip.
+    keypoints = sequence.keypoints if sequence.keypoints.base is None else sequence.keypoints.copy()
+    keypoints.flags.writeable = False
+    return PoseSequence(keypoints=keypoints, fps=sequence.fps, source=sequence.source)
 
 
 def load_motion(path: str | Path) -> PoseSequence:
-    """The pose file's sequence, read once per process while the file is unchanged."""
+    """The pose file's sequence with read-only keypoints, read once per process while the file's path, modification
+    time and size stay the same; ``read_poses`` for a copy of your own."""
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "pose file not found")
-    return _load(str(path), path.stat().st_mtime_ns)
+    stat = path.stat()
+    return _load(str(path), stat.st_mtime_ns, stat.st_size)
 
 
 def check_motion_covers(sequence: PoseSequence, start_s: float, seconds: float) -> None:

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 
 from stimuli.errors import InputError
-from stimuli.readers import read_poses
+from stimuli.readers import load_motion, read_poses
 from stimuli.skeleton import JOINT_INDEX, JOINT_NAMES, REQUIRED_JOINTS, hand_joint_names
-from tests.conftest import gt
+from tests.conftest import gt, truncated_text
 
 
 def joint(sequence, name):
@@ -294,3 +294,21 @@ def test_it_names_the_line_of_a_malformed_bvh_motion_header(tmp_path, old, new):
     line = text.splitlines().index("MOTION") + 2
     with pytest.raises(InputError, match=rf"take.bvh, line {line}: malformed BVH MOTION header \(expected 'Frames:'"):
         read_poses(path)
+
+
+def test_load_motion_shares_one_read_only_sequence_per_file():
+    first, again = load_motion(gt()), load_motion(gt())
+    assert again is first and not first.keypoints.flags.writeable
+    with pytest.raises(ValueError, match="read-only"):
+        first.keypoints[0, 0, 0] = 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        first.joint("left_wrist")[:] = 0.0
+    assert np.array_equal(first.keypoints, read_poses(gt()).keypoints)
+    assert read_poses(gt()).keypoints.flags.writeable
+
+
+def test_load_motion_reads_a_changed_file_again(tmp_path):
+    path = truncated_text(tmp_path / "poses.txt", gt(), 30)
+    assert load_motion(path).frame_count == 30
+    truncated_text(path, gt(), 20)
+    assert load_motion(path).frame_count == 20
