@@ -5,9 +5,9 @@ NVIDIA device node exists, otherwise OSMesa. This module must be imported before
 anything else imports PyOpenGL, because PyOpenGL fixes its platform on first import.
 
 Anti-aliasing is by default a numpy pass that softens hard edges (``soften_edges``): on
-llvmpipe it halved the edge error for 1-2 ms a frame, while MSAA (our own multisampled
+llvmpipe it halves the edge error for 1-2 ms a frame, while MSAA (our own multisampled
 framebuffer, resolved by a blit into the default one), supersampling or an FXAA shader
-pass cost 6-19 ms (README, "The picture: anti-aliasing"; ``bench/render_clip.py --antialias``).
+pass cost 6-19 ms; ``bench/render_clip.py --antialias`` compares them.
 """
 import os
 from pathlib import Path

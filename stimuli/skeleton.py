@@ -53,9 +53,3 @@ class PoseSequence:
     @property
     def duration_s(self) -> float:
         return self.frame_count / self.fps
-
-    def joint(self, name: str) -> np.ndarray:
-        return self.keypoints[:, JOINT_INDEX[name]]
-
-    def has_hand(self, side: str) -> bool:
-        return not np.isnan(self.joint(f"{side}_index_mcp")).any()

@@ -1,5 +1,6 @@
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -7,7 +8,7 @@ import trimesh
 from scipy.spatial import ConvexHull
 
 from stimuli import makehuman
-from stimuli.avatar import main, pose_file, posed_avatar, read_ply_vertices
+from stimuli.avatar import main, pose_file, posed_avatar
 from stimuli.errors import InputError
 from stimuli.human import Human
 from stimuli.motion import prepare
@@ -136,6 +137,16 @@ def test_a_twisted_forearm_keeps_most_of_its_cross_section(human, clip):
         assert sections[1] > 0.7 * sections[0], (degrees, sections)
 
 
+def read_ply_vertices(path: str | Path) -> np.ndarray:
+    """(V, 3) float vertices of a PLY that ``stimuli.avatar.write_ply`` wrote."""
+    data = Path(path).read_bytes()
+    end = data.index(b"end_header\n") + len(b"end_header\n")
+    count = int(next(line.split()[2] for line in data[:end].decode().splitlines()
+                     if line.startswith("element vertex")))
+    vertex = np.frombuffer(data, [("xyz", "<f4", (3,)), ("rgb", "u1", (3,))], count=count, offset=end)
+    return vertex["xyz"].astype(float)
+
+
 def test_the_inspection_command_writes_the_posed_body_and_its_joints(tmp_path, human):
     out, joints_path = tmp_path / "posed.ply", tmp_path / "joints.json"
     assert main([str(prediction()), "--frame", "40", "--out", str(out), "--joints", str(joints_path)]) == 0
@@ -155,6 +166,49 @@ def test_the_inspection_command_writes_the_posed_body_and_its_joints(tmp_path, h
 def test_the_inspection_command_refuses_a_frame_outside_the_file(tmp_path, capsys):
     assert main([str(gt()), "--frame", "100000", "--out", str(tmp_path / "x.ply")]) == 2
     assert "--frame 100000 is outside its" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_inspection_command_writes_the_joints_of_every_frame_in_a_range(tmp_path):
+    single, over_time = tmp_path / "one.json", tmp_path / "frames.json"
+    assert main([str(prediction()), "--frame", "40", "--out", str(tmp_path / "x.ply"), "--joints", str(single)]) == 0
+    assert main([str(prediction()), "--frames", "30:90", "--joints", str(over_time)]) == 0
+    written = json.loads(over_time.read_text())
+    assert (written["units"], written["fps"], written["first_frame"]) == ("metres, y up, facing +z", 15.0, 30)
+    frames = written["frames"]
+    assert len(frames) == 60 and all(set(frame) == set(JOINT_INDEX) for frame in frames)
+    assert frames[10] == json.loads(single.read_text())["joints"]
+    # Every frame is posed as its own: the forearms point where the input's do, frame by frame, and they move.
+    sequence = read_poses(prediction())
+    source = prepare(sequence.keypoints, sequence.fps, 0.0, sequence.duration_s, sequence.fps)[30:90]
+    for side in SIDES:
+        wrist, elbow = (np.array([frame[f"{side}_{j}"] for frame in frames]) for j in ("wrist", "elbow"))
+        errors = angle(wrist - elbow, source[:, JOINT_INDEX[f"{side}_wrist"]] - source[:, JOINT_INDEX[f"{side}_elbow"]])
+        assert errors.max() < 10 and np.median(errors) < 5, (side, errors.max())
+        assert np.ptp(wrist, axis=0).max() > 0.03
+
+
+def test_a_frame_range_may_leave_out_its_start_or_its_end(tmp_path):
+    count = len(read_poses(gt()).keypoints)
+    assert main([str(gt()), "--frames", f"{count - 3}:", "--joints", str(tmp_path / "end.json")]) == 0
+    assert main([str(gt()), "--frames", ":2", "--joints", str(tmp_path / "start.json")]) == 0
+    end, start = (json.loads((tmp_path / f"{name}.json").read_text()) for name in ("end", "start"))
+    assert (end["first_frame"], len(end["frames"]), start["first_frame"], len(start["frames"])) == (count - 3, 3, 0, 2)
+
+
+@pytest.mark.parametrize("frames, message", [
+    ("5:5", "--frames 5:5 is not a range within the file's 254 frames"),
+    ("9:3", "--frames 9:3 is not a range within the file's 254 frames"),
+    ("0:255", "--frames 0:255 is not a range within the file's 254 frames"),
+    ("-1:3", "--frames -1:3 is not a range within the file's 254 frames"),
+    ("12", "--frames '12' is not START:END"),
+    ("a:9", "--frames 'a:9' is not START:END"),
+    ("1:2:3", "--frames '1:2:3' is not START:END"),
+])
+def test_a_bad_frame_range_is_one_message_and_writes_nothing(tmp_path, capsys, frames, message):
+    assert main([str(gt()), f"--frames={frames}", "--joints", str(tmp_path / "joints.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {gt()}: {message}") and err.count("\n") == 1
     assert list(tmp_path.iterdir()) == []
 
 

@@ -11,6 +11,10 @@ def joint(sequence, name):
     return sequence.keypoints[:, JOINT_INDEX[name]]
 
 
+def has_hand(sequence, side):
+    return not np.isnan(joint(sequence, f"{side}_index_mcp")).any()
+
+
 def test_it_reads_the_authors_text_format():
     sequence = read_poses(gt())
     assert sequence.keypoints.shape == (254, 49, 3)
@@ -81,14 +85,14 @@ def test_it_reads_npz_with_arms_only_and_leaves_hands_absent(tmp_path):
     sequence = read_poses(save_npz(tmp_path / "arms.npz", keypoints, names))
     assert sequence.fps == 25.0
     assert np.allclose(joint(sequence, "right_elbow"), joint(source, "right_elbow"))
-    assert not sequence.has_hand("left") and not sequence.has_hand("right")
+    assert not has_hand(sequence, "left") and not has_hand(sequence, "right")
 
 
 def test_it_reads_npz_with_every_joint(tmp_path):
     source = read_poses(gt())
     sequence = read_poses(save_npz(tmp_path / "all.npz", source.keypoints, JOINT_NAMES, fps=15))
     assert np.allclose(sequence.keypoints, source.keypoints)
-    assert sequence.has_hand("left")
+    assert has_hand(sequence, "left")
 
 
 @pytest.mark.parametrize("change, message", [
@@ -239,14 +243,14 @@ def test_it_reads_bvh_by_forward_kinematics(tmp_path):
     # Turning the forearm by +90° about z swings it from -x to -y: the wrist hangs below the elbow.
     assert np.allclose(joint(sequence, "right_wrist")[1], [-45, 108, 0])
     assert np.allclose(joint(sequence, "left_wrist")[1], [70, 133, 0])
-    assert not sequence.has_hand("right")
+    assert not has_hand(sequence, "right")
 
 
 def test_it_maps_bvh_finger_chains_with_their_end_sites(tmp_path):
     path = tmp_path / "take.bvh"
     path.write_text(bvh_text(fingers=True))
     sequence = read_poses(path)
-    assert sequence.has_hand("right") and not sequence.has_hand("left")
+    assert has_hand(sequence, "right") and not has_hand(sequence, "left")
     assert np.allclose(joint(sequence, "right_index_mcp")[0], [-78, 133, 0])
     assert np.allclose(joint(sequence, "right_index_tip")[0], [-87, 133, 0])
     assert np.allclose(joint(sequence, "right_thumb_cmc")[0], [-78, 133, 0])
@@ -302,7 +306,7 @@ def test_load_motion_shares_one_read_only_sequence_per_file():
     with pytest.raises(ValueError, match="read-only"):
         first.keypoints[0, 0, 0] = 1.0
     with pytest.raises(ValueError, match="read-only"):
-        first.joint("left_wrist")[:] = 0.0
+        joint(first, "left_wrist")[:] = 0.0
     assert np.array_equal(first.keypoints, read_poses(gt()).keypoints)
     assert read_poses(gt()).keypoints.flags.writeable
 
