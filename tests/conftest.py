@@ -1,7 +1,10 @@
 import csv
 import os
+import shutil
 import wave
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -10,6 +13,10 @@ ROOT = Path(__file__).resolve().parent.parent
 SHARED = ROOT.parent / "shared" / "data" / "gestures-from-speech"
 DATA = Path(os.environ.get("GESTURE_DATA", SHARED if SHARED.is_dir() else ROOT / "demo" / "gestures-from-speech"))
 FRAGMENTS = ("1845", "3821", "3838")
+# The set rendered once per session (``rendered_set``): 1-s clips of two fragments, 26 stimuli.
+SET_FRAGMENTS = ("1845", "3821")
+SET_SETTINGS = {"seconds": 1.0, "width": 320, "height": 116}
+SET_OPTIONS = {"stride": 7.0, "training_windows": 2, "attention_pairs": 1}
 
 
 def gt(fragment="1845"):
@@ -76,3 +83,36 @@ def stage():
     stage = Stage()
     yield stage
     stage.close()
+
+
+@dataclass(frozen=True)
+class RenderedSet:
+    """A real stimulus set: its source CSV, its OUT_DIR, the build's summary, and what it was built with."""
+
+    source: Path
+    out: Path
+    summary: Any  # stimuli.build.BuildSummary
+    settings: Any  # stimuli.clip.RenderSettings
+    options: dict  # build_stimulus_set's other keywords
+
+    @property
+    def manifest(self) -> Path:
+        return self.out / "manifest.json"
+
+    def copy_to(self, target: Path) -> Path:
+        """OUT_DIR copied to ``target`` (files with their times), for a test that writes into a set."""
+        shutil.copytree(self.out, target)
+        return target
+
+
+@pytest.fixture(scope="session")
+def rendered_set(tmp_path_factory):
+    """The one set rendered per session: read it where it is, write only into ``copy_to``'s copy."""
+    from stimuli.build import build_stimulus_set
+    from stimuli.clip import RenderSettings
+
+    root = tmp_path_factory.mktemp("rendered-set")
+    source = write_source(root / "source.csv", source_rows(SET_FRAGMENTS))
+    settings = RenderSettings(**SET_SETTINGS)
+    summary = build_stimulus_set(source, root / "out", settings, workers=2, **SET_OPTIONS)
+    return RenderedSet(source, root / "out", summary, settings, dict(SET_OPTIONS))

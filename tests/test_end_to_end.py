@@ -54,6 +54,7 @@ def two_systems(tmp_path):
     return tmp_path / "set" / "manifest.json"
 
 
+@pytest.mark.renders_set
 def test_two_systems_from_folder_to_per_system_rates(live_server, transactional_db, two_systems, settings, tmp_path):
     settings.MEDIA_ROOT = tmp_path / "media"
     with pytest.raises(CommandError, match="--turing 11 needs 11 pairs, but the manifest has 10 turing pairs"):

@@ -11,26 +11,26 @@ from stimuli.build import build_stimulus_set, plan_stimuli, render_missing
 from stimuli.clip import ClipSpec, Excerpt, RenderSettings
 from stimuli.errors import InputError
 from stimuli.stimulus import renderer_fingerprint, source_fingerprint, stimulus_id
-from tests.conftest import gt, source_rows, truncated_text, write_source
+from tests.conftest import SET_OPTIONS, SET_SETTINGS, gt, source_rows, truncated_text, write_source
 
-SETTINGS = RenderSettings(seconds=2.0, width=500, height=180)
+SETTINGS = RenderSettings(**SET_SETTINGS)  # the session's rendered set's
 KEYS = {"id", "pair", "task", "training", "speaker", "fragment", "start_s", "duration_s", "left", "right",
         "mismatch_fragment", "target_side", "files"}
 
 
 def build(source, out, **options):
-    options = {"stride": 7.0, "training_windows": 2, "attention_pairs": 1, "workers": 2, **options}
+    """build_stimulus_set with the session's rendered set's settings and options, unless told otherwise."""
+    options = {**SET_OPTIONS, "workers": 2, **options}
     return build_stimulus_set(source, out, options.pop("settings", SETTINGS), **options)
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    root = tmp_path_factory.mktemp("set")
-    source = write_source(root / "source.csv", source_rows(["1845", "3821"]))
-    summary = build(source, root / "out")
-    return source, root / "out", summary, json.loads((root / "out" / "manifest.json").read_text())
+def built(rendered_set):
+    """(source, OUT_DIR, summary, manifest) of the session's set, which these tests read and never write."""
+    return rendered_set.source, rendered_set.out, rendered_set.summary, json.loads(rendered_set.manifest.read_text())
 
 
+@pytest.mark.renders_set
 def test_the_manifest_lists_every_stimulus_with_its_labels(built):
     _, out, summary, manifest = built
     stimuli = manifest["stimuli"]
@@ -48,6 +48,7 @@ def test_the_manifest_lists_every_stimulus_with_its_labels(built):
     assert manifest["renderer"] == renderer_fingerprint() and "renderer_version" not in manifest
 
 
+@pytest.mark.renders_set
 def test_media_file_names_are_opaque_and_complete(built):
     _, out, _, manifest = built
     names = sorted(p.name for p in (out / "media").iterdir())
@@ -63,14 +64,17 @@ def summary_sheets(out):
     return sorted(out.glob("contact_sheet_*.png"))
 
 
-def test_a_rerun_reuses_everything_unchanged(built):
-    source, out, _, manifest = built
+@pytest.mark.renders_set
+def test_a_rerun_reuses_everything_unchanged(rendered_set, built, tmp_path):
+    source, _, _, manifest = built
+    out = rendered_set.copy_to(tmp_path / "out")
     again = build(source, out)
     assert again.rendered == 0 and again.reused == 26
     assert [s["id"] for s in json.loads((out / "manifest.json").read_text())["stimuli"]] == [
         s["id"] for s in manifest["stimuli"]]
 
 
+@pytest.mark.renders_set
 def test_a_new_seed_renders_only_what_it_changes(built, tmp_path):
     source, out, _, manifest = built
     copy = tmp_path / "out"
@@ -80,7 +84,9 @@ def test_a_new_seed_renders_only_what_it_changes(built, tmp_path):
         for path in (out / folder).iterdir():
             (copy / folder / path.name).write_bytes(path.read_bytes())
     summary = build(source, copy, seed=2)
-    assert 0 < summary.rendered < summary.stimuli
+    _, planned = plan_stimuli(source, SETTINGS, seed=2, silent=False, **SET_OPTIONS)
+    changed = {s.id for s in planned} - {s["id"] for s in manifest["stimuli"]}
+    assert 0 < summary.rendered == len(changed) < summary.stimuli
     listed = {s["id"] for s in json.loads((copy / "manifest.json").read_text())["stimuli"]}
     assert {p.name.split(".")[0] for p in (copy / "media").iterdir()} == listed
 

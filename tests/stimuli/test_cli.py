@@ -61,6 +61,7 @@ def test_each_problem_is_one_message(tmp_path, monkeypatch, capsys, arguments, m
     assert sorted(tmp_path.iterdir()) == before
 
 
+@pytest.mark.renders_set
 def test_render_set_renders_then_reuses_and_passes_the_avatar_through(tmp_path, capsys):
     other = next(avatar for avatar in cli.AVATARS if avatar != RenderSettings().avatar)
     source = write_source(tmp_path / "source.csv", source_rows(["1845"]))

@@ -12,10 +12,9 @@ from stimuli.build import build_stimulus_set, plan_stimuli, render_missing
 from stimuli.clip import ClipSpec, Excerpt, RenderSettings
 from stimuli.cluster import ClusterError
 from stimuli.errors import InputError
-from tests.conftest import ROOT, gt, source_rows, speech, write_source
+from tests.conftest import ROOT, SET_OPTIONS, SET_SETTINGS, gt, source_rows, speech, write_source
 
-SETTINGS = RenderSettings(seconds=2.0, width=400, height=144)
-SET = {"stride": 8.0, "training_windows": 1, "attention_pairs": 1}
+SETTINGS = RenderSettings(**SET_SETTINGS)
 
 
 @pytest.fixture(scope="module")
@@ -24,12 +23,18 @@ def scheduler():
         yield running.scheduler_address
 
 
-@pytest.fixture(scope="module")
-def local_set(tmp_path_factory):
-    root = tmp_path_factory.mktemp("local")
-    source = write_source(root / "source.csv", source_rows(["1845"]))
-    build_stimulus_set(source, root / "out", SETTINGS, workers=2, **SET)
-    return source, root / "out"
+def with_some_missing(rendered_set, target):
+    """A copy of the session's set without the files of one stimulus of each task, training and test: (the copy,
+    the IDs whose files it lacks)."""
+    out = rendered_set.copy_to(target)
+    first = {}
+    for stimulus in json.loads(rendered_set.manifest.read_text())["stimuli"]:
+        first.setdefault((stimulus["task"], stimulus["training"]), stimulus["id"])
+    missing = set(first.values())
+    for path in [*(out / "media").iterdir(), *(out / "contact").iterdir()]:
+        if path.name.split(".")[0] in missing:
+            path.unlink()
+    return out, missing
 
 
 def files_of(out):
@@ -40,22 +45,26 @@ def files_of(out):
     return files
 
 
+@pytest.mark.renders_set
 @pytest.mark.parametrize("send_files", [False, True], ids=["shared paths", "files sent"])
-def test_the_cluster_renders_the_local_set_byte_for_byte(scheduler, local_set, tmp_path, send_files):
-    source, local = local_set
+def test_the_cluster_renders_the_local_set_byte_for_byte(scheduler, rendered_set, tmp_path, send_files):
+    out, missing = with_some_missing(rendered_set, tmp_path / "out")
     calls = []
-    summary = build_stimulus_set(source, tmp_path / "out", SETTINGS, scheduler=scheduler, send_files=send_files,
-                                 progress=calls.append, **SET)
-    expected = files_of(local)
-    assert summary.rendered == summary.stimuli == len(json.loads(expected["manifest.json"])["stimuli"])
-    assert calls == [0] + [1] * summary.stimuli
-    assert len(expected) == 5 * summary.stimuli + 2  # mp4, webm, jpg, contact png and json; a sheet; the manifest
-    assert files_of(tmp_path / "out") == expected
-    again = build_stimulus_set(source, tmp_path / "out", SETTINGS, scheduler=scheduler, send_files=send_files,
-                               progress=calls.append, **SET)
-    assert (again.rendered, again.reused, len(calls)) == (0, summary.stimuli, 1 + summary.stimuli)
+    summary = build_stimulus_set(rendered_set.source, out, SETTINGS, scheduler=scheduler, send_files=send_files,
+                                 progress=calls.append, **SET_OPTIONS)
+    expected = files_of(rendered_set.out)
+    stimuli = json.loads(expected["manifest.json"])["stimuli"]
+    assert len(missing) == 5 and summary.rendered == len(missing) and summary.stimuli == len(stimuli)
+    assert calls == [0] + [1] * len(missing)
+    # mp4, webm, jpg, contact png and json per stimulus; the sheets; the manifest
+    assert len(expected) == 5 * len({s["id"] for s in stimuli}) + len(summary.sheets) + 1
+    assert files_of(out) == expected
+    again = build_stimulus_set(rendered_set.source, out, SETTINGS, scheduler=scheduler, send_files=send_files,
+                               progress=calls.append, **SET_OPTIONS)
+    assert (again.rendered, again.reused, len(calls)) == (0, summary.stimuli, 1 + len(missing))
 
 
+@pytest.mark.renders_set
 @pytest.mark.parametrize("send_files", [False, True], ids=["shared paths", "files sent"])
 def test_an_input_error_in_a_cluster_worker_comes_back_naming_the_file(scheduler, tmp_path, send_files):
     settings = RenderSettings(seconds=1.0, width=400, height=144, webm=False)
@@ -69,16 +78,18 @@ def test_an_input_error_in_a_cluster_worker_comes_back_naming_the_file(scheduler
         render_missing([bad, *planned[1:3]], tmp_path / "out", settings, scheduler=scheduler, send_files=send_files)
 
 
-def test_render_set_on_the_command_line(scheduler, local_set, tmp_path, capsys):
-    source, local = local_set
-    arguments = ["render-set", str(source), str(tmp_path / "out"), "--seconds", "2", "--width", "400", "--height",
-                 "144", "--stride", "8", "--training", "1", "--attention", "1", "--scheduler", scheduler]
+@pytest.mark.renders_set
+def test_render_set_on_the_command_line(scheduler, rendered_set, tmp_path, capsys):
+    out, missing = with_some_missing(rendered_set, tmp_path / "out")
+    arguments = ["render-set", str(rendered_set.source), str(out), "--seconds", "1", "--width", "320", "--height",
+                 "116", "--stride", "7", "--training", "2", "--attention", "1", "--scheduler", scheduler]
     assert cli.main(arguments) == 0
-    assert files_of(tmp_path / "out") == files_of(local)
-    count = len(json.loads((local / "manifest.json").read_text())["stimuli"])
-    assert f"{count} stimuli ({count} rendered, 0 reused)" in capsys.readouterr().out
+    assert files_of(out) == files_of(rendered_set.out)
+    count = len(json.loads(rendered_set.manifest.read_text())["stimuli"])
+    assert f"{count} stimuli ({len(missing)} rendered, {count - len(missing)} reused)" in capsys.readouterr().out
 
 
+@pytest.mark.renders_set
 def test_relative_paths_mean_the_same_files_to_workers_in_other_folders(scheduler, tmp_path, monkeypatch):
     settings = RenderSettings(seconds=1.0, width=400, height=144, webm=False)
     source = write_source(tmp_path / "source.csv", source_rows(["1845"]))
@@ -120,7 +131,7 @@ def test_a_scheduler_without_workers_is_one_message(tmp_path, monkeypatch):
     source = write_source(tmp_path / "source.csv", source_rows(["1845"]))
     with LocalCluster(n_workers=0, processes=False, dashboard_address=":0") as empty:
         with pytest.raises(ClusterError, match=f"^--scheduler {empty.scheduler_address}: no worker joined within 1 s"):
-            build_stimulus_set(source, tmp_path / "out", SETTINGS, scheduler=empty.scheduler_address, **SET)
+            build_stimulus_set(source, tmp_path / "out", SETTINGS, scheduler=empty.scheduler_address, **SET_OPTIONS)
 
 
 def test_the_renderer_and_its_command_line_do_not_import_distributed():

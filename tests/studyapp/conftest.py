@@ -7,11 +7,8 @@ from django.test import Client
 
 from loadtest.listen import count_tones
 from loadtest.pages import read_page
-from stimuli.build import build_stimulus_set
-from stimuli.clip import RenderSettings
 from studyapp.importing import import_study
 from studyapp.models import Participant, Trial
-from tests.conftest import source_rows, write_source
 
 COUNTS = {"training_turing": 1, "training_match": 1, "turing": 2, "match": 2, "attention": 1}
 
@@ -25,13 +22,10 @@ def static_root():
 
 
 @pytest.fixture(scope="session")
-def tiny_manifest(tmp_path_factory):
-    """A real rendered set: 1-s clips of two fragments, 26 stimuli."""
-    root = tmp_path_factory.mktemp("tiny-set")
-    source = write_source(root / "source.csv", source_rows(["1845", "3821"]))
-    build_stimulus_set(source, root / "out", RenderSettings(seconds=1.0, width=320, height=116), stride=7.0,
-                       training_windows=2, attention_pairs=1, workers=2)
-    return root / "out" / "manifest.json"
+def tiny_manifest(rendered_set, tmp_path_factory):
+    """A real rendered set (1-s clips of two fragments, 26 stimuli): the session's one set, copied once so that
+    these tests may write beside it."""
+    return rendered_set.copy_to(tmp_path_factory.mktemp("tiny-set") / "out") / "manifest.json"
 
 
 @pytest.fixture

@@ -1,10 +1,12 @@
-import json
 from collections import Counter
 
 import pytest
 from django.core.management import CommandError, call_command
 
+from stimuli.build import plan_stimuli
+from stimuli.clip import RenderSettings
 from stimuli.source import read_source
+from stimuli.stimulus import manifest_entry
 from tests.conftest import prediction
 from tests.stimuli.test_layout import delayed, make_layout
 
@@ -26,7 +28,9 @@ def test_its_errors_are_one_command_error_and_nothing_is_written(tmp_path):
     assert not (tmp_path / "source.csv").exists()
 
 
-def test_its_manifest_renders_a_set_with_both_systems(tmp_path, capsys):
+def test_its_manifest_plans_a_set_with_both_systems(tmp_path, capsys):
+    """What the renderer makes of the manifest, without rendering: the set's plan (tests/test_end_to_end.py renders
+    one from make_source's manifest)."""
     root = make_layout(tmp_path / "study")
     for path in (root / "gan_npz").rglob("*.npz"):
         path.unlink()
@@ -34,12 +38,11 @@ def test_its_manifest_renders_a_set_with_both_systems(tmp_path, capsys):
     for fragment in ("1845", "3821"):
         delayed(prediction(fragment), root / f"gan_late/gruber/{fragment}.txt")
     call_command("make_source", str(root), "--out", str(tmp_path / "source.csv"))
-    call_command("render_stimuli", str(tmp_path / "source.csv"), str(tmp_path / "out"), "--seconds", "1",
-                 "--width", "400", "--height", "144", "--stride", "8", "--training", "1", "--attention", "1",
-                 "--no-webm", "--workers", "2")
-    manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
-    assert manifest["systems"] == ["gan", "gan_late"]
+    settings = RenderSettings(seconds=1.0, width=400, height=144, webm=False)
+    source, planned = plan_stimuli(tmp_path / "source.csv", settings, stride=8.0, seed=1, training_windows=1,
+                                   attention_pairs=1, silent=False)
+    assert source.systems == ["gan", "gan_late"]
+    stimuli = [manifest_entry(s.order, s.id, settings, None) for s in planned]
     for task in ("turing", "match"):
-        shown = Counter(s["left"] if s["left"] != "ground_truth" else s["right"]
-                        for s in manifest["stimuli"] if s["task"] == task)
+        shown = Counter(s["left"] if s["left"] != "ground_truth" else s["right"] for s in stimuli if s["task"] == task)
         assert set(shown) == {"gan", "gan_late"} and shown["gan"] == shown["gan_late"] > 0

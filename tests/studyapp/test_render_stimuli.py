@@ -8,9 +8,10 @@ from stimuli.clip import RenderSettings
 from tests.conftest import source_rows, write_source
 
 
+@pytest.mark.renders_set
 def test_it_renders_a_set_and_says_where_it_is(tmp_path, capsys):
     source = write_source(tmp_path / "source.csv", source_rows(["1845", "3821"]))
-    call_command("render_stimuli", str(source), str(tmp_path / "out"), "--seconds", "1", "--stride", "8",
+    call_command("render_stimuli", str(source), str(tmp_path / "out"), "--seconds", "1", "--stride", "16",
                  "--width", "400", "--height", "144", "--training", "1", "--attention", "1", "--no-webm",
                  "--workers", "2", "--seed", "3")
     out = capsys.readouterr().out
