@@ -14,6 +14,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -33,20 +34,22 @@ def main():
     parser.add_argument("--send-files", action="store_true", help="the cluster's workers get the files sent")
     options = parser.parse_args()
     settings = RenderSettings(seconds=options.seconds, width=500, height=180)
-    plan = {"stride": 8.0, "training_windows": 1, "attention_pairs": 1}
+    stride, training_windows, attention_pairs = 8.0, 1, 1
     rates: dict[str, list[float]] = {"local --workers 2": [], "LocalCluster, 2 worker processes": []}
-    with tempfile.TemporaryDirectory() as scratch:
-        scratch = Path(scratch)
+    with tempfile.TemporaryDirectory() as folder:
+        scratch = Path(folder)
         started = time.perf_counter()
         with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
             print(f"LocalCluster start-up: {time.perf_counter() - started:.1f} s")
-            runs = {"local --workers 2": {"workers": 2},
-                    "LocalCluster, 2 worker processes": {"scheduler": cluster.scheduler_address,
-                                                         "send_files": options.send_files}}
+            runs: dict[str, dict[str, Any]] = {
+                "local --workers 2": {"workers": 2},
+                "LocalCluster, 2 worker processes": {"scheduler": cluster.scheduler_address,
+                                                     "send_files": options.send_files}}
             for round_ in range(options.rounds):
                 for label, how in runs.items():
                     summary = build_stimulus_set(SOURCE, scratch / f"{round_}-{len(rates[label])}-{label[:5]}",
-                                                 settings, **plan, **how)
+                                                 settings, stride=stride, training_windows=training_windows,
+                                                 attention_pairs=attention_pairs, **how)
                     assert summary.rendered == summary.stimuli
                     rates[label].append(summary.stimuli / summary.seconds * 60)
                     print(f"round {round_ + 1}: {label:34s} {summary.stimuli} clips in {summary.seconds:5.1f} s = "

@@ -100,6 +100,7 @@ class FrameRenderer:
             renderer._configure_forward_pass_viewport = self._bind_own_framebuffer
 
     def _bind_own_framebuffer(self, flags):
+        assert self._msaa is not None  # only installed with a framebuffer of our own
         GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, self._msaa[0])
         GL.glViewport(0, 0, self.width * self.scale, self.height * self.scale)
         GL.glEnable(GL.GL_DEPTH_TEST)

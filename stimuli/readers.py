@@ -143,12 +143,12 @@ _FINGER_WORDS = {"thumb": ("thumb",), "index": ("index",), "middle": ("middle",)
 
 
 class _BvhJoint:
-    def __init__(self, name, parent):
+    def __init__(self, name: str, parent: "_BvhJoint | None") -> None:
         self.name, self.parent = name, parent
         self.offset = np.zeros(3)
-        self.channels = []
-        self.end_offset = None
-        self.children = []
+        self.channels: list[str] = []
+        self.end_offset: np.ndarray | None = None
+        self.children: list[_BvhJoint] = []
 
 
 def read_bvh(path: str | Path) -> PoseSequence:
@@ -172,45 +172,58 @@ def read_bvh(path: str | Path) -> PoseSequence:
     return _onto_skeleton(path, keypoints, names, 1.0 / frame_time)
 
 
-def _parse_hierarchy(path, tokens):
+def _parse_hierarchy(path, tokens: list[str]) -> tuple[list[_BvhJoint], int]:
+    """(the joints in file order, the index of the token after MOTION)."""
     if not tokens or tokens[0] != "HIERARCHY":
         raise InputError(path, "not a BVH file (no HIERARCHY)")
-    joints, stack, i = [], [], 1
-    current = None
+    malformed = InputError(path, "malformed BVH HIERARCHY")
+    joints: list[_BvhJoint] = []
+    stack: list[_BvhJoint | None] = []  # whose each open brace is: a joint's, or None for an End Site's
+    current: _BvhJoint | None = None
+    end_site, i = False, 1
     try:
         while tokens[i] != "MOTION":
             word = tokens[i]
             if word in ("ROOT", "JOINT"):
+                if stack and stack[-1] is None:
+                    raise malformed
                 current = _BvhJoint(tokens[i + 1], stack[-1] if stack else None)
                 if current.parent is not None:
                     current.parent.children.append(current)
                 joints.append(current)
                 i += 2
             elif word == "End":
-                current = "end"
+                end_site = True
                 i += 2
             elif word == "{":
-                stack.append(current)
+                stack.append(None if end_site else current)
                 i += 1
             elif word == "}":
                 stack.pop()
-                current = stack[-1] if stack else None
+                current, end_site = stack[-1] if stack else None, False
                 i += 1
             elif word == "OFFSET":
                 offset = np.array(tokens[i + 1:i + 4], dtype=float)
-                if current == "end":
-                    stack[-2].end_offset = offset
+                owner = stack[-2] if end_site else current  # an End Site's offset is its joint's
+                if owner is None or len(offset) != 3:
+                    raise malformed
+                if end_site:
+                    owner.end_offset = offset
                 else:
-                    current.offset = offset
+                    owner.offset = offset
                 i += 4
             elif word == "CHANNELS":
+                if current is None or end_site:
+                    raise malformed
                 count = int(tokens[i + 1])
                 current.channels = tokens[i + 2:i + 2 + count]
                 i += 2 + count
             else:
                 raise InputError(path, f"unexpected word {word!r} in HIERARCHY")
-    except (IndexError, ValueError, AttributeError):
-        raise InputError(path, "malformed BVH HIERARCHY") from None
+    except InputError:
+        raise
+    except (IndexError, ValueError):
+        raise malformed from None
     if not joints:
         raise InputError(path, "BVH has no joints")
     return joints, i + 1
@@ -247,9 +260,12 @@ def _parse_motion(path, tokens, i, channel_count, text):
     return frames, frame_time, motion
 
 
-def _forward_kinematics(joints, motion, frames):
-    world, column = {}, 0
-    rotations = {}
+def _forward_kinematics(joints: list[_BvhJoint], motion: np.ndarray,
+                        frames: int) -> dict[tuple[str, bool], np.ndarray]:
+    """(joint name, whether its end site is meant) -> (frames, 3) world positions."""
+    world: dict[tuple[str, bool], np.ndarray] = {}
+    rotations: dict[str, np.ndarray] = {}
+    column = 0
     for joint in joints:
         translation = np.broadcast_to(joint.offset, (frames, 3)).copy()
         axes, angles = "", []

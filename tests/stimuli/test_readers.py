@@ -316,3 +316,18 @@ def test_load_motion_reads_a_changed_file_again(tmp_path):
     assert load_motion(path).frame_count == 30
     truncated_text(path, gt(), 20)
     assert load_motion(path).frame_count == 20
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ("JOINT LeftArm", "JIONT LeftArm", "unexpected word 'JIONT' in HIERARCHY"),
+    ("OFFSET 0 10 0\n      }", "OFFSET 0 10 0\n        CHANNELS 1 Zrotation\n      }", "malformed BVH HIERARCHY"),
+    ("OFFSET 0 10 0\n      }", "OFFSET 0 10 0\n        JOINT Head\n      }", "malformed BVH HIERARCHY"),
+    ("OFFSET 12 -5 0", "OFFSET 12 -5 x", "malformed BVH HIERARCHY"),
+])
+def test_it_names_what_is_wrong_in_a_bvh_hierarchy(tmp_path, old, new, message):
+    path = tmp_path / "take.bvh"
+    text = bvh_text()
+    assert old in text
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(InputError, match=f"take.bvh: {message}$"):
+        read_poses(path)
