@@ -134,13 +134,8 @@ def test_a_scheduler_without_workers_is_one_message(tmp_path, monkeypatch):
             build_stimulus_set(source, tmp_path / "out", SETTINGS, scheduler=empty.scheduler_address, **SET_OPTIONS)
 
 
-def test_the_renderer_and_its_command_line_do_not_import_distributed():
-    code = "import sys, stimuli.cli, stimuli.build, stimuli.layout; print('distributed' in sys.modules)"
+def test_the_renderer_imports_distributed_only_for_a_cluster_and_cluster_does_not_import_build():
+    code = ("import sys, stimuli.cluster; print('stimuli.build' in sys.modules); "
+            "import stimuli.cli, stimuli.build, stimuli.layout; print('distributed' in sys.modules)")
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert (done.returncode, done.stdout) == (0, "False\n")
-
-
-def test_the_cluster_module_does_not_import_the_set_builder():
-    code = "import sys, stimuli.cluster; print('stimuli.build' in sys.modules)"
-    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert (done.returncode, done.stdout) == (0, "False\n")
+    assert (done.returncode, done.stdout) == (0, "False\nFalse\n")
