@@ -12,7 +12,7 @@ from urllib.parse import urlsplit
 class Tally:
     statuses: Counter = field(default_factory=Counter)
     latencies: dict = field(default_factory=lambda: defaultdict(list))
-    finished: int = 0
+    reached_final_page: int = 0  # participants who reached the thank-you page, or the end after failed checks
     active: int = 0
     peak_active: int = 0
     acknowledged: list = field(default_factory=list)  # (token, trial index, choice) the server said it stored

@@ -93,7 +93,7 @@ class SimulatedParticipant:
                                                            "ended": True}, kind="events")
             location = self.answer(page)
         with self.tally.lock:
-            self.tally.finished += 1
+            self.tally.reached_final_page += 1
 
     def answer(self, page):
         """Answers until the server stores it; the page to go to next."""

@@ -15,7 +15,7 @@ class Latency:
 @dataclass(frozen=True)
 class Report:
     simulated: int
-    finished: int  # simulated participants that reached the end of their path
+    reached_final_page: int  # simulated participants that reached the end of their path (loadtest.participants)
     completed: int  # participants completed (or submitted) in the database
     rows: int  # participant rows in the database for the simulated workers
     peak_active: int  # most participants in the study at once
@@ -38,8 +38,8 @@ class Report:
 
     def lines(self):
         """The report as the command prints it."""
-        out = [f"participants: {self.simulated} simulated, {self.finished} finished, {self.completed} completed "
-               f"in the database ({self.rows} rows); at most {self.peak_active} at once",
+        out = [f"participants: {self.simulated} simulated, {self.reached_final_page} reached the final page, "
+               f"{self.completed} completed in the database ({self.rows} rows); at most {self.peak_active} at once",
                f"answers stored: {self.answers_stored} of {self.trials} trials; completed participants with "
                f"exactly one answer per trial: {self.exactly_one_answer}",
                f"acknowledged answers: {self.acknowledged}, lost: {self.lost}",

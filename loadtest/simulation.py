@@ -3,22 +3,23 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 
 from .client import Tally
-from .oracle import oracle
+from .oracle import Rates, oracle
 from .participants import SimulatedParticipant
 from .percentiles import percentile
 from .report import KINDS, Latency, Report
 
 
-def simulate(study, n, url, concurrency=10, turing_rate=0.5, match_rate=0.5, faults=False, seed=0, prefix="SIM",
-             arrival_seconds=0.0, systems=None):
+def simulate(study, n: int, url: str, rates: Rates, concurrency: int = 10, faults: bool = False, seed: int = 0,
+             prefix: str = "SIM", arrival_seconds: float = 0.0, systems: dict[str, Rates] | None = None) -> Report:
     """Runs n simulated participants (worker ids PREFIX-0, PREFIX-1, ...) against the server at url; a Report.
-    ``systems``: {name: (turing_rate, match_rate)} for systems answered at rates of their own.
+    ``rates``: {task: how often the answer is its outcome} (loadtest.oracle); ``systems``: {name: rates} for systems
+    answered at rates of their own.
 
     Needs Django set up on the server's database: the answers are decided, and what was stored is checked, there.
     """
     from django.db import connection
 
-    tally, choose = Tally(), oracle(turing_rate, match_rate, seed, systems)
+    tally, choose = Tally(), oracle(rates, seed, systems)
     workers = [f"{prefix}-{k}" for k in range(n)]
     began = time.monotonic()
 
@@ -44,7 +45,7 @@ def _report(study, workers, tally):
 
     people = Participant.objects.filter(study=study, worker_id__in=workers)
     trials = Trial.objects.filter(participant__in=people)
-    complete = [p for p in people if p.status in (Participant.COMPLETED, Participant.SUBMITTED)]
+    complete = [p for p in people if p.status in Participant.ANSWERED_EVERY_TRIAL]
     exact = sum(1 for p in complete if p.trials.filter(answered_at__isnull=False).count() == p.trials.count())
     lost = 0
     for token, index, choice in tally.acknowledged:
@@ -52,9 +53,10 @@ def _report(study, workers, tally):
         stored = participant and participant.trials.filter(index=index).values_list("chosen_side", flat=True).first()
         lost += stored != ("left" if choice == "A" else "right")
     return Report(
-        simulated=len(workers), finished=tally.finished, completed=len(complete), rows=people.count(),
-        peak_active=tally.peak_active, answers_stored=trials.filter(answered_at__isnull=False).count(),
-        trials=trials.count(), exactly_one_answer=exact, acknowledged=len(tally.acknowledged), lost=lost,
+        simulated=len(workers), reached_final_page=tally.reached_final_page, completed=len(complete),
+        rows=people.count(), peak_active=tally.peak_active,
+        answers_stored=trials.filter(answered_at__isnull=False).count(), trials=trials.count(),
+        exactly_one_answer=exact, acknowledged=len(tally.acknowledged), lost=lost,
         statuses={str(status): n for status, n in tally.statuses.items()},
         latencies={kind: Latency(len(tally.latencies[kind]), percentile(tally.latencies[kind], 50),
                                  percentile(tally.latencies[kind], 99)) for kind in KINDS},

@@ -191,9 +191,9 @@ def check_balance(stimuli, counts):
     for block in BLOCKS:
         if block.training:
             continue
-        pairs, _ = _pairs_for(by_pair, block.count)
+        pairs, _ = _pairs_for(by_pair, block.count_field)
         available = Counter(system for _, _, system in pairs)
-        count = counts[block.count]
+        count = counts[block.count_field]
         if not available or count <= most_balanced(available):
             continue
         share, rest = divmod(count, len(available))
@@ -205,7 +205,7 @@ def check_balance(stimuli, counts):
             short = sorted(s for s, n in available.items() if n == share)
             spare = len(available) - len(short)
             why = f"but {f'only {spare}' if spare else 'none'} {'has' if spare < 2 else 'have'} more than {share}"
-        option = f"--{block.count.replace('_', '-')}"
+        option = f"--{block.count_field.replace('_', '-')}"
         raise Unbalanced(
             f"{option} {count} cannot be split evenly over {len(available)} systems (the counts per system within one "
             f"of each other; {block.label} pairs: {listing}): {count} trials need {share} pairs of every system"
@@ -225,9 +225,9 @@ def design(stimuli, counts, shown, seed):
     used = set()
     blocks = {}
     for block in BLOCKS:
-        pairs, windows = _pairs_for(by_pair, block.count)
-        picked = _pick_pairs(pairs, counts[block.count], shown, rng, windows, used)
-        blocks[block.name] = [by_pair[(block.task, block.training, p)][side]
+        pairs, windows = _pairs_for(by_pair, block.count_field)
+        picked = _pick_pairs(pairs, counts[block.count_field], shown, rng, windows, used)
+        blocks[block.name] = [by_pair[(block.task.name, block.training, p)][side]
                               for p, side in zip(picked, _balanced_sides(len(picked), rng))]
         rng.shuffle(blocks[block.name])
     test_blocks = list(TEST_BLOCKS)

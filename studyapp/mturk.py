@@ -127,7 +127,7 @@ def reconcile(mturk, study, live=False, now=None):
             if participant is None:
                 unknown.append(assignment_id)
                 continue
-            if participant.status not in Participant.FINISHED:
+            if participant.status not in Participant.REACHED_THE_END:
                 unfinished.append((assignment_id, participant.status, participant.trials_answered))
                 continue
             code = submitted_code(assignment)
@@ -144,7 +144,7 @@ def reconcile(mturk, study, live=False, now=None):
         expired.update(assignment_released=True)
     qualified = 0
     qualification = Hit.objects.filter(study=study, live=live).exclude(qualification_type_id="").first()
-    finished = Participant.objects.filter(study=study, platform="mturk", status__in=Participant.FINISHED)
+    finished = Participant.objects.filter(study=study, platform="mturk", status__in=Participant.REACHED_THE_END)
     if qualification:
         for participant in finished.exclude(worker_id="").order_by("created_at", "pk"):
             mturk.associate_qualification_with_worker(QualificationTypeId=qualification.qualification_type_id,

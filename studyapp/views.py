@@ -20,27 +20,25 @@ from django.views.decorators.csrf import csrf_exempt
 from django.views.decorators.http import require_GET, require_http_methods, require_POST
 
 from . import media, path, soundcheck
-from .models import (
-    MAX_EVENT_CHARS,
-    AlreadyAnswered,
-    AlreadyStarted,
+from .identity import PARAMETERS, Identity
+from .models import Participant, Study, Trial
+from .refusals import (
     AlreadyTookPart,
+    BadBody,
     BadIdentity,
-    Identity,
-    InvalidChoice,
+    BodyTooLarge,
     InvalidCount,
     MediaRefused,
     NoSoundCheck,
-    NotCurrent,
-    NotStarted,
-    Participant,
-    ParticipationEnded,
-    Study,
+    NoSuchTrial,
+    Refused,
     TooEarly,
     TooLateToUndo,
     TooManyEvents,
-    Trial,
+    UnknownParticipant,
+    WrongToken,
 )
+from .trials import MAX_EVENT_CHARS
 
 log = logging.getLogger("studyapp")
 
@@ -61,16 +59,6 @@ def participant_page(view):
     return xframe_options_exempt(csrf_exempt(never_cache(wrapped)))
 
 
-def _identity(study, data):
-    if data.get("workerId") or data.get("assignmentId"):
-        return Identity("mturk", worker_id=data.get("workerId", ""), assignment_id=data.get("assignmentId", ""),
-                             hit_id=data.get("hitId", ""), turk_submit_to=data.get("turkSubmitTo", ""))
-    if data.get("PROLIFIC_PID"):
-        return Identity("prolific", worker_id=data.get("PROLIFIC_PID", ""), session_id=data.get("SESSION_ID", ""),
-                             platform_study_id=data.get("STUDY_ID", ""))
-    return Identity("pilot")
-
-
 def _message(request, study, page, title, message, status=200):
     """A page that ends the participant's path; ``page`` is its data-page marker."""
     return render(request, "studyapp/message.html", {"study": study, "page": page, "title": title,
@@ -85,7 +73,7 @@ def entry(request, slug):
     if data.get("assignmentId") == PREVIEW or (data.get("assignmentId") and not data.get("workerId")):
         return render(request, "studyapp/preview.html", {"study": study})
     try:
-        identity = _identity(study, data)
+        identity = Identity.from_parameters(data)
         if study.platform != "pilot" and identity.platform != study.platform:
             return _message(request, study, "incomplete", "This link is incomplete",
                             "Please open the study from the platform that sent you here.", status=400)
@@ -101,8 +89,7 @@ def entry(request, slug):
                         "Thank you for your interest; the study takes no new participants.")
     if request.method == "GET":
         return render(request, "studyapp/consent.html", {"study": study, "identity": identity, "fields": {
-            k: v for k, v in data.items() if k in ("workerId", "assignmentId", "hitId", "turkSubmitTo",
-                                                   "PROLIFIC_PID", "STUDY_ID", "SESSION_ID")}})
+            k: v for k, v in data.items() if k in PARAMETERS}})
     declined = data.get("consent") != "yes"
     try:
         participant = Participant.objects.enroll(study, identity, timezone.now(),
@@ -149,12 +136,12 @@ def participant(request, token):
     if block is not None:
         return render(request, "studyapp/block.html", {
             "study": study, "token": token, "screen": block, "part": path.part(block),
-            "text": study.block_text(block.name), "question": study.question(block.task),
+            "text": study.block_text(block.name), "question": study.question(block.task.name),
             "example": path.example_poster(participant, block)})
     trial.serve(now)
     return render(request, "studyapp/trial.html", {
         "study": study, "token": token, "trial": trial, "position": path.position(participant, trial),
-        "question": study.question(trial.question_task),
+        "question": study.question(trial.task.name),
         "training": trial.training,
         "playable": trial.may_stream() and trial.started_at is None,
         "resumed": trial.started_at is not None,
@@ -204,7 +191,7 @@ def soundcheck_answer(request, token):
         participant.answer_sound_check(request.POST.get("count"), timezone.now())
     except InvalidCount as error:
         return _message(request, participant.study, "invalid", "Please enter a number", str(error),
-                        status=STATUSES[InvalidCount])
+                        status=InvalidCount.status)
     except NoSoundCheck:  # an old form sent again: the participant's page says where they are
         pass
     return redirect("participant", token=token)
@@ -228,7 +215,7 @@ def undo_decline(request, token):
         participant.undo_decline(timezone.now())
     except TooLateToUndo as error:
         return _message(request, participant.study, "declined", "Thank you", str(error),
-                        status=STATUSES[TooLateToUndo])
+                        status=TooLateToUndo.status)
     return redirect("participant", token=token)
 
 
@@ -237,33 +224,6 @@ TRIAL_API_FIELDS = (
     "index", "participant_id", "stimulus_id", "started_at", "ended_at", "answered_at", "chosen_side", "media_closed",
     "client_events", "stimulus__task", "stimulus__duration_s", "stimulus__target_side", "participant__status",
     "participant__trials_answered", "participant__study_id", "participant__study__max_attention_failures")
-
-
-class UnknownParticipant(Exception):
-    pass
-
-
-class NoSuchTrial(Exception):
-    pass
-
-
-class BadBody(Exception):
-    pass
-
-
-class BodyTooLarge(Exception):
-    pass
-
-
-class WrongToken(Exception):
-    pass
-
-
-# The one place that turns a refusal into an HTTP status.
-STATUSES = {BadBody: 400, InvalidChoice: 400, BadIdentity: 400, UnknownParticipant: 403, WrongToken: 403,
-            NoSuchTrial: 404, NotStarted: 409, AlreadyStarted: 409, AlreadyAnswered: 409, NotCurrent: 409,
-            ParticipationEnded: 409, AlreadyTookPart: 409, MediaRefused: 410, BodyTooLarge: 413, TooManyEvents: 413,
-            TooEarly: 425, InvalidCount: 400, TooLateToUndo: 409}
 
 
 def _trial(token, index):
@@ -330,13 +290,13 @@ def trial_api(view):
     def wrapped(request, token, index):
         try:
             return view(request, _trial(token, index), _body(request))
-        except tuple(STATUSES) as error:
+        except Refused as error:
             log.warning("refused %s of trial %s: %s (%s)", request.resolver_match.url_name, index, error,
                         type(error).__name__)
-            payload = {"error": str(error)}
+            payload: dict[str, object] = {"error": str(error)}
             if isinstance(error, TooEarly):
                 payload["retry_after_ms"] = error.retry_after_ms
-            return JsonResponse(payload, status=STATUSES[type(error)])
+            return JsonResponse(payload, status=error.status)
     return participant_page(require_POST(wrapped))
 
 
@@ -400,6 +360,6 @@ def trial_media(request, media_token, name):
         trial.check_media(size)
     except MediaRefused as error:
         log.warning("refused %s: %s", name, error)
-        return JsonResponse({"error": str(error)}, status=STATUSES[MediaRefused])
+        return JsonResponse({"error": str(error)}, status=MediaRefused.status)
     trial.media_requested(timezone.now())
     return media.serve(request, files[name], allow=lambda count: trial.take_media_bytes(count, size))

@@ -177,7 +177,7 @@ def test_any_balanceable_design_is_even_over_systems_and_speakers(systems, speak
     for block in BLOCKS:
         judged = [c for c in blocks.get(block.name, []) if c.task != "attention"]
         assert len(judged) == counts[block.name]
-        offered = [c for c in stimuli if (c.task, c.training) == (block.task, block.training)]
+        offered = [c for c in stimuli if (c.task, c.training) == (block.task.name, block.training)]
         assert spread(Counter(c.system for c in judged), {c.system for c in offered}) <= 1, block
         if not lacking:  # a speaker more than one under another has given all its pairs
             given, pairs = Counter(c.speaker for c in judged), Counter(c.speaker for c in offered)

@@ -28,7 +28,7 @@ def test_participants_with_faults_complete_with_one_answer_per_trial(live_server
                  "--url", live_server.url, "--turing-rate", "0.3", "--match-rate", "0.9",
                  "--report", str(tmp_path / "report.json"))
     report = Report.read(tmp_path / "report.json")
-    assert report.finished == 6 and report.completed == 6 and report.rows == 6
+    assert report.reached_final_page == 6 and report.completed == 6 and report.rows == 6
     assert report.exactly_one_answer == 6
     assert report.server_errors == 0 and report.latencies["answer"].requests > 0
     trials = Trial.objects.filter(participant__study=live_study)
@@ -52,7 +52,7 @@ def _server_env(settings, media_root):
 def test_a_server_killed_mid_study_loses_no_acknowledged_answer(live_study, settings, tmp_path):
     port, env = free_port(), _server_env(settings, settings.MEDIA_ROOT)
     server = Gunicorn(env, port, tmp_path / "gunicorn.log", workers=2).start()
-    tally, choose = Tally(), oracle(0.5, 0.5)
+    tally, choose = Tally(), oracle({"turing": 0.5, "match": 0.5})
     people = [SimulatedParticipant(f"http://127.0.0.1:{port}", "load", f"KILL-{k}", choose, tally, seed=k)
               for k in range(8)]
 
@@ -80,7 +80,7 @@ def test_a_server_killed_mid_study_loses_no_acknowledged_answer(live_study, sett
         server.kill()
     assert not tally.failures
     assert acknowledged_before < 8 * 7 and tally.statuses["unreachable"] > 0  # killed mid-study, and noticed
-    assert tally.finished == 8 and len(tally.acknowledged) == 8 * 7
+    assert tally.reached_final_page == 8 and len(tally.acknowledged) == 8 * 7
     for token, index, choice in tally.acknowledged:
         stored = Participant.from_token(token).trials.get(index=index)
         assert stored.chosen_side == ("left" if choice == "A" else "right")

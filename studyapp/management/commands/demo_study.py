@@ -28,7 +28,8 @@ class Command(BaseCommand):
             study = None
         if study is None:
             available = available_pairs(manifest["stimuli"])  # every test pair, up to 3 training pairs per task
-            counts = {b.count: min(3, available[b.count]) if b.training else available[b.count] for b in BLOCKS}
+            counts = {b.count_field: min(3, available[b.count_field]) if b.training else available[b.count_field]
+                      for b in BLOCKS}
             counts[ATTENTION] = min(2, available[ATTENTION])
             study = import_study("demo", options["manifest"], counts, platform="pilot", link=True)
         password = secrets.token_urlsafe(9)
