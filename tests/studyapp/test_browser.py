@@ -25,16 +25,27 @@ ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-net
         "--disable-component-update", "--disable-sync", "--no-first-run"]
 
 
-@pytest.fixture
-def browser_page(monkeypatch):
-    monkeypatch.setenv("DJANGO_ALLOW_ASYNC_UNSAFE", "true")  # the test reads the database while Playwright's loop runs
+pytestmark = pytest.mark.browser
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """One Chromium for the module; each test gets a fresh context (its own cookies, cache and storage)."""
     from playwright.sync_api import sync_playwright
 
-    with sync_playwright() as playwright:
-        browser = playwright.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        page = browser.new_page(viewport={"width": 1024, "height": 720})
-        yield page
-        browser.close()
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("DJANGO_ALLOW_ASYNC_UNSAFE", "true")  # the tests read the database while Playwright's loop runs
+        with sync_playwright() as playwright:
+            browser = playwright.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+            yield browser
+            browser.close()
+
+
+@pytest.fixture
+def browser_page(browser):
+    context = browser.new_context(viewport={"width": 1024, "height": 720})
+    yield context.new_page()
+    context.close()
 
 
 @pytest.fixture
@@ -114,6 +125,10 @@ def enter(page, url, worker="WB"):
 
 
 def play_tones(page):
+    """Plays the tones through the page's own button and waits for its 'ended' handler: at 16 times the speed
+    (the most Chromium allows), so that the 7-s audio takes under half a second; what is counted is the audio."""
+    page.evaluate("(tones => { tones.defaultPlaybackRate = tones.playbackRate = 16; })"
+                  "(document.getElementById('tones'))")
     page.click("#play-tones")
     wait_until(page, "!document.getElementById('count').disabled")
 

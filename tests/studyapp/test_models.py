@@ -1,7 +1,7 @@
 import pytest
 
 from stimuli import tasks
-from studyapp.models import Participant, Stimulus, Study
+from studyapp.models import Stimulus, Study
 
 
 def test_a_question_for_an_unknown_task_is_refused_naming_the_known_ones():
