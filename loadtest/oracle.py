@@ -27,7 +27,8 @@ def oracle(rates: Rates, seed: int = 0, systems: Mapping[str, Rates] | None = No
     by_system = systems or {}
 
     def draws(participant):
-        out, seen = {}, Counter()
+        out: dict[int, tuple] = {}
+        seen: Counter[tuple[str, str]] = Counter()
         for trial in participant.trials.select_related("stimulus").order_by("index"):
             key = (trial.block, trial.stimulus.system)
             draw = random.Random(f"{seed}:{participant.worker_id}:{key}:{seen[key]}").random()

@@ -22,10 +22,12 @@ class Gunicorn:
 
     def __init__(self, env, port, log, workers=3, threads=4):
         self.env, self.port, self.log, self.workers, self.threads = env, port, Path(log), workers, threads
-        self.process = None
+        self.process: subprocess.Popen | None = None
 
     @property
     def pid(self):
+        if self.process is None:
+            raise RuntimeError("the server has not been started")
         return self.process.pid
 
     def start(self, patience_s=30.0):

@@ -1,5 +1,6 @@
 """A whole simulation: participants arriving over time against a running server, then what the database stored."""
 import time
+from collections.abc import Mapping
 from concurrent.futures import ThreadPoolExecutor
 
 from .client import Tally
@@ -10,7 +11,7 @@ from .report import KINDS, Latency, Report
 
 
 def simulate(study, n: int, url: str, rates: Rates, concurrency: int = 10, faults: bool = False, seed: int = 0,
-             prefix: str = "SIM", arrival_seconds: float = 0.0, systems: dict[str, Rates] | None = None) -> Report:
+             prefix: str = "SIM", arrival_seconds: float = 0.0, systems: Mapping[str, Rates] | None = None) -> Report:
     """Runs n simulated participants (worker ids PREFIX-0, PREFIX-1, ...) against the server at url; a Report.
     ``rates``: {task: how often the answer is its outcome} (loadtest.oracle); ``systems``: {name: rates} for systems
     answered at rates of their own.

@@ -25,7 +25,7 @@ def study(request, slug):
     participants = Participant.objects.filter(study=study)
     by_status = Counter(participants.values_list("status", flat=True))
     durations = [(p.completed_at - p.created_at).total_seconds() / 60
-                 for p in participants.filter(completed_at__isnull=False, status__in=["completed", "submitted"])]
+                 for p in participants.filter(status__in=Participant.ANSWERED_EVERY_TRIAL) if p.completed_at]
     stimuli = (Stimulus.objects.filter(study=study).annotate(
         shown=Count("trials"), answered=Count("trials", filter=Q(trials__answered_at__isnull=False)),
         chose_left=Count("trials", filter=Q(trials__chosen_side="left")))

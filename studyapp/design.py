@@ -18,6 +18,7 @@
 import random
 from collections import Counter
 from dataclasses import dataclass
+from typing import Any
 
 from .blocks import ATTENTION, BLOCKS, DRAWS_ON, TEST_BLOCKS
 
@@ -74,7 +75,7 @@ def _cells(pairs, systems, speakers, rng):
 
     pairs : {(system, speaker): [how often each pair was shown], least first}; systems, speakers : {name: quota}
     """
-    cells = Counter()
+    cells: Counter[tuple[str, str]] = Counter()
     left = dict(systems)
     speaker_left = dict(speakers)
 
@@ -98,7 +99,7 @@ def _even_speakers(cells, pairs, speakers, rng):
     give one to a speaker under it (augmenting paths: the most even split the pairs allow); of the moves possible,
     those to the least-shown pairs first."""
     while True:
-        given = Counter()
+        given: Counter[str] = Counter()
         for (_, k), n in cells.items():
             given[k] += n
         over = [k for k in sorted(speakers) if given[k] > speakers[k]]
@@ -115,7 +116,7 @@ def _even_speakers(cells, pairs, speakers, rng):
 def _chain(cells, moves, over, under):
     """[(system, from speaker, to speaker)] leading from a speaker in ``over`` to one in ``under`` through cells
     that can take one more (``moves``, in the order to try them), or None."""
-    reached = {k: [] for k in over}
+    reached: dict[str, list[tuple[str, str, str]]] = {k: [] for k in over}
     frontier = list(over)
     while frontier:
         following = []
@@ -138,10 +139,10 @@ def _pick_pairs(pairs, count, shown, rng, windows=None, used=None):
     used = set() if used is None else used
     if not pairs or count <= 0:
         return []
-    by_cell = {}
+    by_cell: dict[tuple[str, str], list[str]] = {}
     for name, speaker, system in pairs:
         by_cell.setdefault((system, speaker), []).append(name)
-    available = Counter()
+    available: Counter[str] = Counter()
     for (system, _), names in by_cell.items():
         available[system] += len(names)
     systems = split(available, count, rng)
@@ -169,7 +170,7 @@ def _balanced_sides(count, rng):
 
 
 def _by_pair(stimuli):
-    by_pair = {}
+    by_pair: dict[tuple[str, bool, str], dict[str, Candidate]] = {}
     for candidate in stimuli:
         by_pair.setdefault((candidate.task, candidate.training, candidate.pair), {})[candidate.target_side] = candidate
     return by_pair
@@ -222,8 +223,8 @@ def design(stimuli, counts, shown, seed):
     """
     rng = random.Random(seed)
     by_pair = _by_pair(stimuli)
-    used = set()
-    blocks = {}
+    used: set[Any] = set()
+    blocks: dict[str, list[Candidate]] = {}
     for block in BLOCKS:
         pairs, windows = _pairs_for(by_pair, block.count_field)
         picked = _pick_pairs(pairs, counts[block.count_field], shown, rng, windows, used)

@@ -11,7 +11,7 @@ from .identity import Identity
 from .refusals import AlreadyTookPart
 
 if TYPE_CHECKING:
-    pass
+    from .models import Participant  # noqa: F401 - the queryset's model, for the type checker
 
 
 class ParticipantQuerySet(models.QuerySet["Participant"]):

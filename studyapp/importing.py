@@ -139,7 +139,7 @@ class WindowCheck:
 
 def check_windows(study, samples=20):
     candidates = study.candidates()
-    speakers = Counter()
+    speakers: Counter[str] = Counter()
     for window in {c.window for c in candidates}:
         speakers[window[0]] += 1
     counts = study.counts()

@@ -5,6 +5,7 @@ from pathlib import Path
 
 from django.conf import settings
 from django.http import FileResponse, Http404, HttpResponse, StreamingHttpResponse
+from django.http.response import HttpResponseBase
 
 CONTENT_TYPES = {".mp4": "video/mp4", ".webm": "video/webm", ".jpg": "image/jpeg"}
 RANGE = re.compile(r"^bytes=(\d*)-(\d*)$")
@@ -39,7 +40,7 @@ def _always(count):
     return count
 
 
-def serve(request, relative, cache="private, max-age=3600", allow=None):
+def serve(request, relative, cache="private, max-age=3600", allow=None) -> HttpResponseBase:
     """The file below MEDIA_ROOT, whole or the one byte range asked for; no name or date that could tell files apart.
 
     ``allow(count)`` is asked before each chunk is sent how many of its bytes may go: the caller's allowance of
@@ -51,6 +52,7 @@ def serve(request, relative, cache="private, max-age=3600", allow=None):
     match = RANGE.match(header) if header else None
     if header and not match:  # several ranges or another unit: the whole file is a valid answer
         match = None
+    response: HttpResponseBase
     if match and (match.group(1) or match.group(2)):
         first, last = match.groups()
         if first:

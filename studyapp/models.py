@@ -118,6 +118,14 @@ class Study(models.Model):
             self.completion_code = secrets.token_hex(4).upper()
         super().save(*args, **kwargs)
 
+    @classmethod
+    def default(cls, name: str):
+        """A field's default: what a new study has unless told otherwise."""
+        field = cls._meta.get_field(name)
+        if not isinstance(field, models.Field):
+            raise ValueError(f"{name!r} is not a field of the study")
+        return field.default
+
     def question(self, task: str) -> str:
         """The question the trials of the task named ask; a KeyError naming the known tasks for any other."""
         return getattr(self, f"question_{tasks.task(task).name}")

@@ -1,6 +1,7 @@
 """Settings: every value from an environment variable, with defaults that run with no setup (SQLite)."""
 import os
 from pathlib import Path
+from typing import Any
 
 BASE_DIR = Path(__file__).resolve().parent.parent
 
@@ -86,7 +87,7 @@ TEMPLATES = [{
 # Connections are kept between requests: opening one costs more than the queries of a page
 # (SQLite re-reads its schema and runs the PRAGMAs below on every new connection).
 conn_max_age = int(os.getenv("DB_CONN_MAX_AGE", "60"))
-DATABASES = {"default": {
+DATABASES: dict[str, Any] = {"default": {
     "ENGINE": "studyapp.sqlite3",  # Django's, creating the file's folder on first connection
     "CONN_MAX_AGE": conn_max_age,
     "CONN_HEALTH_CHECKS": True,

@@ -82,7 +82,12 @@ class Trial(models.Model):
 
     def clip_end(self):
         """When the clip, started at started_at, has played to its end (server time)."""
-        return self.started_at + timedelta(seconds=self.stimulus.duration_s)
+        return self._started() + timedelta(seconds=self.stimulus.duration_s)
+
+    def _started(self):
+        if self.started_at is None:
+            raise NotStarted("the video has not been started")
+        return self.started_at
 
     def may_stream(self):
         return self.answered_at is None and not self.media_closed
@@ -145,7 +150,7 @@ class Trial(models.Model):
 
     def answerable_from(self):
         """When the started clip can have ended, less a tolerance for the player's clock."""
-        return self.started_at + timedelta(seconds=self.stimulus.duration_s - settings.ANSWER_TOLERANCE_S)
+        return self._started() + timedelta(seconds=self.stimulus.duration_s - settings.ANSWER_TOLERANCE_S)
 
     def side_for(self, choice, now):
         """The side a choice names, if this trial may take it now; refuses it otherwise, before any lock is taken.

@@ -12,10 +12,9 @@ class Command(BaseCommand):
         parser.add_argument("name", help="the study's name (a slug: letters, digits, - and _)")
         parser.add_argument("manifest", help="manifest.json written by render_stimuli")
         for count in COUNTS:
-            field = Study._meta.get_field(count)
-            parser.add_argument(f"--{count.replace('_', '-')}", type=int, default=field.default)
+            parser.add_argument(f"--{count.replace('_', '-')}", type=int, default=Study.default(count))
         parser.add_argument("--platform", choices=["mturk", "prolific", "pilot"], default="pilot")
-        parser.add_argument("--margin", type=float, default=Study._meta.get_field("equivalence_margin").default,
+        parser.add_argument("--margin", type=float, default=Study.default("equivalence_margin"),
                             help="task 1's equivalence margin, fixed before data collection (default 0.05: ±5 pp)")
         parser.add_argument("--margin-note", default="",
                             help="why this margin: recorded with the study and quoted in the analysis report")

@@ -18,8 +18,9 @@ class Command(BaseCommand):
         if options["worker"]:
             people = [participant(study, w) for w in options["worker"]]
         else:
-            people = Participant.objects.filter(study=study, platform="mturk", status__in=[
-                Participant.COMPLETED, Participant.SUBMITTED]).exclude(assignment_id="").order_by("created_at", "pk")
+            people = list(Participant.objects.filter(
+                study=study, platform="mturk", status__in=Participant.ANSWERED_EVERY_TRIAL).exclude(
+                assignment_id="").order_by("created_at", "pk"))
         approved = already = 0
         for person in people:
             if mturk.approve(client, person):
