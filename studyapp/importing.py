@@ -85,7 +85,7 @@ def import_study(slug, manifest_path, counts, platform="pilot", link=False):
     storage.mkdir(parents=True)
     try:
         with transaction.atomic():
-            # A silent set (rendered with --silent and no audio) needs no sound check; older manifests say nothing.
+            # A silent set (rendered with --silent: "audio": false) needs no sound check; one not saying has sound.
             study = Study.objects.create(
                 slug=slug, platform=platform, manifest={k: v for k, v in manifest.items() if k != "stimuli"},
                 sound_check=manifest.get("audio", True) is not False, **counts)

@@ -316,7 +316,7 @@ class Participant(models.Model):
 
     @property
     def code(self):
-        """The completion code this participant is shown: their own (older participants: the study's)."""
+        """The completion code this participant is shown: their own, or the study's for a row that has none."""
         return self.completion_code or self.study.completion_code
 
     def submit_url(self):

@@ -79,7 +79,7 @@ def test_the_same_worker_arriving_twice_at_once_gets_one_participation(race_stud
 
 
 def test_events_racing_with_answers_on_one_trial_are_all_kept(race_study):
-    """Issue 11, item 11: 4 concurrent answers and an events POST; the answer's events and the POST's both stay."""
+    """4 concurrent answers and an events POST; the answer's events and the POST's both stay."""
     walker = Walker(race_study, worker="RACE")
     walker.enter()
     walker.consent()
@@ -109,7 +109,7 @@ def test_events_racing_with_answers_on_one_trial_are_all_kept(race_study):
 
 
 def test_tabs_fetching_one_clip_at_once_get_about_one_files_worth_in_all(race_study, settings):
-    """Issue 11, item 1: the bytes a trial is sent are counted atomically, whoever asks at the same moment."""
+    """The bytes a trial is sent are counted atomically, whoever asks at the same moment."""
     walker = Walker(race_study, worker="TABS")
     trial = walker.start_first_trial()
     url = f"/m/{trial.media_token}/clip.mp4"

@@ -142,7 +142,7 @@ def test_a_replayed_answer_changes_nothing(victim):
     assert snapshot() == before
 
 
-# Issue 11, item 2: only the server's clock decides.
+# Only the server's clock decides.
 
 def test_a_forged_ended_event_changes_nothing_the_server_records(walker, study):
     walker.enter()
@@ -180,7 +180,7 @@ def test_the_response_time_counts_from_the_clips_end_on_the_servers_clock(walker
     assert 1900 <= row["response_ms"] <= 4000
 
 
-# Issue 11, item 9: client events are bounded.
+# Client events are bounded.
 
 def test_events_for_an_answered_trial_are_refused(victim):
     trial = victim.participant.current_trial()
@@ -210,7 +210,7 @@ def test_large_requests_and_large_events_are_refused(victim):
     assert Trial.objects.get(pk=trial.pk).client_events == []
 
 
-# Issue 11, item 10: what a database cannot store, or a parser walk, is a 400 with a message.
+# What a database cannot store, or a parser walk, is a 400 with a message.
 
 @pytest.mark.parametrize("endpoint", ENDPOINTS)
 def test_deeply_nested_json_is_refused(victim, endpoint):
@@ -290,7 +290,7 @@ def test_every_500_and_every_refusal_reaches_stderr_with_the_request_id(victim, 
     assert "[req-crash-2] django.request" in logged and "RuntimeError: a bug" in logged and "Traceback" in logged
 
 
-# The fuzz, extended (issue 11, item 10): deep JSON, over-long identifiers, NUL and other control characters.
+# The fuzz: deep JSON, over-long identifiers, NUL and other control characters.
 
 IDENTIFIER = st.text(st.characters(exclude_categories=("Cs",)), max_size=260) | st.sampled_from(
     ["W\x00", "\x00", "A" * 101, "https://www.mturk.com", "https://www.mturk.com/" + "x" * 190, "x\r\ny"])

@@ -149,7 +149,7 @@ def test_live_is_only_used_when_asked(study, stubbed):
     assert calls == [True]
 
 
-# Identity and platforms (issue 11, items 4-8)
+# Identity and platforms
 
 def test_knowing_a_worker_id_does_not_take_over_their_session(study):
     victim = Walker(study, worker="VICTIM", assignment="A-REAL")
@@ -204,7 +204,7 @@ def test_the_done_page_posts_only_to_mturk(study):
     walker.params["turkSubmitTo"] = "https://www.mturk.com"
     page = walker.run(attentive)
     assert b'action="https://www.mturk.com/mturk/externalSubmit"' in page.content
-    Participant.objects.update(turk_submit_to="https://evil.example")  # stored before this rule
+    Participant.objects.update(turk_submit_to="https://evil.example")  # a row the check at entry never saw
     assert b'action="https://workersandbox.mturk.com/mturk/externalSubmit"' in walker.page().content
 
 

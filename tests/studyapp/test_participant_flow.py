@@ -144,7 +144,7 @@ def test_a_returning_worker_resumes_their_own_session(walker, study):
     walker.enter()
     walker.consent()
     token = walker.token
-    again = Walker(study, worker="W1", assignment="A1")  # the same assignment: their own session (issue 11, item 4)
+    again = Walker(study, worker="W1", assignment="A1")  # the same assignment: their own session
     response = again.enter()
     assert response.status_code == 302 and response.url == f"/p/{token}/"
     assert Participant.objects.count() == 1
@@ -171,7 +171,7 @@ def test_a_pilot_link_gets_a_completion_code(study):
     study.save()
     walker = Walker(study, platform="pilot")
     page = walker.run(attentive)
-    assert walker.participant.code and walker.participant.code.encode() in page.content  # their own (issue 11)
+    assert walker.participant.code and walker.participant.code.encode() in page.content  # their own, not the study's
 
 
 def test_participant_pages_may_be_framed_by_mturk_only(walker):
@@ -188,7 +188,7 @@ def test_events_are_stored_with_the_trial(walker):
     events = [{"type": "seek-attempt", "t": 1}, {"type": "visibility", "state": "hidden"}]
     walker.post_json(f"/p/{walker.token}/trial/{trial.index}/events", {"events": events, "ended": True})
     stored = Trial.objects.get(pk=trial.pk)
-    # The client's 'ended' is kept as its claim; only the server's clock sets ended_at (issue 11, item 2).
+    # The client's 'ended' is kept as its claim; only the server's clock sets ended_at.
     assert stored.client_events[:2] == events and stored.client_events[2]["type"] == "ended-posted"
     assert stored.ended_at is None
 
