@@ -1,6 +1,8 @@
 from django.contrib import admin
 
-from .blocks import COUNTS
+from stimuli.tasks import TASKS
+
+from .blocks import BLOCKS, COUNTS, question_field
 from .models import Participant, Stimulus, Study, Trial
 
 
@@ -9,9 +11,8 @@ class StudyAdmin(admin.ModelAdmin):
     list_display = ("slug", "platform", "is_open", "created_at")
     fieldsets = [
         (None, {"fields": ("slug", "title", "description", "platform", "is_open")}),
-        ("Texts", {"fields": ("consent_text", "instructions_text", "question_turing", "question_match",
-                              "question_attention", "block_training_turing", "block_training_match", "block_turing",
-                              "block_match", "duration_minutes")}),
+        ("Texts", {"fields": ("consent_text", "instructions_text", *map(question_field, TASKS),
+                              *(block.text_field for block in BLOCKS), "duration_minutes")}),
         ("Design", {"fields": (*COUNTS, "max_attention_failures", "sound_check", "min_viewport_px")}),
         ("Analysis", {"fields": ("equivalence_margin", "margin_justification")}),
         ("Completion", {"fields": ("completion_code", "prolific_completion_url", "prolific_screened_out_code")}),

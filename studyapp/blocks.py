@@ -35,6 +35,11 @@ class Block:
         return f"training, {self.task.label}" if self.training else self.task.label
 
 
+def question_field(task: Task) -> str:
+    """The Study field holding the question the task's trials ask."""
+    return f"question_{task.name}"
+
+
 BLOCKS = tuple(Block(f"training_{task.name}", task, True) for task in TASKS if task.training_text) + tuple(
     Block(task.name, task, False) for task in TASKS if task.test_text)
 BY_NAME = {block.name: block for block in BLOCKS}

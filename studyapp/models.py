@@ -20,7 +20,7 @@ from django.urls import reverse
 from stimuli import tasks
 
 from . import design, soundcheck, texts
-from .blocks import BY_NAME, COUNTS, DRAWS_ON
+from .blocks import BY_NAME, COUNTS, DRAWS_ON, question_field
 from .enrolment import ParticipantQuerySet
 from .identity import ID_MAX_LENGTH, MTURK_SUBMIT_HOSTS, Identity
 from .refusals import (
@@ -128,7 +128,7 @@ class Study(models.Model):
 
     def question(self, task: str) -> str:
         """The question the trials of the task named ask; a KeyError naming the known tasks for any other."""
-        return getattr(self, f"question_{tasks.task(task).name}")
+        return getattr(self, question_field(tasks.task(task)))
 
     def block_text(self, block: str) -> str:
         """The text of the screen before the block named."""
