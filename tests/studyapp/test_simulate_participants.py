@@ -1,12 +1,13 @@
-"""Simulated participants over real HTTP: against the live server with faults, and a gunicorn killed mid-study."""
+"""Simulated participants over real HTTP (python -m loadtest): against the live server with faults, and a gunicorn
+killed mid-study."""
 import os
 import threading
 import time
 
 import pytest
-from django.core.management import call_command
 from django.db import connection
 
+from loadtest.cli import main
 from loadtest.client import Tally
 from loadtest.oracle import oracle
 from loadtest.participants import SimulatedParticipant
@@ -23,10 +24,10 @@ def live_study(transactional_db, tiny_manifest, settings, tmp_path):
     return import_study("load", tiny_manifest, COUNTS, platform="mturk")
 
 
-def test_participants_with_faults_complete_with_one_answer_per_trial(live_server, live_study, tmp_path):
-    call_command("simulate_participants", "load", "--n", "6", "--concurrency", "6", "--faults", "--seed", "4",
-                 "--url", live_server.url, "--turing-rate", "0.3", "--match-rate", "0.9",
-                 "--report", str(tmp_path / "report.json"))
+def test_participants_with_faults_complete_with_one_answer_per_trial(live_server, live_study, tmp_path, capsys):
+    assert main(["load", "--n", "6", "--concurrency", "6", "--faults", "--seed", "4", "--url", live_server.url,
+                 "--turing-rate", "0.3", "--match-rate", "0.9", "--report", str(tmp_path / "report.json")]) == 0
+    assert "participants: 6 simulated, 6 reached the final page, 6 completed" in capsys.readouterr().out
     report = Report.read(tmp_path / "report.json")
     assert report.reached_final_page == 6 and report.completed == 6 and report.rows == 6
     assert report.exactly_one_answer == 6
