@@ -150,13 +150,13 @@ def walker(study):
 
 def attentive(trial):
     """Chooses the target in attention checks, A otherwise."""
-    if trial.stimulus.task == "attention":
+    if not trial.task.tested:
         return "A" if trial.stimulus.target_side == "left" else "B"
     return "A"
 
 
 def inattentive(trial):
     """Always the livelier avatar: fails every attention check."""
-    if trial.stimulus.task == "attention":
+    if not trial.task.tested:
         return "B" if trial.stimulus.target_side == "left" else "A"
     return "B"

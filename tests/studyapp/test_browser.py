@@ -109,7 +109,7 @@ def current_trial():
 
 def choose_for(trial):
     stimulus = trial.stimulus
-    if stimulus.task == "attention":
+    if not trial.task.tested:
         return "A" if stimulus.target_side == "left" else "B"
     return "A"
 
@@ -230,7 +230,7 @@ def test_a_participant_completes_the_study_in_chromium(live_server, live_study, 
         trial = current_trial()
         label = page.inner_text(".progress")
         assert " · Video " in label and (label.startswith("Practice") or label.startswith("Part "))
-        if trial.stimulus.task == "attention":
+        if not trial.task.tested:
             assert page.inner_text("legend") == "Follow the instruction in the video."
         assert_choice_disabled(page)
         if number == 4:
