@@ -237,7 +237,7 @@ def test_a_participant_completes_the_study_in_chromium(live_server, live_study, 
             throttled = trial.index
             cdp = page.context.new_cdp_session(page)
             cdp.send("Network.enable")
-            throttle(cdp, 4000)  # a slow line: the 26-kB clip takes seconds to arrive
+            throttle(cdp, 8000)  # a slow line: the 25-kB clip takes over 3 s to arrive
         if number == 5:
             stalled = trial.index
             lengthen(trial.stimulus, 5)
