@@ -43,9 +43,9 @@ THUMB_DIRECTION = np.array([0.72, 0.55, 0.42])
 THUMB_FLEXES_TOWARDS = np.array([-1.0, 0.0, 0.9])
 
 # Joint limits in degrees: (most backwards, most forwards) flexion; sideways for 2-DOF joints.
-FINGER_LIMITS = {"mcp": (-10.0, 90.0), "pip": (-5.0, 110.0), "dip": (-5.0, 80.0)}
-FINGER_SIDEWAYS = 15.0
-THUMB_LIMITS = {"cmc": (-15.0, 50.0), "mcp": (-5.0, 60.0), "ip": (-5.0, 80.0)}
+FINGER_LIMITS = {"mcp": (-20.0, 90.0), "pip": (-5.0, 110.0), "dip": (-10.0, 80.0)}
+FINGER_SIDEWAYS = 20.0
+THUMB_LIMITS = {"cmc": (-15.0, 50.0), "mcp": (-10.0, 60.0), "ip": (-20.0, 80.0)}
 THUMB_SIDEWAYS = 30.0
 # Relaxed flexion for a hand the source lacks, per joint from the base.
 RELAXED_FLEXION = (15.0, 30.0, 15.0)
@@ -55,6 +55,20 @@ WRIST_MAX_BEND = 80.0
 CHEST_MAX_YAW = 30.0
 CHEST_MAX_ROLL = 5.0
 CLAVICLE_MAX_SWING = 15.0
+
+# Every limit is soft (``soft_limit``): an angle is left as it is until this far inside a limit,
+# then bends smoothly towards it, so a source that overshoots slows down instead of stopping dead.
+# The chest's band is its whole range: the speaker turns by up to 70 degrees in the real data,
+# far beyond what a chest alone turns, and a held torso is a cue of its own.
+FINGER_SOFT_BAND = 10.0
+WRIST_SOFT_BAND = 20.0
+CHEST_SOFT_BAND = CHEST_MAX_YAW
+CHEST_ROLL_SOFT_BAND = CHEST_MAX_ROLL
+CLAVICLE_SOFT_BAND = 5.0
+# Degrees per second. The source's fingers turn by up to 130 degrees in a fifteenth of a second
+# where pose estimation loses a finger, far faster than fingers move in speech; no finger angle
+# of the avatar moves faster than this, so no joint snaps (60 degrees in a fifteenth of a second).
+FINGER_MAX_SPEED = 450.0
 
 MIRROR_X = np.diag([-1.0, 1.0, 1.0])
 MIRROR_Z = np.diag([1.0, 1.0, -1.0])
@@ -83,3 +97,14 @@ def finger_base_frame(side: str, finger: str) -> np.ndarray:
 def knuckle(side: str, finger: str) -> np.ndarray:
     position = KNUCKLES[finger]
     return position if side == "right" else MIRROR_Z @ position
+
+
+def soft_limit(angle: np.ndarray, low: float, high: float, band: float) -> np.ndarray:
+    """Angles kept strictly inside (low, high), any unit: unchanged at least ``band`` inside both limits,
+    bent towards the limit (tanh) beyond. Its slope is at most 1, so no step grows and none is a jump."""
+    band = min(band, (high - low) / 2)
+    lower, upper = low + band, high - band
+    angle = np.asarray(angle, dtype=float)
+    bent_up = upper + band * np.tanh((angle - upper) / band)
+    bent_down = lower + band * np.tanh((angle - lower) / band)
+    return np.where(angle > upper, bent_up, np.where(angle < lower, bent_down, angle))

@@ -83,7 +83,7 @@ def pose_for(side_motion: Excerpt | None, settings: RenderSettings) -> AvatarPos
     check_motion_covers(sequence, side_motion.start_s, settings.seconds)
     keypoints = motion.prepare(sequence.keypoints, sequence.fps, side_motion.start_s, settings.seconds,
                                settings.fps)
-    return retarget(keypoints)
+    return retarget(keypoints, settings.fps)
 
 
 def render_clip(stage: Stage, spec: ClipSpec, settings: RenderSettings, mp4: str | Path,

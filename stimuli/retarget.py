@@ -5,9 +5,16 @@ so only the direction of each bone is taken; the avatar keeps its own lengths. E
 part's rotation is built from that direction plus a roll the positions alone don't
 give: the forearm's twist comes from the plane of wrist, index and little knuckle
 (the hand's radial axis), and the upper arm's from the elbow's hinge. Fingers are reduced to joint
-angles in the hand's frame (a 2-DOF base joint, then hinges with no sideways bend)
-and clamped to the limits in ``body.py``.
+angles in the hand's frame (a 2-DOF base joint, then hinges with no sideways bend).
+
+Every limit in ``body.py`` is soft (``body.soft_limit``), and every limited angle is
+continuous in time whatever the source does: a hinge's angle is followed from frame to
+frame (never re-read from -180..180, where an over-curled finger would wrap round to the
+other limit), and it moves no further in a frame than the source segment itself turned, plus
+``CATCH_UP_DEG_S`` (where the segment points along the hinge's axis, its angle in the hinge's
+plane is noise). No finger angle moves faster than ``body.FINGER_MAX_SPEED``.
 """
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,6 +24,8 @@ from .motion import shoulder_yaw
 from .skeleton import FINGERS, JOINT_INDEX, SIDES, finger_joint_names
 
 HINGE_FADE = (np.sin(np.radians(10.0)), np.sin(np.radians(30.0)))  # elbow bends over which its hinge takes over
+CATCH_UP_DEG_S = 90.0  # beyond the source segment's own turn: how fast a hinge rejoins its source
+HINGE_SLACK_DEG = 90.0  # how far past a limit a hinge's followed angle may wander (the output stays inside)
 
 
 @dataclass(frozen=True)
@@ -87,24 +96,25 @@ def axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     return np.eye(3) + s * k + (1 - c) * (k @ k)
 
 
-def _limit_swing(a, b, max_deg):
-    """Unit vectors b, turned back towards a where they lie more than max_deg away from it."""
+def _limit_swing(a, b, max_deg, band_deg):
+    """Unit vectors b, turned back towards a so that they lie less than max_deg from it (a soft limit)."""
     angle = np.arccos(np.clip(np.sum(a * b, axis=-1), -1.0, 1.0))
-    limit = np.radians(max_deg)
-    over = angle > limit
-    if not over.any():
+    limited = body.soft_limit(angle, -np.radians(max_deg), np.radians(max_deg), np.radians(band_deg))
+    moved = limited < angle
+    if not moved.any():
         return b
     axis = _unit(np.cross(a, b), fallback=np.array([1.0, 0.0, 0.0]))
-    limited = np.einsum("nij,nj->ni", axis_angle(axis, np.full(len(a), limit)), a)
-    return np.where(over[:, None], limited, b)
+    turned = np.einsum("nij,nj->ni", axis_angle(axis, limited), a)
+    return np.where(moved[:, None], turned, b)
 
 
 def _joint(keypoints, name):
     return keypoints[:, JOINT_INDEX[name]]
 
 
-def retarget(keypoints: np.ndarray) -> AvatarPose:
-    """keypoints : (N, 49, 3) metres, faced and smoothed (``motion.prepare``) -> AvatarPose."""
+def retarget(keypoints: np.ndarray, fps: float = 30.0) -> AvatarPose:
+    """keypoints : (N, 49, 3) metres, faced and smoothed (``motion.prepare``), ``fps`` frames a second
+    (the video's rate, for the speed limits) -> AvatarPose."""
     n = len(keypoints)
     rotations: dict[str, np.ndarray] = {}
     origins: dict[str, np.ndarray] = {}
@@ -113,22 +123,22 @@ def retarget(keypoints: np.ndarray) -> AvatarPose:
 
     rotations["pelvis"], origins["pelvis"] = eye, np.zeros((n, 3))
     line = _joint(keypoints, "left_shoulder") - _joint(keypoints, "right_shoulder")
-    yaw = np.clip(shoulder_yaw(keypoints), *np.radians([-body.CHEST_MAX_YAW, body.CHEST_MAX_YAW]))
+    yaw = _soft(np.unwrap(shoulder_yaw(keypoints)), body.CHEST_MAX_YAW, body.CHEST_SOFT_BAND)
     tilt = np.arctan2(line[:, 1], np.linalg.norm(line[:, [0, 2]], axis=1))
-    roll = np.clip(0.5 * tilt, *np.radians([-body.CHEST_MAX_ROLL, body.CHEST_MAX_ROLL]))
+    roll = _soft(0.5 * tilt, body.CHEST_MAX_ROLL, body.CHEST_ROLL_SOFT_BAND)
     chest = _rot_y(yaw) @ _rot_z(roll)
     rotations["chest"], origins["chest"] = chest, np.broadcast_to(body.LUMBAR, (n, 3))
     neck = body.LUMBAR + np.einsum("nij,j->ni", chest, body.NECK - body.LUMBAR)
 
     for side in SIDES:
-        arm_rotations, arm_origins, finger_angles = _arm(keypoints, side, chest, neck)
+        arm_rotations, arm_origins, finger_angles = _arm(keypoints, side, chest, neck, fps)
         rotations |= arm_rotations
         origins |= arm_origins
         angles |= finger_angles
     return AvatarPose(rotations=rotations, origins=origins, finger_angles=angles)
 
 
-def _arm(keypoints, side, chest, neck):
+def _arm(keypoints, side, chest, neck, fps):
     """One arm's part rotations and origins, and its finger angles (degrees), keyed by part name."""
     rotations, origins, angles = {}, {}, {}
     rest = body.CLAVICLE_REST if side == "right" else body.MIRROR_X @ body.CLAVICLE_REST
@@ -138,7 +148,7 @@ def _arm(keypoints, side, chest, neck):
     local = np.einsum("nji,nj->ni", chest, clavicle)
     mean = _unit(local.mean(axis=0))
     turned = np.einsum("nij,j->ni", _swing(np.broadcast_to(mean, local.shape), local), rest)
-    turned = _limit_swing(np.broadcast_to(rest, turned.shape), turned, body.CLAVICLE_MAX_SWING)
+    turned = _limit_swing(np.broadcast_to(rest, turned.shape), turned, body.CLAVICLE_MAX_SWING, body.CLAVICLE_SOFT_BAND)
     clavicle_world = np.einsum("nij,nj->ni", chest, turned)
     rotations[f"{side}_clavicle"] = _frame(clavicle_world, np.einsum("nij,j->ni", chest, [0.0, 0.0, 1.0]))
     origins[f"{side}_clavicle"] = neck
@@ -152,7 +162,7 @@ def _arm(keypoints, side, chest, neck):
     if source_hand is None:
         radial, hand = forward, None
     else:
-        bend_limited = _limit_swing(fore, source_hand[:, :, 1], body.WRIST_MAX_BEND)
+        bend_limited = _limit_swing(fore, source_hand[:, :, 1], body.WRIST_MAX_BEND, body.WRIST_SOFT_BAND)
         hand = _frame(bend_limited, source_hand[:, :, 0])
         radial = hand[:, :, 0]
     forearm = _frame(fore, np.where(np.abs(np.sum(radial * fore, -1, keepdims=True)) > 0.98, forward, radial))
@@ -173,7 +183,7 @@ def _arm(keypoints, side, chest, neck):
             finger_angles = [np.full(len(keypoints), np.radians(a)) for a in flex]
             sideways = np.zeros(len(keypoints))
         else:
-            sideways, finger_angles = _finger_angles(keypoints, side, finger, source_hand, base_frame)
+            sideways, finger_angles = _finger_angles(keypoints, side, finger, source_hand, base_frame, fps)
         angles[f"{side}_{finger}"] = np.degrees(np.stack([sideways] + finger_angles, axis=1))
         segment = _rot_z(-sideways) @ _rot_x(finger_angles[0])
         position = wrist + np.einsum("nij,j->ni", hand, body.knuckle(side, finger))
@@ -208,8 +218,8 @@ def _hand_frame(keypoints, side):
     return _frame(middle - wrist, index - little)
 
 
-def _finger_angles(keypoints, side, finger, hand, base_frame):
-    """Sideways angle of the base joint and flexion of each joint, radians, clamped to the limits."""
+def _finger_angles(keypoints, side, finger, hand, base_frame, fps):
+    """Sideways angle of the base joint and flexion of each joint, radians, within the limits."""
     names = finger_joint_names(side, finger)
     points = [_joint(keypoints, name) for name in names]
     to_base = np.einsum("ij,nkj->nik", base_frame.T, hand)
@@ -218,19 +228,62 @@ def _finger_angles(keypoints, side, finger, hand, base_frame):
         limits, sideways_limit = list(body.THUMB_LIMITS.values()), body.THUMB_SIDEWAYS
     else:
         limits, sideways_limit = list(body.FINGER_LIMITS.values()), body.FINGER_SIDEWAYS
+    band, top_speed = np.radians(body.FINGER_SOFT_BAND), math.radians(body.FINGER_MAX_SPEED) / fps
     d = directions[0]
     flex = np.arcsin(np.clip(d[:, 2], -1.0, 1.0))
     sideways = np.arctan2(d[:, 0], np.where(np.abs(d[:, 1]) > 1e-6, np.abs(d[:, 1]), 1e-6))
     # Sideways angle means little when the finger points into the palm; fade it out there.
-    sideways = np.clip(sideways * np.cos(flex) ** 2, *np.radians([-sideways_limit, sideways_limit]))
-    flexions = [np.clip(flex, *np.radians(limits[0]))]
+    sideways = _slew(_soft(sideways * np.cos(flex) ** 2, sideways_limit, body.FINGER_SOFT_BAND), top_speed)
+    flexions = [_slew(body.soft_limit(flex, *np.radians(limits[0]), band), top_speed)]
     frame = _rot_z(-sideways) @ _rot_x(flexions[0])
     for d, limit in zip(directions[1:], limits[1:]):
         local = np.einsum("nji,nj->ni", frame, d)
-        angle = np.clip(np.arctan2(local[:, 2], local[:, 1]), *np.radians(limit))
+        followed = _follow_hinge(local, *np.radians(limit), math.radians(CATCH_UP_DEG_S) / fps)
+        angle = _slew(body.soft_limit(followed, *np.radians(limit), band), top_speed)
         flexions.append(angle)
         frame = frame @ _rot_x(angle)
     return sideways, flexions
+
+
+def _soft(angle, limit_deg, band_deg):
+    """Radians within +-limit_deg, by ``body.soft_limit``."""
+    limit = np.radians(limit_deg)
+    return body.soft_limit(angle, -limit, limit, np.radians(band_deg))
+
+
+def _follow_hinge(local, low, high, catch_up):
+    """(N,) radians: a hinge's flexion (about x, +y towards +z) for segment directions ``local`` (N, 3)
+    in the parent's frame, followed from frame to frame.
+
+    Each frame moves from the last towards the direction's angle in the hinge's plane the short
+    way round, by at most the segment's own turn plus ``catch_up`` (radians), and stays within
+    ``HINGE_SLACK_DEG`` of the limits, so an over-curled finger stays curled rather than wrapping
+    round to a straight one, and a direction along the axis (whose plane angle flips) moves nothing.
+    """
+    raw = np.arctan2(local[:, 2], local[:, 1])
+    turn = np.arccos(np.clip(np.sum(local[1:] * local[:-1], axis=1), -1.0, 1.0))
+    slack = math.radians(HINGE_SLACK_DEG)
+    lowest, highest = low - slack, high + slack
+    middle = (low + high) / 2
+    angle = min(max(middle + _wrap(raw[0] - middle), lowest), highest)
+    out = [angle]
+    for target, step in zip(raw[1:].tolist(), (turn + catch_up).tolist()):
+        angle = min(max(angle + min(max(_wrap(target - angle), -step), step), lowest), highest)
+        out.append(angle)
+    return np.array(out)
+
+
+def _slew(angle, top_step):
+    """(N,) the angles followed at most ``top_step`` a frame (the same units)."""
+    out, value = [], float(angle[0])
+    for target in angle.tolist():
+        value += min(max(target - value, -top_step), top_step)
+        out.append(value)
+    return np.array(out)
+
+
+def _wrap(angle):
+    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 def standing_still() -> AvatarPose:
