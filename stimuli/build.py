@@ -17,17 +17,18 @@ from dataclasses import asdict, dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
+from .audit import Audit, audit_entries
 from .clip import ClipSpec, Excerpt, RenderSettings
 from .pairs import PairOrder, Side, plan
 from .source import Fragment, Source, read_source
 from .stimulus import (
     PlannedStimulus,
     finished,
-    hand_outside_frames,
     manifest_entry,
     new_stage,
     render_stimulus,
     renderer_fingerprint,
+    side_figures,
     stimulus_id,
 )
 from .tasks import STILL
@@ -44,7 +45,7 @@ class BuildSummary:
     reused: int
     sheets: tuple[Path, ...]
     seconds: float
-    hand_outside_stimuli: int
+    audit: Audit
 
 
 def _spec(order: PairOrder, fragments: dict[tuple, Fragment]) -> ClipSpec:
@@ -178,7 +179,7 @@ def build_stimulus_set(source_csv: str | Path, out_dir: str | Path, settings: Re
     source, planned = plan_stimuli(source_csv, settings, stride, seed, training_windows, attention_pairs, silent)
     out_dir.mkdir(parents=True, exist_ok=True)
     rendered = render_missing(planned, out_dir, settings, workers, progress, scheduler, send_files)
-    entries = [manifest_entry(s.order, s.id, settings, hand_outside_frames(out_dir, s.id)) for s in planned]
+    entries = [manifest_entry(s.order, s.id, settings, side_figures(out_dir, s.id)) for s in planned]
     sheets = write_contact_sheets(entries, out_dir, f"{source.path.name}: {len(entries)} stimuli")
     manifest = write_manifest(out_dir, {
         "format": 1, "created": datetime.now(UTC).isoformat(timespec="seconds"),
@@ -190,4 +191,4 @@ def build_stimulus_set(source_csv: str | Path, out_dir: str | Path, settings: Re
     remove_unlisted(out_dir, (s.id for s in planned))
     return BuildSummary(manifest=manifest, stimuli=len(entries), rendered=rendered, reused=len(entries) - rendered,
                         sheets=tuple(sheets), seconds=time.perf_counter() - started,
-                        hand_outside_stimuli=sum(1 for e in entries if e["hand_outside_frames"]))
+                        audit=audit_entries(entries, settings.fps))

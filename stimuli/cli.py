@@ -1,9 +1,10 @@
-"""The renderer's command line: ``python -m stimuli render-set``, ``render-clip`` and ``make-source``.
+"""The renderer's command line: ``python -m stimuli render-set``, ``render-clip``, ``make-source`` and ``audit``.
 
 manage.py's ``render_stimuli``, ``render_clip`` and ``make_source`` are the same commands: they add
 their arguments with the functions here and run ``run_render_set`` / ``run_render_clip`` / ``run_make_source``.
 """
 import argparse
+import json
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -12,6 +13,7 @@ from typing import Any
 from tqdm import tqdm
 
 from .audio import check_audio_covers, read_audio_info
+from .audit import CUES, Audit, AuditError, audit_set
 from .build import BuildSummary, build_stimulus_set
 from .clip import (
     AUDIO_TOLERANCE_S,
@@ -45,6 +47,10 @@ MAKE_SOURCE_HELP = (
     "'still'. Warnings (the manifest is written without what they name): a fragment missing for some system or "
     "without audio (left out for every system), a system's or audio file without ground truth, a file of "
     "another type or out of place (ignored).")
+AUDIT_HELP = ("Per condition, a rendered set's figures that are not the motion's quality (frames with a hand outside "
+              "the picture, finger snaps, frames at each joint limit), each side counted apart, with a warning "
+              "wherever a condition differs from ground truth by more than the tolerance: "
+              + "; ".join(f"{cue.words} {cue.tolerance}" for cue in CUES) + ".")
 
 
 class OptionError(ValueError):
@@ -52,7 +58,7 @@ class OptionError(ValueError):
 
 
 # What both command lines report as one message per line, without a traceback.
-REPORTED_ERRORS = (OptionError, InputError, RenderError, EncodeError, LayoutError, ClusterError)
+REPORTED_ERRORS = (OptionError, InputError, RenderError, EncodeError, LayoutError, ClusterError, AuditError)
 
 
 def add_render_options(parser: argparse.ArgumentParser) -> None:
@@ -112,6 +118,11 @@ def add_make_source_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--silent", action="store_true", help="fragments without audio (silent clips)")
 
 
+def add_audit_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("out_dir", metavar="OUT_DIR", help="a folder render-set wrote (its manifest.json)")
+    parser.add_argument("--json", metavar="FILE", help="also write the audit as JSON to FILE")
+
+
 def render_settings(options: Mapping[str, Any], webm: bool = True) -> RenderSettings:
     """RenderSettings from the parsed options; raises OptionError naming a value that cannot be rendered."""
     for name in ("seconds", "width", "height", "fps"):
@@ -158,9 +169,7 @@ def run_render_set(options: Mapping[str, Any], write: Callable[[str], object] = 
     write(f"clips:          {out / 'media'}")
     write(f"contact sheets: {', '.join(str(p.resolve()) for p in summary.sheets)}")
     write(f"manifest:       {summary.manifest.resolve()}")
-    if summary.hand_outside_stimuli:
-        (warn or write)(f"{summary.hand_outside_stimuli} stimuli have a hand outside the picture in some frames "
-                        "(hands raised above chin height leave through the top edge; see hand_outside_frames)")
+    report_audit(summary.audit, write, warn)
     return summary
 
 
@@ -185,9 +194,31 @@ def run_render_clip(options: Mapping[str, Any], write: Callable[[str], object] =
     finally:
         stage.close()
     written = [result.mp4, result.webm, result.poster]
-    write(f"wrote {', '.join(str(p) for p in written if p)} "
-          f"({result.frame_count} frames; a hand outside the picture in {result.hand_outside_frames})")
+    left, right = (side.hand_outside_frames for side in result.sides)
+    write(f"wrote {', '.join(str(p) for p in written if p)} ({result.frame_count} frames; a hand outside the "
+          f"picture in {left} on the left, {right} on the right)")
     return result
+
+
+def run_audit(options: Mapping[str, Any], write: Callable[[str], object] = print,
+              warn: Callable[[str], object] | None = None) -> Audit:
+    """Audits the set in OUT_DIR, writes the table and its warnings, and the JSON to --json FILE if given."""
+    audit = audit_set(options["out_dir"])
+    report_audit(audit, write, warn)
+    if options["json"]:
+        path = Path(options["json"])
+        partial = path.with_name(f".partial-{path.name}")
+        partial.write_text(json.dumps(audit.to_dict(), indent=2))
+        partial.replace(path)
+        write(f"audit: {path}")
+    return audit
+
+
+def report_audit(audit: Audit, write: Callable[[str], object], warn: Callable[[str], object] | None) -> None:
+    for line in audit.lines():
+        write(line)
+    for warning in audit.warnings:
+        (warn or write)(f"warning: {warning.message}")
 
 
 def run_make_source(options: Mapping[str, Any], write: Callable[[str], object] = print,
@@ -215,13 +246,16 @@ def _stderr(line: str) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m stimuli``: 0 when done, 2 (after one message on stderr) for bad options or input."""
     parser = argparse.ArgumentParser(prog="python -m stimuli", description="The headless stimulus renderer.")
-    commands = parser.add_subparsers(dest="command", required=True, metavar="{render-set,render-clip,make-source}")
+    commands = parser.add_subparsers(dest="command", required=True,
+                                     metavar="{render-set,render-clip,make-source,audit}")
     add_render_set_arguments(commands.add_parser("render-set", help=RENDER_SET_HELP, description=RENDER_SET_HELP))
     add_render_clip_arguments(commands.add_parser("render-clip", help=RENDER_CLIP_HELP, description=RENDER_CLIP_HELP))
     add_make_source_arguments(commands.add_parser("make-source", help=MAKE_SOURCE_HELP, description=MAKE_SOURCE_HELP))
+    add_audit_arguments(commands.add_parser("audit", help=AUDIT_HELP, description=AUDIT_HELP))
     options = vars(parser.parse_args(argv))
     run: dict[str, Callable[[Mapping[str, Any]], object]] = {
-        "render-set": run_render_set, "render-clip": run_render_clip, "make-source": run_make_source}
+        "render-set": run_render_set, "render-clip": run_render_clip, "make-source": run_make_source,
+        "audit": run_audit}
     try:
         run[options["command"]](options)
     except REPORTED_ERRORS as error:

@@ -14,6 +14,7 @@ from . import motion
 from .audio import AUDIO_TOLERANCE_S as AUDIO_TOLERANCE_S
 from .audio import read_audio_info
 from .contact import sample_frames
+from .cues import SideCues, side_cues
 from .encode import ClipEncoder, EncodeSettings
 from .errors import RenderError
 from .overlay import attention_overlay, blend
@@ -64,11 +65,13 @@ class RenderSettings:
 
 @dataclass(frozen=True)
 class ClipResult:
+    """What a clip rendered; ``sides`` the left and right avatar's figures (``stimuli.cues``)."""
+
     mp4: Path
     webm: Path | None
     poster: Path
     frame_count: int
-    hand_outside_frames: int
+    sides: tuple[SideCues, SideCues]
     contact_frames: tuple = field(repr=False)
     pose_s: float = 0.0
     render_s: float = 0.0
@@ -84,6 +87,13 @@ def pose_for(side_motion: Excerpt | None, settings: RenderSettings) -> AvatarPos
     keypoints = motion.prepare(sequence.keypoints, sequence.fps, side_motion.start_s, settings.seconds,
                                settings.fps)
     return retarget(keypoints, settings.fps)
+
+
+def snap_step(side_motion: Excerpt | None, settings: RenderSettings) -> int:
+    """Video frames between samples at the side's source rate, over which ``stimuli.cues`` counts snaps."""
+    if side_motion is None:
+        return 1
+    return max(1, round(settings.fps / load_motion(side_motion.path).fps))
 
 
 def render_clip(stage: Stage, spec: ClipSpec, settings: RenderSettings, mp4: str | Path,
@@ -133,6 +143,8 @@ def render_clip(stage: Stage, spec: ClipSpec, settings: RenderSettings, mp4: str
         encode_s += time.perf_counter() - t1
         if check.head_visible:
             raise RenderError(f"the head entered the picture in frames {check.head_visible[:5]}")
+        sides = tuple(side_cues(pose, settings.frame_count, len(outside), snap_step(excerpt, settings))
+                      for pose, outside, excerpt in zip(poses, check.hand_outside, (spec.left, spec.right)))
         Image.fromarray(contact[0]).save(temps[-1], format="JPEG", quality=88)
         for temp, final in zip(temps, finals):
             os.replace(temp, final)
@@ -142,5 +154,5 @@ def render_clip(stage: Stage, spec: ClipSpec, settings: RenderSettings, mp4: str
             temp.unlink(missing_ok=True)
         raise
     return ClipResult(mp4=mp4, webm=webm, poster=poster, frame_count=settings.frame_count,
-                      hand_outside_frames=len(check.hand_outside), contact_frames=tuple(contact),
+                      sides=(sides[0], sides[1]), contact_frames=tuple(contact),
                       pose_s=pose_s, render_s=render_s, encode_s=encode_s)

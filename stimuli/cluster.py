@@ -88,7 +88,7 @@ def _moved(spec: ClipSpec, paths: dict[str, str]) -> ClipSpec:
 
 def _render_task(spec: ClipSpec, settings: RenderSettings, out_dir: str | None, sid: str, label_stub: dict,
                  renderer: str, processes_per_host: dict[str, int],
-                 inputs: dict[str, tuple[str, bytes]] | None) -> tuple[str, int, dict[str, bytes] | None]:
+                 inputs: dict[str, tuple[str, bytes]] | None) -> tuple[str, dict, dict[str, bytes] | None]:
     """Runs in a worker: renders one stimulus into OUT_DIR, or (``inputs`` sent) returns its files' bytes."""
     from distributed import get_worker
     address = get_worker().address
@@ -103,12 +103,12 @@ def _render_task(spec: ClipSpec, settings: RenderSettings, out_dir: str | None, 
         originals = {path: original for original, path in local.items()}
         with tempfile.TemporaryDirectory(prefix="stimuli-out-") as out:
             try:
-                hand_outside = render_stimulus(stage, _moved(spec, local), settings, Path(out), sid, label_stub)
+                sides = render_stimulus(stage, _moved(spec, local), settings, Path(out), sid, label_stub)
             except InputError as error:
                 raise InputError(originals.get(error.path, error.path), error.problem, error.where) from None
             files = {path.relative_to(out).as_posix(): path.read_bytes()
                      for path in Path(out).rglob("*") if path.is_file()}
-    return sid, hand_outside, files
+    return sid, sides, files
 
 
 def _write_back(out_dir: Path, files: dict[str, bytes]) -> None:

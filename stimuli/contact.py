@@ -6,7 +6,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 THUMB_WIDTH = 250
-LABEL_WIDTH = 300
+LABEL_WIDTH = 380
 ROWS_PER_SHEET = 24
 
 

@@ -40,6 +40,20 @@ class SideCues:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    @property
+    def limit_shares(self) -> dict[str, float]:
+        """Share at each limit: of the finger angles' frames, of the frames for the wrists and the chest."""
+        frames = max(self.frames, 1)
+        return {"finger": self.finger_limit_angle_frames / (frames * FINGER_ANGLES),
+                "wrist": self.wrist_limit_frames / frames, "chest_turn": self.chest_turn_limit_frames / frames}
+
+    def summary(self) -> list[str]:
+        """Two lines for a contact sheet's label."""
+        shares = self.limit_shares
+        return [f"hand out {self.hand_outside_frames} of {self.frames} frames, {self.finger_snaps} finger snaps",
+                f"at limit: fingers {100 * shares['finger']:.1f} %, wrists {100 * shares['wrist']:.1f} %, "
+                f"chest {100 * shares['chest_turn']:.1f} %"]
+
 
 def side_cues(pose: AvatarPose, frames: int, hand_outside_frames: int, step_frames: int) -> SideCues:
     """The side's figures: pose at the video rate (one frame for a still avatar), ``frames`` rendered."""

@@ -90,10 +90,11 @@ class Framing:
 
 @dataclass
 class FrameCheck:
-    """Per clip: frames where any head vertex showed, and where a hand left the picture."""
+    """Per clip: frames where any head vertex showed, and per side (left, right, as the viewer sees them)
+    the frames where a vertex of that avatar's hands lay outside the picture."""
 
     head_visible: list = field(default_factory=list)
-    hand_outside: list = field(default_factory=list)
+    hand_outside: tuple[list, list] = field(default_factory=lambda: ([], []))
 
 
 class Stage:
@@ -148,8 +149,8 @@ class Stage:
         """
         posed = self.pose_both(poses, frame)
         if check is not None:
-            for (positions, _), avatar in zip(posed, self.avatars):
-                self._check(positions[avatar.head], positions[avatar.hands], frame, check)
+            for side, ((positions, _), avatar) in enumerate(zip(posed, self.avatars)):
+                self._check(positions[avatar.head], positions[avatar.hands], frame, check, side)
         drawn = [len(avatar.moving) for avatar in self.avatars]
         self.renderer.update_vertices(self.primitive, np.concatenate([p[:n] for (p, _), n in zip(posed, drawn)]),
                                       np.concatenate([v[:n] for (_, v), n in zip(posed, drawn)]))
@@ -171,14 +172,14 @@ class Stage:
                 merged.append((lo, hi))
         return tuple(merged)
 
-    def _check(self, head, hands, frame, check):
+    def _check(self, head, hands, frame, check, side):
         framing = self.framing
         if (framing.project(head)[:, 1] >= 0).any():
             check.head_visible.append(frame)
         hands = framing.project(hands)
         if ((hands[:, 0] < 0) | (hands[:, 0] >= framing.width) | (hands[:, 1] < 0)
                 | (hands[:, 1] >= framing.height)).any():
-            check.hand_outside.append(frame)
+            check.hand_outside[side].append(frame)
 
     def close(self):
         self.renderer.close()

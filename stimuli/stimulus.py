@@ -14,7 +14,9 @@ from functools import cache, lru_cache
 from pathlib import Path
 
 from .clip import ClipSpec, RenderSettings
-from .pairs import PairOrder
+from .cues import SideCues
+from .errors import RenderError
+from .pairs import SIDES, PairOrder
 
 PACKAGE = Path(__file__).resolve().parent
 
@@ -73,8 +75,10 @@ def stimulus_id(spec: ClipSpec, settings: RenderSettings, renderer: str | None =
     return hashlib.sha256(key.encode()).hexdigest()[:20]
 
 
-def manifest_entry(order: PairOrder, sid: str, settings: RenderSettings, hand_outside_frames: int | None) -> dict:
-    """The stimulus's entry in manifest.json (``hand_outside_frames`` None before it is rendered)."""
+def manifest_entry(order: PairOrder, sid: str, settings: RenderSettings, sides: dict | None) -> dict:
+    """The stimulus's entry in manifest.json. ``sides``: {"left": …, "right": …}, each side's figures
+    (``SideCues.to_dict``) as ``render_stimulus`` returns them, None before it is rendered; the entry gives
+    each its condition."""
     pair, window = order.pair, order.pair.window
     mismatch = pair.other if pair.task.target is None else None
     return {
@@ -88,7 +92,8 @@ def manifest_entry(order: PairOrder, sid: str, settings: RenderSettings, hand_ou
         "mismatch_fragment": mismatch.fragment if mismatch else None,
         "mismatch_start_s": mismatch.start_s if mismatch else None,
         "target_side": order.target_side,
-        "hand_outside_frames": hand_outside_frames,
+        "sides": None if sides is None else {
+            side: {"condition": getattr(order, side).condition, **sides[side]} for side in SIDES},
         "files": {"mp4": f"media/{sid}.mp4", "webm": f"media/{sid}.webm" if settings.webm else None,
                   "poster": f"media/{sid}.jpg", "contact": f"contact/{sid}.png"},
     }
@@ -98,8 +103,13 @@ def _label(entry: dict) -> list[str]:
     training = " (training)" if entry["training"] else ""
     line = f"{entry['task']}{training}  {entry['pair']}  target {entry['target_side']}"
     where = f"{entry['speaker']} / {entry['fragment']} @ {entry['start_s']:g} s"
-    sides = f"L: {entry['left']} {entry['left_fragment'] or ''}  R: {entry['right']} {entry['right_fragment'] or ''}"
-    return [entry["id"], line, where, sides, f"hand outside frame: {entry['hand_outside_frames']} frames"]
+    lines = [entry["id"], line, where]
+    for side in SIDES:
+        figures = entry["sides"][side]
+        cues = SideCues(**{k: v for k, v in figures.items() if k != "condition"})
+        lines.append(f"{side[0].upper()}: {figures['condition']} {entry[f'{side}_fragment'] or ''}")
+        lines += [f"   {line}" for line in cues.summary()]
+    return lines
 
 
 def new_stage(settings: RenderSettings):
@@ -108,22 +118,26 @@ def new_stage(settings: RenderSettings):
     return Stage(settings.framing)
 
 
-def render_stimulus(stage, spec: ClipSpec, settings: RenderSettings, out_dir: Path, sid: str, label_stub: dict) -> int:
-    """Renders one stimulus's media and contact row into OUT_DIR (its .json last); returns its hand-outside frames."""
+def render_stimulus(stage, spec: ClipSpec, settings: RenderSettings, out_dir: Path, sid: str,
+                    label_stub: dict) -> dict:
+    """Renders one stimulus's media and contact row into OUT_DIR (its .json last); returns its sides' figures,
+    {"left": …, "right": …} (``SideCues.to_dict``), as ``manifest_entry`` takes them."""
     from .clip import render_clip
     from .contact import stimulus_row
     media = out_dir / "media"
     result = render_clip(stage, spec, settings, media / f"{sid}.mp4",
                          media / f"{sid}.webm" if settings.webm else None, media / f"{sid}.jpg")
-    row = stimulus_row(result.contact_frames, _label({**label_stub, "hand_outside_frames": result.hand_outside_frames}))
+    sides = {side: cues.to_dict() for side, cues in zip(SIDES, result.sides)}
+    label = {**label_stub, "sides": {side: {"condition": label_stub[side], **sides[side]} for side in SIDES}}
+    row = stimulus_row(result.contact_frames, _label(label))
     contact = out_dir / "contact" / f"{sid}.png"
     contact.parent.mkdir(parents=True, exist_ok=True)
     partial = contact.with_name(f".partial-{contact.name}")
     row.save(partial, format="PNG")
     os.replace(partial, contact)
     meta = contact.with_suffix(".json")
-    meta.write_text(json.dumps({"hand_outside_frames": result.hand_outside_frames}))
-    return result.hand_outside_frames
+    meta.write_text(json.dumps({"sides": sides}))
+    return sides
 
 
 def finished(out_dir: Path, sid: str, settings: RenderSettings) -> bool:
@@ -134,6 +148,10 @@ def finished(out_dir: Path, sid: str, settings: RenderSettings) -> bool:
     return all((out_dir / n).is_file() for n in names)
 
 
-def hand_outside_frames(out_dir: Path, sid: str) -> int:
-    """The rendered stimulus's frames with a hand outside the picture, as its contact .json records them."""
-    return json.loads((out_dir / "contact" / f"{sid}.json").read_text())["hand_outside_frames"]
+def side_figures(out_dir: Path, sid: str) -> dict:
+    """The rendered stimulus's sides' figures, {"left": …, "right": …}, as its contact .json records them."""
+    path = out_dir / "contact" / f"{sid}.json"
+    recorded = json.loads(path.read_text())
+    if not isinstance(recorded, dict) or set(recorded.get("sides") or ()) != set(SIDES):
+        raise RenderError(f"{path}: no per-side figures (written by an older renderer); delete it to render again")
+    return recorded["sides"]
