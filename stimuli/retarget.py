@@ -238,8 +238,8 @@ def _finger_angles(keypoints, side, finger, hand, base_frame, fps):
     frame = _rot_z(-sideways) @ _rot_x(flexions[0])
     for d, limit in zip(directions[1:], limits[1:]):
         local = np.einsum("nji,nj->ni", frame, d)
-        followed = _follow_hinge(local, *np.radians(limit), math.radians(CATCH_UP_DEG_S) / fps)
-        angle = _slew(body.soft_limit(followed, *np.radians(limit), band), top_speed)
+        followed = _follow_hinge(local, *np.radians(limit), math.radians(CATCH_UP_DEG_S) / fps, top_speed)
+        angle = body.soft_limit(followed, *np.radians(limit), band)
         flexions.append(angle)
         frame = frame @ _rot_x(angle)
     return sideways, flexions
@@ -251,14 +251,15 @@ def _soft(angle, limit_deg, band_deg):
     return body.soft_limit(angle, -limit, limit, np.radians(band_deg))
 
 
-def _follow_hinge(local, low, high, catch_up):
+def _follow_hinge(local, low, high, catch_up, top_step):
     """(N,) radians: a hinge's flexion (about x, +y towards +z) for segment directions ``local`` (N, 3)
     in the parent's frame, followed from frame to frame.
 
     Each frame moves from the last towards the direction's angle in the hinge's plane the short
-    way round, by at most the segment's own turn plus ``catch_up`` (radians), and stays within
-    ``HINGE_SLACK_DEG`` of the limits, so an over-curled finger stays curled rather than wrapping
-    round to a straight one, and a direction along the axis (whose plane angle flips) moves nothing.
+    way round, by at most the segment's own turn plus ``catch_up``, never more than ``top_step``
+    (radians), and stays within ``HINGE_SLACK_DEG`` of the limits, so an over-curled finger stays
+    curled rather than wrapping round to a straight one, and a direction along the axis (whose
+    plane angle flips) moves nothing.
     """
     raw = np.arctan2(local[:, 2], local[:, 1])
     turn = np.arccos(np.clip(np.sum(local[1:] * local[:-1], axis=1), -1.0, 1.0))
@@ -267,7 +268,7 @@ def _follow_hinge(local, low, high, catch_up):
     middle = (low + high) / 2
     angle = min(max(middle + _wrap(raw[0] - middle), lowest), highest)
     out = [angle]
-    for target, step in zip(raw[1:].tolist(), (turn + catch_up).tolist()):
+    for target, step in zip(raw[1:].tolist(), np.minimum(turn + catch_up, top_step).tolist()):
         angle = min(max(angle + min(max(_wrap(target - angle), -step), step), lowest), highest)
         out.append(angle)
     return np.array(out)

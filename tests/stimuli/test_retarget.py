@@ -1,12 +1,12 @@
 import numpy as np
 import pytest
 
-from stimuli import body
-from stimuli.motion import prepare
+from stimuli import body, cues
+from stimuli.motion import prepare, shoulder_yaw
 from stimuli.readers import read_poses
-from stimuli.retarget import retarget, standing_still
-from stimuli.skeleton import FINGERS, JOINT_INDEX, SIDES
-from tests.conftest import all_sequences, gt
+from stimuli.retarget import CATCH_UP_DEG_S, _hand_frame, retarget, standing_still
+from stimuli.skeleton import FINGERS, JOINT_INDEX, SIDES, finger_joint_names
+from tests.conftest import FRAGMENTS, all_sequences, gt, prediction
 
 
 def clip_keypoints(path, seconds=12.0):
@@ -116,3 +116,100 @@ def test_standing_still_is_one_upright_frame():
     assert pose.frame_count == 1
     right, left = pose.origins["right_hand"][0], pose.origins["left_hand"][0]
     assert right[1] < 1.0 and right[0] < 0 < left[0]
+
+
+def windows(path, seconds=12.0, stride=2.0):
+    """The clip's keypoints for every 12-s window of the file, as a study set could cut them."""
+    sequence = read_poses(path)
+    for start in np.arange(0.0, sequence.duration_s - seconds + 1e-9, stride):
+        yield sequence, prepare(sequence.keypoints, sequence.fps, start, seconds, 30)
+
+
+@pytest.mark.parametrize("fragment", FRAGMENTS)
+def test_fingers_snap_rarely_and_no_more_often_on_the_generated_side(fragment):
+    """At most 3 snaps (a finger joint turning over 60 degrees between the file's frames) per 12 s on either
+    side, and the generated side no more than twice ground truth's plus 2; before the limits were continuous,
+    ground truth snapped up to 23 times in a window, the prediction up to 42."""
+    snaps = {}
+    for condition, path in (("ground_truth", gt(fragment)), ("generated", prediction(fragment))):
+        snaps[condition] = [cues.finger_snaps(retarget(keypoints), round(30 / sequence.fps))
+                            for sequence, keypoints in windows(path)]
+    assert all(len(s) > 0 for s in snaps.values())
+    assert max(snaps["ground_truth"] + snaps["generated"]) <= 3, snaps
+    assert max(snaps["generated"]) <= 2 * min(snaps["ground_truth"]) + 2, snaps
+
+
+def test_the_source_fingers_do_snap_before_retargeting():
+    """Guards the test above: the source's own finger segments turn by over 60 degrees between its frames."""
+    keypoints = read_poses(gt("3821")).keypoints
+    jumps = 0
+    for side in SIDES:
+        for finger in FINGERS:
+            points = [keypoints[:, JOINT_INDEX[n]] for n in finger_joint_names(side, finger)]
+            for a, b in zip(points, points[1:]):
+                d = unit(b - a)
+                jumps += (np.degrees(np.arccos(np.clip(np.sum(d[1:] * d[:-1], axis=1), -1, 1))) > 60).sum()
+    assert jumps > 10
+
+
+def step(series):
+    return np.abs(np.diff(series))
+
+
+@pytest.mark.parametrize("path", all_sequences(), ids=lambda p: p.stem)
+def test_the_chest_turn_and_the_wrist_bend_never_step_further_than_the_source(path):
+    keypoints = clip_keypoints(path, 16.0)
+    pose = retarget(keypoints)
+    source_turn = np.degrees(np.unwrap(shoulder_yaw(keypoints)))
+    assert step(cues.chest_turn(pose)).max() > 0.5
+    assert (step(cues.chest_turn(pose)) <= step(source_turn) + 1e-6).all()
+    assert np.abs(cues.chest_turn(pose)).max() < body.CHEST_MAX_YAW
+    for side in SIDES:
+        fore = unit(keypoints[:, JOINT_INDEX[f"{side}_wrist"]] - keypoints[:, JOINT_INDEX[f"{side}_elbow"]])
+        source_bend = np.degrees(np.arccos(np.clip(np.sum(fore * _hand_frame(keypoints, side)[:, :, 1], 1), -1, 1)))
+        bend = cues.wrist_bend(pose, side)
+        assert (step(bend) <= step(source_bend) + 1e-6).all(), side
+        assert bend.max() < body.WRIST_MAX_BEND
+
+
+def test_the_limits_are_soft_where_the_source_goes_beyond_them():
+    """Where the real speaker turns 70 degrees, the chest keeps turning towards its limit instead of stopping
+    dead at it, and it is left alone where the source stays well inside."""
+    keypoints = clip_keypoints(gt("3838"), 16.0)
+    source, turn = np.degrees(np.unwrap(shoulder_yaw(keypoints))), cues.chest_turn(retarget(keypoints))
+    beyond = np.abs(source) > body.CHEST_MAX_YAW
+    assert beyond.mean() > 0.1 and len(np.unique(np.round(turn[beyond], 2))) > beyond.sum() / 2
+    assert (np.diff(source[beyond]) * np.diff(turn[beyond]) >= 0).all()
+    # Below the knee at 5 degrees: 5 + 10 tanh((x - 5) / 10).
+    assert np.allclose(body.soft_limit(np.array([0.0, 3.0]), -5.0, 110.0, 10.0), [0.379, 3.026], atol=1e-3)
+    assert np.allclose(body.soft_limit(np.array([50.0, 500.0]), -5.0, 110.0, 10.0), [50.0, 110.0], atol=1e-6)
+
+
+def hinge_input_turns(pose, keypoints, side, finger, k):
+    """(N - 1,) degrees: how far the source's segment k turned each frame, seen from the avatar's segment k - 1
+    (the step the hinge is allowed, before its catch-up)."""
+    names = finger_joint_names(side, finger)
+    a, b = keypoints[:, JOINT_INDEX[names[k - 1]]], keypoints[:, JOINT_INDEX[names[k]]]
+    source_hand = _hand_frame(keypoints, side)
+    in_hand = np.einsum("nji,nj->ni", source_hand, unit(b - a))
+    world = np.einsum("nij,nj->ni", pose.rotations[f"{side}_hand"], in_hand)
+    local = np.einsum("nji,nj->ni", pose.rotations[f"{side}_{finger}_{k - 1}"], world)
+    return np.degrees(np.arccos(np.clip(np.sum(local[1:] * local[:-1], axis=1), -1, 1)))
+
+
+@pytest.mark.parametrize("path", all_sequences(), ids=lambda p: p.stem)
+def test_every_finger_hinge_steps_no_further_than_its_source_segment_turned(path):
+    """Even where the source finger over-curls or bends backwards, a hinge moves no more in a frame than the
+    source segment turned (plus the catch-up), and never faster than the fingers' speed limit."""
+    keypoints = clip_keypoints(path, 16.0)
+    pose = retarget(keypoints)
+    catch_up, top = CATCH_UP_DEG_S / 30, body.FINGER_MAX_SPEED / 30
+    local = cues.finger_joint_rotations(pose)
+    for side in SIDES:
+        for finger in FINGERS:
+            for k in (2, 3):
+                output = cues.rotation_steps(local[f"{side}_{finger}_{k}"])
+                allowed = np.minimum(hinge_input_turns(pose, keypoints, side, finger, k) + catch_up, top)
+                assert (output <= allowed + 1e-6).all(), (side, finger, k, (output - allowed).max())
+            base = cues.rotation_steps(local[f"{side}_{finger}_1"])
+            assert base.max() <= np.sqrt(2) * top + 1e-6, (side, finger)
