@@ -1,0 +1,121 @@
+import copy
+import json
+
+import pytest
+
+from stimuli import cli
+from stimuli.audit import CUES, FIGURES, AuditError, audit_entries, audit_set
+from stimuli.build import build_stimulus_set
+from stimuli.clip import RenderSettings
+from tests.conftest import source_rows, write_source
+
+SETTINGS = RenderSettings(seconds=1.0, width=400, height=144, webm=False)
+SMALL = ["--seconds", "1", "--width", "400", "--height", "144", "--no-webm"]
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory):
+    root = tmp_path_factory.mktemp("audited")
+    source = write_source(root / "source.csv", source_rows(["1845"]))
+    summary = build_stimulus_set(source, root / "out", SETTINGS, stride=8.0, training_windows=1, attention_pairs=1,
+                                 workers=1)
+    return source, root / "out", summary, json.loads((root / "out" / "manifest.json").read_text())
+
+
+@pytest.mark.renders_set
+def test_every_entry_has_both_sides_figures_with_the_condition_shown_there(rendered):
+    _, _, _, manifest = rendered
+    for entry in manifest["stimuli"]:
+        assert "hand_outside_frames" not in entry
+        for side in ("left", "right"):
+            figures = entry["sides"][side]
+            assert figures["condition"] == entry[side] and figures["frames"] == SETTINGS.frame_count
+            assert set(FIGURES) <= set(figures)
+
+
+@pytest.mark.renders_set
+def test_the_audit_sums_each_conditions_sides(rendered):
+    _, out, summary, manifest = rendered
+    audit = audit_set(out)
+    assert audit == summary.audit and audit.stimuli == len(manifest["stimuli"]) == 6
+    assert {name: c.sides for name, c in audit.conditions.items()} == {"ground_truth": 6, "gan": 4, "still": 2}
+    for name, condition in audit.conditions.items():
+        shown = [e["sides"][s] for e in manifest["stimuli"] for s in ("left", "right") if e[s] == name]
+        for key in FIGURES:
+            assert getattr(condition, key) == sum(figures[key] for figures in shown), (name, key)
+        assert condition.seconds == pytest.approx(len(shown) * SETTINGS.seconds)
+    outside = audit.conditions["gan"].hand_outside_frames + audit.conditions["ground_truth"].hand_outside_frames
+    assert outside > 0  # the set has something to compare
+
+
+@pytest.mark.renders_set
+def test_it_warns_exactly_where_a_condition_differs_from_ground_truth_beyond_the_tolerance(rendered):
+    _, out, _, manifest = rendered
+    audit = audit_set(out)
+    truth, gan = audit.conditions["ground_truth"], audit.conditions["gan"]
+    expected = {cue.key for cue in CUES if cue.differs(gan.rate(cue), truth.rate(cue))}
+    assert {w.cue.key for w in audit.warnings} == expected
+    assert all(w.condition == "gan" for w in audit.warnings)  # never the still figure of the attention checks
+
+    entries = copy.deepcopy(manifest["stimuli"])
+    gan_sides = [e["sides"][s] for e in entries for s in ("left", "right") if e[s] == "gan"]
+    truth_snaps = truth.rate(CUES[1])
+    wanted = 2 * truth_snaps + 2  # the largest rate within the tolerance, per 12 s
+    seconds = len(gan_sides) * SETTINGS.seconds
+    for figures in gan_sides:
+        figures["finger_snaps"] = 0
+    gan_sides[0]["finger_snaps"] = int(wanted * seconds / 12.0)
+    assert "finger_snaps" not in {w.cue.key for w in audit_entries(entries, SETTINGS.fps).warnings}
+    gan_sides[0]["finger_snaps"] += 1
+    warned = [w for w in audit_entries(entries, SETTINGS.fps).warnings if w.cue.key == "finger_snaps"]
+    assert len(warned) == 1 and warned[0].value > wanted
+    assert "(tolerance at most 2 x the other's + 2 per 12 s)" in warned[0].message
+
+    frames = len(gan_sides) * SETTINGS.frame_count
+    for figures in gan_sides:
+        figures["hand_outside_frames"] = 0
+    inside = int((truth.rate(CUES[0]) + 0.02) * frames)  # the most frames within +-2 points of ground truth
+    gan_sides[0]["hand_outside_frames"] = min(inside, SETTINGS.frame_count)
+    gan_sides[1]["hand_outside_frames"] = inside - gan_sides[0]["hand_outside_frames"]
+    assert "hand_outside_frames" not in {w.cue.key for w in audit_entries(entries, SETTINGS.fps).warnings}
+    gan_sides[1]["hand_outside_frames"] += 1
+    warned = [w for w in audit_entries(entries, SETTINGS.fps).warnings if w.cue.key == "hand_outside_frames"]
+    assert len(warned) == 1 and "(tolerance +-2 percentage points)" in warned[0].message
+
+
+@pytest.mark.renders_set
+def test_python_m_stimuli_audit_prints_the_table_and_writes_the_json(rendered, capsys, tmp_path):
+    _, out, _, _ = rendered
+    assert cli.main(["audit", str(out), "--json", str(tmp_path / "audit.json")]) == 0
+    printed = capsys.readouterr().out
+    assert "audit of 6 stimuli" in printed and "ground_truth" in printed and "gan" in printed
+    written = json.loads((tmp_path / "audit.json").read_text())
+    assert set(written["conditions"]) == {"ground_truth", "gan", "still"}
+    assert {"frames", "hand_outside_frames", "finger_snaps"} <= set(written["conditions"]["gan"])
+    assert [w["message"] for w in written["warnings"]] == [w.message for w in audit_set(out).warnings]
+    for warning in written["warnings"]:
+        assert f"warning: {warning['message']}" in printed and warning["tolerance"] in warning["message"]
+
+
+@pytest.mark.renders_set
+def test_render_set_closes_with_the_same_audit(rendered, capsys):
+    source, out, _, _ = rendered
+    arguments = ["render-set", str(source), str(out), *SMALL, "--stride", "8", "--training", "1", "--attention", "1",
+                 "--workers", "1"]
+    assert cli.main(arguments) == 0
+    printed = capsys.readouterr().out
+    assert "6 stimuli (0 rendered, 6 reused)" in printed
+    assert "\n".join(audit_set(out).lines()) in printed
+
+
+def test_a_folder_without_a_manifest_is_one_message(tmp_path, capsys):
+    assert cli.main(["audit", str(tmp_path)]) == 2
+    assert capsys.readouterr().err == f"error: {tmp_path / 'manifest.json'}: no manifest (render the set with " \
+                                      "render-set first)\n"
+
+
+def test_a_manifest_without_per_side_figures_is_refused(tmp_path):
+    (tmp_path / "manifest.json").write_text(json.dumps({"settings": {"fps": 30}, "stimuli": [
+        {"id": "a", "left": "ground_truth", "right": "gan", "hand_outside_frames": 4}]}))
+    with pytest.raises(AuditError, match="written before per-side figures were recorded"):
+        audit_set(tmp_path)
