@@ -32,6 +32,17 @@ def test_the_gallery_previews_every_stimulus_with_its_labels(study, experimenter
     assert experimenter.get(f"/dashboard/demo/stimulus/{stimulus.pk}/clip.mp4").status_code == 200
 
 
+def test_the_gallery_shows_each_sides_figures_with_its_condition(study, experimenter):
+    page = experimenter.get("/dashboard/demo/gallery/").content.decode()
+    assert page.count('<table class="sides">') == study.stimuli.count()
+    for stimulus in study.stimuli.all():
+        for side in ("left", "right"):
+            figures = stimulus.sides[side]
+            assert figures["condition"] == getattr(stimulus, side)
+            assert (f"<tr><td>{side}</td><td>{figures['condition']}</td><td>{figures['hand_outside_frames']} of "
+                    f"{figures['frames']} frames</td><td>{figures['finger_snaps']}</td>") in page
+
+
 def test_exports_download_from_the_dashboard(study, experimenter):
     Walker(study).run(attentive)
     response = experimenter.get("/dashboard/demo/responses.csv")
