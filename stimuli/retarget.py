@@ -225,21 +225,22 @@ def _finger_angles(keypoints, side, finger, hand, base_frame, fps):
     to_base = np.einsum("ij,nkj->nik", base_frame.T, hand)
     directions = [np.einsum("nij,nj->ni", to_base, _unit(b - a)) for a, b in zip(points, points[1:])]
     if finger == "thumb":
-        limits, sideways_limit = list(body.THUMB_LIMITS.values()), body.THUMB_SIDEWAYS
+        limits_deg, sideways_limit = list(body.THUMB_LIMITS.values()), body.THUMB_SIDEWAYS
     else:
-        limits, sideways_limit = list(body.FINGER_LIMITS.values()), body.FINGER_SIDEWAYS
-    band, top_speed = np.radians(body.FINGER_SOFT_BAND), math.radians(body.FINGER_MAX_SPEED) / fps
+        limits_deg, sideways_limit = list(body.FINGER_LIMITS.values()), body.FINGER_SIDEWAYS
+    limits = [(math.radians(low), math.radians(high)) for low, high in limits_deg]
+    band, top_speed = math.radians(body.FINGER_SOFT_BAND), math.radians(body.FINGER_MAX_SPEED) / fps
     d = directions[0]
     flex = np.arcsin(np.clip(d[:, 2], -1.0, 1.0))
     sideways = np.arctan2(d[:, 0], np.where(np.abs(d[:, 1]) > 1e-6, np.abs(d[:, 1]), 1e-6))
     # Sideways angle means little when the finger points into the palm; fade it out there.
     sideways = _slew(_soft(sideways * np.cos(flex) ** 2, sideways_limit, body.FINGER_SOFT_BAND), top_speed)
-    flexions = [_slew(body.soft_limit(flex, *np.radians(limits[0]), band), top_speed)]
+    flexions = [_slew(body.soft_limit(flex, *limits[0], band), top_speed)]
     frame = _rot_z(-sideways) @ _rot_x(flexions[0])
     for d, limit in zip(directions[1:], limits[1:]):
         local = np.einsum("nji,nj->ni", frame, d)
-        followed = _follow_hinge(local, *np.radians(limit), math.radians(CATCH_UP_DEG_S) / fps, top_speed)
-        angle = body.soft_limit(followed, *np.radians(limit), band)
+        followed = _follow_hinge(local, *limit, math.radians(CATCH_UP_DEG_S) / fps, top_speed)
+        angle = body.soft_limit(followed, *limit, band)
         flexions.append(angle)
         frame = frame @ _rot_x(angle)
     return sideways, flexions
