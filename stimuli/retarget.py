@@ -12,7 +12,8 @@ continuous in time whatever the source does: a hinge's angle is followed from fr
 frame (never re-read from -180..180, where an over-curled finger would wrap round to the
 other limit), and it moves no further in a frame than the source segment itself turned, plus
 ``CATCH_UP_DEG_S`` (where the segment points along the hinge's axis, its angle in the hinge's
-plane is noise). No finger angle moves faster than ``body.FINGER_MAX_SPEED``.
+plane is noise); a base joint's two angles are followed the same way. No finger joint turns faster
+than ``body.FINGER_MAX_SPEED``.
 """
 import math
 from dataclasses import dataclass
@@ -234,8 +235,10 @@ def _finger_angles(keypoints, side, finger, hand, base_frame, fps):
     flex = np.arcsin(np.clip(d[:, 2], -1.0, 1.0))
     sideways = np.arctan2(d[:, 0], np.where(np.abs(d[:, 1]) > 1e-6, np.abs(d[:, 1]), 1e-6))
     # Sideways angle means little when the finger points into the palm; fade it out there.
-    sideways = _slew(_soft(sideways * np.cos(flex) ** 2, sideways_limit, body.FINGER_SOFT_BAND), top_speed)
-    flexions = [_slew(body.soft_limit(flex, *limits[0], band), top_speed)]
+    sideways, base_flex = _follow_base(_soft(sideways * np.cos(flex) ** 2, sideways_limit, body.FINGER_SOFT_BAND),
+                                       body.soft_limit(flex, *limits[0], band), d,
+                                       math.radians(CATCH_UP_DEG_S) / fps, top_speed)
+    flexions = [base_flex]
     frame = _rot_z(-sideways) @ _rot_x(flexions[0])
     for d, limit in zip(directions[1:], limits[1:]):
         local = np.einsum("nji,nj->ni", frame, d)
@@ -275,13 +278,21 @@ def _follow_hinge(local, low, high, catch_up, top_step):
     return np.array(out)
 
 
-def _slew(angle, top_step):
-    """(N,) the angles followed at most ``top_step`` a frame (the same units)."""
-    out, value = [], float(angle[0])
-    for target in angle.tolist():
-        value += min(max(target - value, -top_step), top_step)
-        out.append(value)
-    return np.array(out)
+def _follow_base(sideways, flex, directions, catch_up, top_step):
+    """The base joint's two angles (N,) radians, followed: each frame they move towards their values by at most
+    the segment's own turn (``directions`` (N, 3), unit) plus ``catch_up``, and never more than ``top_step``,
+    both together (the length of the step in the plane of the two angles, the joint's turn)."""
+    turn = np.arccos(np.clip(np.sum(directions[1:] * directions[:-1], axis=1), -1.0, 1.0))
+    steps = np.minimum(turn + catch_up, top_step).tolist()
+    side, bend = float(sideways[0]), float(flex[0])
+    out_side, out_bend = [side], [bend]
+    for target_side, target_bend, step in zip(sideways[1:].tolist(), flex[1:].tolist(), steps):
+        move_side, move_bend = target_side - side, target_bend - bend
+        scale = min(1.0, step / max(math.hypot(move_side, move_bend), 1e-12))
+        side, bend = side + scale * move_side, bend + scale * move_bend
+        out_side.append(side)
+        out_bend.append(bend)
+    return np.array(out_side), np.array(out_bend)
 
 
 def _wrap(angle):

@@ -197,10 +197,18 @@ def hinge_input_turns(pose, keypoints, side, finger, k):
     return np.degrees(np.arccos(np.clip(np.sum(local[1:] * local[:-1], axis=1), -1, 1)))
 
 
+def base_input_turns(keypoints, side, finger):
+    """(N - 1,) degrees: how far the source's first finger segment turned each frame in its hand's frame."""
+    names = finger_joint_names(side, finger)
+    a, b = keypoints[:, JOINT_INDEX[names[0]]], keypoints[:, JOINT_INDEX[names[1]]]
+    in_hand = np.einsum("nji,nj->ni", _hand_frame(keypoints, side), unit(b - a))
+    return np.degrees(np.arccos(np.clip(np.sum(in_hand[1:] * in_hand[:-1], axis=1), -1, 1)))
+
+
 @pytest.mark.parametrize("path", all_sequences(), ids=lambda p: p.stem)
-def test_every_finger_hinge_steps_no_further_than_its_source_segment_turned(path):
-    """Even where the source finger over-curls or bends backwards, a hinge moves no more in a frame than the
-    source segment turned (plus the catch-up), and never faster than the fingers' speed limit."""
+def test_every_finger_joint_steps_no_further_than_its_source_segment_turned(path):
+    """Even where the source finger over-curls or bends backwards, a finger joint moves no more in a frame than
+    the source segment turned (plus the catch-up), and never faster than the fingers' speed limit."""
     keypoints = clip_keypoints(path, 16.0)
     pose = retarget(keypoints)
     catch_up, top = CATCH_UP_DEG_S / 30, body.FINGER_MAX_SPEED / 30
@@ -211,5 +219,8 @@ def test_every_finger_hinge_steps_no_further_than_its_source_segment_turned(path
                 output = cues.rotation_steps(local[f"{side}_{finger}_{k}"])
                 allowed = np.minimum(hinge_input_turns(pose, keypoints, side, finger, k) + catch_up, top)
                 assert (output <= allowed + 1e-6).all(), (side, finger, k, (output - allowed).max())
+            # The base joint's two angles move together by at most the allowed step; composed as one rotation,
+            # finite steps of two axes differ from that by a second-order amount (0.1 degrees).
             base = cues.rotation_steps(local[f"{side}_{finger}_1"])
-            assert base.max() <= np.sqrt(2) * top + 1e-6, (side, finger)
+            allowed = np.minimum(base_input_turns(keypoints, side, finger) + catch_up, top)
+            assert (base <= allowed + 0.1).all(), (side, finger, (base - allowed).max())
