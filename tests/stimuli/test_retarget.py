@@ -157,19 +157,35 @@ def step(series):
 
 
 @pytest.mark.parametrize("path", all_sequences(), ids=lambda p: p.stem)
-def test_the_chest_turn_and_the_wrist_bend_never_step_further_than_the_source(path):
+def test_the_chest_turn_and_roll_and_the_wrist_bend_never_step_further_than_the_source(path):
     keypoints = clip_keypoints(path, 16.0)
     pose = retarget(keypoints)
     source_turn = np.degrees(np.unwrap(shoulder_yaw(keypoints)))
     assert step(cues.chest_turn(pose)).max() > 0.5
     assert (step(cues.chest_turn(pose)) <= step(source_turn) + 1e-6).all()
     assert np.abs(cues.chest_turn(pose)).max() < body.CHEST_MAX_YAW
+    line = keypoints[:, JOINT_INDEX["left_shoulder"]] - keypoints[:, JOINT_INDEX["right_shoulder"]]
+    source_roll = 0.5 * np.degrees(np.arctan2(line[:, 1], np.linalg.norm(line[:, [0, 2]], axis=1)))
+    yaw = np.radians(cues.chest_turn(pose))
+    unturned = np.einsum("nji,njk->nik", body_turn(yaw), pose.rotations["chest"])  # leaves the roll about z
+    roll = np.degrees(np.arctan2(unturned[:, 1, 0], unturned[:, 0, 0]))
+    assert (step(roll) <= step(source_roll) + 1e-6).all() and np.abs(roll).max() < body.CHEST_MAX_ROLL
+    for side in SIDES:
+        rest = body.CLAVICLE_REST if side == "right" else body.MIRROR_X @ body.CLAVICLE_REST
+        clavicle = np.einsum("nji,nj->ni", pose.rotations["chest"], pose.rotations[f"{side}_clavicle"][:, :, 1])
+        assert np.degrees(np.arccos(np.clip(clavicle @ rest, -1, 1))).max() < body.CLAVICLE_MAX_SWING
     for side in SIDES:
         fore = unit(keypoints[:, JOINT_INDEX[f"{side}_wrist"]] - keypoints[:, JOINT_INDEX[f"{side}_elbow"]])
         source_bend = np.degrees(np.arccos(np.clip(np.sum(fore * _hand_frame(keypoints, side)[:, :, 1], 1), -1, 1)))
         bend = cues.wrist_bend(pose, side)
         assert (step(bend) <= step(source_bend) + 1e-6).all(), side
         assert bend.max() < body.WRIST_MAX_BEND
+
+
+def body_turn(yaw):
+    """(N, 3, 3) turns about +y by yaw (N,) radians."""
+    c, s, o, i = np.cos(yaw), np.sin(yaw), np.zeros_like(yaw), np.ones_like(yaw)
+    return np.stack([np.stack([c, o, s], -1), np.stack([o, i, o], -1), np.stack([-s, o, c], -1)], -2)
 
 
 def test_the_limits_are_soft_where_the_source_goes_beyond_them():
