@@ -207,6 +207,7 @@ def run_audit(options: Mapping[str, Any], write: Callable[[str], object] = print
     report_audit(audit, write, warn)
     if options["json"]:
         path = Path(options["json"])
+        path.parent.mkdir(parents=True, exist_ok=True)
         partial = path.with_name(f".partial-{path.name}")
         partial.write_text(json.dumps(audit.to_dict(), indent=2))
         partial.replace(path)
