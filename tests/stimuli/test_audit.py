@@ -5,21 +5,17 @@ import pytest
 
 from stimuli import cli
 from stimuli.audit import CUES, FIGURES, AuditError, audit_entries, audit_set
-from stimuli.build import build_stimulus_set
 from stimuli.clip import RenderSettings
-from tests.conftest import source_rows, write_source
+from tests.conftest import SET_OPTIONS, SET_SETTINGS
 
-SETTINGS = RenderSettings(seconds=1.0, width=400, height=144, webm=False)
-SMALL = ["--seconds", "1", "--width", "400", "--height", "144", "--no-webm"]
+SETTINGS = RenderSettings(**SET_SETTINGS)
 
 
 @pytest.fixture(scope="module")
-def rendered(tmp_path_factory):
-    root = tmp_path_factory.mktemp("audited")
-    source = write_source(root / "source.csv", source_rows(["1845"]))
-    summary = build_stimulus_set(source, root / "out", SETTINGS, stride=8.0, training_windows=1, attention_pairs=1,
-                                 workers=1)
-    return source, root / "out", summary, json.loads((root / "out" / "manifest.json").read_text())
+def rendered(rendered_set):
+    """The session's real rendered set (1-s clips of two fragments): source, OUT_DIR, summary, manifest."""
+    return (rendered_set.source, rendered_set.out, rendered_set.summary,
+            json.loads(rendered_set.manifest.read_text()))
 
 
 @pytest.mark.renders_set
@@ -37,8 +33,11 @@ def test_every_entry_has_both_sides_figures_with_the_condition_shown_there(rende
 def test_the_audit_sums_each_conditions_sides(rendered):
     _, out, summary, manifest = rendered
     audit = audit_set(out)
-    assert audit == summary.audit and audit.stimuli == len(manifest["stimuli"]) == 6
-    assert {name: c.sides for name, c in audit.conditions.items()} == {"ground_truth": 6, "gan": 4, "still": 2}
+    assert audit == summary.audit and audit.stimuli == len(manifest["stimuli"]) == 26
+    shown = [entry[side] for entry in manifest["stimuli"] for side in ("left", "right")]
+    sides = {name: shown.count(name) for name in audit.conditions}
+    assert {name: c.sides for name, c in audit.conditions.items()} == sides
+    assert set(sides) == {"ground_truth", "gan", "still"} and sum(sides.values()) == 52
     for name, condition in audit.conditions.items():
         shown = [e["sides"][s] for e in manifest["stimuli"] for s in ("left", "right") if e[s] == name]
         for key in FIGURES:
@@ -88,7 +87,7 @@ def test_python_m_stimuli_audit_prints_the_table_and_writes_the_json(rendered, c
     _, out, _, _ = rendered
     assert cli.main(["audit", str(out), "--json", str(tmp_path / "audit.json")]) == 0
     printed = capsys.readouterr().out
-    assert "audit of 6 stimuli" in printed and "ground_truth" in printed and "gan" in printed
+    assert "audit of 26 stimuli" in printed and "ground_truth" in printed and "gan" in printed
     written = json.loads((tmp_path / "audit.json").read_text())
     assert set(written["conditions"]) == {"ground_truth", "gan", "still"}
     assert {"frames", "hand_outside_frames", "finger_snaps"} <= set(written["conditions"]["gan"])
@@ -98,13 +97,15 @@ def test_python_m_stimuli_audit_prints_the_table_and_writes_the_json(rendered, c
 
 
 @pytest.mark.renders_set
-def test_render_set_closes_with_the_same_audit(rendered, capsys):
-    source, out, _, _ = rendered
-    arguments = ["render-set", str(source), str(out), *SMALL, "--stride", "8", "--training", "1", "--attention", "1",
+def test_render_set_closes_with_the_same_audit(rendered_set, capsys, tmp_path):
+    out = rendered_set.copy_to(tmp_path / "out")
+    size = [f"--{name}={SET_SETTINGS[name]:g}" for name in ("seconds", "width", "height")]
+    arguments = ["render-set", str(rendered_set.source), str(out), *size, "--stride", f"{SET_OPTIONS['stride']:g}",
+                 "--training", str(SET_OPTIONS["training_windows"]), "--attention", str(SET_OPTIONS["attention_pairs"]),
                  "--workers", "1"]
     assert cli.main(arguments) == 0
     printed = capsys.readouterr().out
-    assert "6 stimuli (0 rendered, 6 reused)" in printed
+    assert "26 stimuli (0 rendered, 26 reused)" in printed
     assert "\n".join(audit_set(out).lines()) in printed
 
 
