@@ -45,7 +45,7 @@ def pose_file(path: str | Path) -> AvatarPose:
     """The whole pose file retargeted at its own frame rate, as a clip would see it."""
     sequence = load_motion(path)
     keypoints = motion.prepare(sequence.keypoints, sequence.fps, 0.0, sequence.duration_s, sequence.fps)
-    return retarget(keypoints)
+    return retarget(keypoints, sequence.fps)
 
 
 def posed_avatar(pose: AvatarPose, frame: int) -> PosedAvatar:
