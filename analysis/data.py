@@ -1,24 +1,34 @@
-"""Reading the export (responses.csv, participants.csv) and applying the exclusions, which come before any test and
-never depend on performance."""
+"""Reading the export (responses.csv, participants.csv) as analysis/columns.py declares it, and applying the
+exclusions, which come before any test and never depend on performance."""
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from .columns import OPTIONAL_COLUMNS, PARTICIPANT_COLUMNS
-from .columns import RESPONSE_COLUMNS as COLUMNS
+from stimuli.tasks import GROUND_TRUTH, TASKS
 
-TASKS = ("turing", "match", "attention")
-BOOLEANS = ("training", "chose_target", "interrupted", "attention_failed")
+from . import columns
+
+COLUMNS = columns.RESPONSE_COLUMNS
+REQUIRED = [column.name for column in columns.RESPONSE if not column.optional]
+BOOLEANS = columns.of_kind(columns.RESPONSE, columns.BOOLEAN)
+COUNTS = columns.of_kind(columns.RESPONSE, columns.COUNT)  # read as floats, NaN for unknown
+PARTICIPANTS_REQUIRED = [column.name for column in columns.PARTICIPANT if not column.optional]
+TASK_NAMES = [task.name for task in TASKS]
 DELIMITERS = {",": "comma", ";": "semicolon", "\t": "tab"}
-# Whole numbers the export leaves empty when unknown; read as floats, NaN for unknown.
-COUNTS = ("media_bytes", "stalls", "stall_ms", "hidden_ms", "pauses", "rate_changes", "seek_attempts")
-FINISHED = ("completed", "submitted")
+# The statuses of participants.csv for a participant who finished the study (the server's FINISHED also counts those
+# stopped by attention checks, whom the attention rule excludes anyway).
+COMPLETED_STATUSES = ("completed", "submitted")
 
 
 class AnalysisError(ValueError):
     """Bad input or a study nothing can be computed on; the message names the file, line or option."""
+
+
+_tested = {task.name: task.tested for task in TASKS}
+_outcome_is_target = {task.name: task.outcome_is_target for task in TASKS}
+_against_ground_truth = {task.name: task.target == GROUND_TRUTH for task in TASKS}
 
 
 def _line(mask: pd.Series) -> int:
@@ -49,16 +59,16 @@ def _count(series: pd.Series, name: str, path: object) -> pd.Series:
 
 def _systems(frame: pd.DataFrame, path: object) -> pd.Series:
     """The system of each test trial: the export's ``system``, or, for an export without one (or with it empty
-    throughout), the one generated condition of the task-1 trials ("generated" when they name several)."""
-    test = frame.task != "attention"
+    throughout), the one generated condition shown against the ground truth ("generated" when they name several)."""
+    test = frame.task.map(_tested)
     given = frame["system"].str.strip() if "system" in frame.columns else pd.Series("", index=frame.index)
     if (given[test] != "").any():
         empty = test & (given == "")
         if empty.any():
             raise AnalysisError(f"{path}, line {_line(empty)}: empty system (other trials name theirs)")
         return given.where(test, "")
-    turing = frame[(frame.task == "turing") & ~frame.training]
-    generated = set(np.where(turing.target_side == "left", turing.right, turing.left))
+    against_real = frame[frame.task.map(_against_ground_truth) & ~frame.training]
+    generated = set(np.where(against_real.target_side == "left", against_real.right, against_real.left))
     name = generated.pop() if len(generated) == 1 else "generated"
     return pd.Series(np.where(test, name, ""), index=frame.index)
 
@@ -94,7 +104,7 @@ def parse(frame: pd.DataFrame, path: object = "responses") -> pd.DataFrame:
     """Checks and types an export read as strings (from a file, or a simulation). Columns beyond the export's
     are kept as they are, so later exports can add some."""
     frame = frame.astype(str)
-    missing = [c for c in COLUMNS if c not in frame.columns and c not in OPTIONAL_COLUMNS]
+    missing = [c for c in REQUIRED if c not in frame.columns]
     if missing:
         hint = ""
         if len(frame.columns) == 1 and any(d in frame.columns[0] for d in ";\t|"):
@@ -106,13 +116,14 @@ def parse(frame: pd.DataFrame, path: object = "responses") -> pd.DataFrame:
         empty = frame[name].str.strip() == ""
         if empty.any():
             raise AnalysisError(f"{path}, line {_line(empty)}: empty {name}")
-    unknown = ~frame["task"].isin(TASKS)
+    unknown = ~frame["task"].isin(TASK_NAMES)
     if unknown.any():
         row = _line(unknown)
         raise AnalysisError(f"{path}, line {row}: unknown task {frame['task'].iloc[row - 2]!r} "
-                            f"(expected {', '.join(TASKS)})")
+                            f"(expected {', '.join(TASK_NAMES)})")
     for name in BOOLEANS:
-        frame[name] = _boolean(frame[name], name, path)
+        if name in frame.columns:
+            frame[name] = _boolean(frame[name], name, path)
     for name in ("target_side", "chosen_side"):
         bad = ~frame[name].isin(["left", "right"])
         if bad.any():
@@ -138,14 +149,29 @@ def parse(frame: pd.DataFrame, path: object = "responses") -> pd.DataFrame:
     return frame
 
 
+def as_text(frame: pd.DataFrame) -> pd.DataFrame:
+    """A frame as ``parse`` returns it, written back as the export's text: booleans true or false, counts whole
+    numbers or empty; so that ``parse(as_text(frame))`` is ``frame``."""
+    text = {}
+    for name in frame.columns:
+        values = frame[name].to_numpy()
+        if name in BOOLEANS and values.dtype == bool:
+            text[name] = np.where(values, "true", "false")
+        elif name in COUNTS and values.dtype.kind == "f":
+            text[name] = np.where(np.isnan(values), "", np.nan_to_num(values).astype(np.int64).astype(str))
+        else:
+            text[name] = values
+    return pd.DataFrame(text, index=frame.index).astype(str)
+
+
 def read_participants(path: str | Path) -> pd.DataFrame:
     """participants.csv of the export, for the participant flow; needs only participant and status."""
     path = Path(path)
     frame = _read_csv(path)
-    missing = [c for c in ("participant", "status") if c not in frame.columns]
+    missing = [c for c in PARTICIPANTS_REQUIRED if c not in frame.columns]
     if missing:
         raise AnalysisError(f"{path}: missing column(s) {', '.join(missing)} "
-                            f"(expected {', '.join(PARTICIPANT_COLUMNS)})")
+                            f"(expected {', '.join(columns.PARTICIPANT_COLUMNS)})")
     return frame
 
 
@@ -200,9 +226,9 @@ def _finished(frame: pd.DataFrame, participants: pd.DataFrame | None) -> tuple[s
                           f"{int(answered.max())} trials, the most anyone answered)")
     status = participants.status.str.strip().str.lower()
     listed = set(participants.participant)
-    finished = set(participants.participant[status.isin(FINISHED)])
+    finished = set(participants.participant[status.isin(COMPLETED_STATUSES)])
     unlisted = set(answered.index) - listed
-    how = f"from participants.csv (status {' or '.join(FINISHED)})"
+    how = f"from participants.csv (status {' or '.join(COMPLETED_STATUSES)})"
     if unlisted:
         finished |= inferred & unlisted
         how += (f"; {len(unlisted)} participant(s) it does not list inferred from the responses (answered all "
@@ -234,7 +260,7 @@ def apply_exclusions(frame: pd.DataFrame, relaxed: bool = False, rules: Rules | 
     stall = _threshold(frame, "stall_ms", rules.max_stall_ms, "--max-stall-ms")
     hide = _threshold(frame, "hidden_ms", rules.max_hidden_ms, "--max-hidden-ms")
     strict = not relaxed
-    failed_checks = frame[(frame.task == "attention") & ~frame.chose_target].participant
+    failed_checks = frame[~frame.task.map(_tested) & ~frame.chose_target].participant
     failed = set(failed_checks) | set(frame[frame.attention_failed].participant)
     not_applied = []
     if rules.include_incomplete:
@@ -250,7 +276,7 @@ def apply_exclusions(frame: pd.DataFrame, relaxed: bool = False, rules: Rules | 
         not_applied.append("Trials whose clip was never fetched could not be excluded: the export has no "
                            "media_requested_at (it predates the server recording fetches).")
     training = frame.training
-    attention = ~training & (frame.task == "attention")
+    attention = ~training & ~frame.task.map(_tested)
     test = ~training & ~attention
     by_failed = test & frame.participant.isin(failed) & strict
     incomplete = test & ~by_failed & ~frame.participant.isin(finished) & strict
@@ -262,10 +288,11 @@ def apply_exclusions(frame: pd.DataFrame, relaxed: bool = False, rules: Rules | 
     dropped = training | attention | by_failed | incomplete | unfetched | interrupted | stalled | hidden
     kept = frame[~dropped].copy()
     kept["chose_left"] = kept.chosen_side == "left"
-    # The outcome each hypothesis is about: task 1, the generated motion taken for real; task 2, the matched one chosen.
-    kept["outcome"] = np.where(kept.task == "turing", ~kept.chose_target, kept.chose_target).astype(int)
+    # The outcome each hypothesis is about: choosing the target, or the other side (task 1: generated taken for real).
+    on_target = kept.task.map(_outcome_is_target).to_numpy(bool)
+    kept["outcome"] = np.where(on_target, kept.chose_target, ~kept.chose_target).astype(int)
     # +0.5 when the outcome's option was on the left, for the side covariate.
-    outcome_left = np.where(kept.task == "turing", kept.target_side == "right", kept.target_side == "left")
+    outcome_left = np.where(on_target, kept.target_side == "left", kept.target_side == "right")
     kept["outcome_side"] = np.where(outcome_left, 0.5, -0.5)
     unfinished = set(frame.participant) - finished - failed
     return kept, Exclusions(len(frame), int(training.sum()), int(attention.sum()), len(failed),
@@ -304,7 +331,7 @@ def participant_flow(frame: pd.DataFrame, exclusions: Exclusions, participants: 
         return Flow(None, None, None, None, None, None, **common)
     status = participants.status.str.strip().str.lower()
     declined = int((status == "declined").sum())
-    completed = int(status.isin(["completed", "submitted"]).sum())
+    completed = int(status.isin(COMPLETED_STATUSES).sum())
     flagged = int((status == "flagged").sum())
     consented = len(participants) - declined
     return Flow(len(participants), declined, consented, consented - completed - flagged, flagged, completed,

@@ -1,4 +1,4 @@
-"""Design planning: power of the headline test and of the task-1 equivalence test, by formula and by simulation.
+"""Design planning: power of the headline test and of the equivalence test (task 1's), by formula and by simulation.
 
 On the logit scale the headline estimate's variance is about
     SE² = σs²/S + σp²/P + 1 / (P·S·p(1−p))
@@ -26,9 +26,13 @@ import numpy as np
 from scipy import integrate, stats
 from scipy.special import logit
 
-from .data import apply_exclusions, parse
-from .simulate import simulate
+from stimuli.tasks import TESTED
+
+from .data import apply_exclusions
+from .simulate import responses
 from .stats import clustered_logit, equivalence, system_model
+
+EQUIVALENCE_TASK = next(task for task in TESTED if task.equivalence)  # simulated at the rate, the other at 0.5
 
 
 @dataclass(frozen=True)
@@ -69,10 +73,10 @@ def simulated(participants: int, stimuli: int, sd_participant: float, sd_stimulu
     """The same two powers, counted over simulated studies analysed like real ones."""
     rejected = equivalent = 0
     for k in range(simulations):
-        frame = simulate(participants, stimuli, rate, 0.5, sd_participant, sd_stimulus, seed=seed + k,
-                         match_stimuli=2, training=0, attention=0)
-        kept, _ = apply_exclusions(parse(frame))
-        headline = clustered_logit(kept[kept.task == "turing"])
+        frame = responses(participants, stimuli, rate, 0.5, sd_participant, sd_stimulus, seed=seed + k,
+                          match_stimuli=2, training=0, attention=0)
+        kept, _ = apply_exclusions(frame)
+        headline = clustered_logit(kept[kept.task == EQUIVALENCE_TASK.name])
         rejected += headline.pvalue < alpha
         equivalent += equivalence(headline, margin, alpha).equivalent
     return Power(rejected / simulations, equivalent / simulations, float("nan"), min(participants, stimuli) - 1)
@@ -95,22 +99,41 @@ def pairwise_simulated(participants: int, stimuli: int, sd_participant: float, s
     """The pairwise power counted over simulated two-system studies analysed like real ones."""
     rejected = 0
     for k in range(simulations):
-        frame = simulate(participants, stimuli, rate, 0.5, sd_participant, sd_stimulus, seed=seed + k,
-                         match_stimuli=2, training=0, attention=0, systems=[("A", rate, 0.5), ("B", other, 0.5)])
-        kept, _ = apply_exclusions(parse(frame))
-        rejected += system_model(kept[kept.task == "turing"]).difference("A", "B").pvalue < alpha
+        frame = responses(participants, stimuli, rate, 0.5, sd_participant, sd_stimulus, seed=seed + k,
+                          match_stimuli=2, training=0, attention=0, systems=[("A", rate, 0.5), ("B", other, 0.5)])
+        kept, _ = apply_exclusions(frame)
+        rejected += system_model(kept[kept.task == EQUIVALENCE_TASK.name]).difference("A", "B").pvalue < alpha
     return rejected / simulations
 
 
 def stimuli_needed(participants: int, sd_participant: float, sd_stimulus: float, rate: float,
                    margin: float = 0.05, alpha: float = 0.05, target: float = 0.8, which: str = "headline",
                    most: int = 2000) -> int | None:
-    """The fewest stimuli giving the target power (by formula), or None if even ``most`` don't."""
-    for stimuli in range(3, most + 1):
+    """The fewest stimuli (3 or more) giving the target power (by formula), or None if even ``most`` don't.
+
+    Power grows with the stimuli (the SE shrinks, the df grow), and doubling them shrinks the SE by at most √2: so
+    doubling from 3 until the target is reached, then halving the last step, finds the count a scan of 3, 4, 5, …
+    finds, in about 20 evaluations (each an integral) instead of up to 2000. The small steps in power also keep the
+    search clear of the very large noncentralities where scipy's noncentral t returns NaN."""
+
+    def enough(stimuli: int) -> bool:
         power = formula(participants, stimuli, sd_participant, sd_stimulus, rate, margin, alpha)
-        if getattr(power, which) >= target:
-            return stimuli
-    return None
+        return bool(getattr(power, which) >= target)
+
+    if most < 3:
+        return None
+    short, stimuli = 2, 3  # short: the most stimuli known to fall short of the target
+    while not enough(stimuli):
+        if stimuli == most:
+            return None
+        short, stimuli = stimuli, min(most, 2 * stimuli)
+    while stimuli - short > 1:
+        middle = (short + stimuli) // 2
+        if enough(middle):
+            stimuli = middle
+        else:
+            short = middle
+    return stimuli
 
 
 def main(argv: list[str] | None = None) -> int:

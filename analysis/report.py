@@ -2,13 +2,16 @@
 package), rates.png, stimuli.png, participants.png. Everything is made in memory first, so a failure writes nothing."""
 import json
 from pathlib import Path
+from typing import Protocol
 
 import markdown
 
-from . import figures
-from .results import TASK_NAMES, Decision, Results
+from stimuli.tasks import task as task_named
 
-FILES = ("report.html", "report.md", "results.json", "rates.png", "stimuli.png", "participants.png")
+from . import figures
+from .results import HeadlineTest, Results, Test, named
+
+# The tests table's columns: each a Test attribute's name, as results.json has them.
 TEST_COLUMNS = ["task", "speaker", "method", "estimate", "ci_low", "ci_high", "pvalue", "n_responses",
                 "n_participants", "n_stimuli", "decision"]
 STYLE = ("body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em}"
@@ -32,18 +35,43 @@ def _speaker(value: str | None) -> str:
     return "*all speakers*" if value is None else _fmt(value)
 
 
-def _ci(row: dict, low: str = "ci_low", high: str = "ci_high") -> str:
-    if row.get(low) is None:
+class _Interval(Protocol):
+    @property
+    def ci_low(self) -> float | None: ...
+    @property
+    def ci_high(self) -> float | None: ...
+
+
+class _OfTask(Protocol):
+    @property
+    def task(self) -> str: ...
+    @property
+    def system(self) -> str | None: ...
+
+
+def _ci(row: _Interval) -> str:
+    if row.ci_low is None or row.ci_high is None:
         return "no CI"
-    return f"95% CI {_percent(row[low])}–{_percent(row[high])}"
+    return f"95% CI {_percent(row.ci_low)}–{_percent(row.ci_high)}"
 
 
-def _label(results: Results, row: dict | Decision, short: bool = False) -> str:
+def _name(task: str) -> str:
+    return named(task_named(task))
+
+
+def _label(results: Results, row: _OfTask, short: bool = False) -> str:
     """The task's name, and the system's when there are several."""
-    task = row["task"] if isinstance(row, dict) else row.task
-    system = row.get("system") if isinstance(row, dict) else row.system
-    name = task if short else TASK_NAMES[task]
-    return f"{name}, {system}" if len(results.systems) > 1 and system else name
+    name = row.task if short else _name(row.task)
+    return f"{name}, {row.system}" if len(results.systems) > 1 and row.system else name
+
+
+def _test_cells(row: Test, several: bool) -> list[str]:
+    """The tests table's cells: the row's documented attributes, and Holm's p where it is in a Holm family."""
+    holm = row.pvalue_holm if isinstance(row, HeadlineTest) else None
+    return ([_fmt(row.system)] if several else []) + [
+        _fmt(row.task), _speaker(row.speaker), _fmt(row.method), _fmt(row.estimate), _fmt(row.ci_low),
+        _fmt(row.ci_high), _fmt(row.pvalue), _fmt(row.n_responses), _fmt(row.n_participants), _fmt(row.n_stimuli),
+        _fmt(row.decision), _fmt(holm)]
 
 
 def _table(header: list[str], rows: list[list[str]]) -> list[str]:
@@ -117,14 +145,14 @@ def _mixed(results: Results) -> list[str]:
         return lines + ["Not run for this report.", ""]
     rows = []
     for m in results.mixed_models:
-        if m.get("estimate") is None:
-            rows.append([_label(results, m), m["decision"], "", "", "", "", "", ""])
+        if m.estimate is None or m.odds_ratio_ci is None:
+            rows.append([_label(results, m), m.decision, "", "", "", "", "", ""])
             continue
-        rows.append([_label(results, m), _percent(m["estimate"]), _ci(m), f"{m['pvalue']:.3g}",
-                     f"{m['odds_ratio']:.3f} ({m['odds_ratio_ci'][0]:.3f}–{m['odds_ratio_ci'][1]:.3f})",
-                     f"{m['sd_participant']:.3f} / {m['sd_stimulus']:.3f}",
-                     f"{m['icc_participant']:.3f} / {m['icc_stimulus']:.3f}",
-                     "yes" if m["converged"] else "**no**"])
+        rows.append([_label(results, m), _percent(m.estimate), _ci(m), f"{m.pvalue:.3g}",
+                     f"{m.odds_ratio:.3f} ({m.odds_ratio_ci[0]:.3f}–{m.odds_ratio_ci[1]:.3f})",
+                     f"{m.sd_participant:.3f} / {m.sd_stimulus:.3f}",
+                     f"{m.icc_participant:.3f} / {m.icc_stimulus:.3f}",
+                     "yes" if m.converged else "**no**"])
     return lines + _table(["task", "estimate", "95% CI (Wald)", "p", "odds ratio (95% CI)",
                            "SD participant / stimulus (logit)", "ICC participant / stimulus", "converged"], rows)
 
@@ -138,13 +166,13 @@ def _comparisons(results: Results) -> list[str]:
              "across the pairs of each task. A difference is said only where the Holm-adjusted test is significant.",
              ""] + [f"- {sentence}" for sentence in results.comparison_sentences] + ["", "### Ranking", ""]
     lines += _table(["task", "rank", "system", "estimate", "95% CI", "responses", "significantly above"],
-                    [[TASK_NAMES[r["task"]], str(r["rank"]), _fmt(r["system"]), _percent(r["estimate"]), _ci(r),
-                      str(r["n_responses"]), ", ".join(r["significantly_above"]) or "–"] for r in results.ranking])
+                    [[_name(r.task), str(r.rank), _fmt(r.system), _percent(r.estimate), _ci(r),
+                      str(r.n_responses), ", ".join(r.significantly_above) or "–"] for r in results.ranking])
     lines += ["### Pairs", ""]
     lines += _table(["task", "pair", "difference (first − second)", "95% CI", "log odds ratio", "df", "p", "Holm p"],
-                    [[TASK_NAMES[c["task"]], f"{_fmt(c['first'])} − {_fmt(c['second'])}",
-                      f"{100 * c['difference']:+.1f} pp", f"{100 * c['ci_low']:+.1f} to {100 * c['ci_high']:+.1f} pp",
-                      f"{c['log_odds_ratio']:.3f}", f"{c['df']:g}", f"{c['pvalue']:.3g}", f"{c['pvalue_holm']:.3g}"]
+                    [[_name(c.task), f"{_fmt(c.first)} − {_fmt(c.second)}",
+                      f"{100 * c.difference:+.1f} pp", f"{100 * c.ci_low:+.1f} to {100 * c.ci_high:+.1f} pp",
+                      f"{c.log_odds_ratio:.3f}", f"{c.df:g}", f"{c.pvalue:.3g}", f"{c.pvalue_holm:.3g}"]
                      for c in results.comparisons])
     return lines
 
@@ -160,55 +188,55 @@ def _markdown(results: Results, source: str) -> str:
     lines += _flow(results)
     lines += ["## Tests", "", "Speaker *all speakers* is every speaker pooled. The headline test is the two-way "
               "cluster-robust logistic model; its df count clusters by Kish's effective number (Σn)²/Σn².", ""]
-    columns = (["system"] if len(results.systems) > 1 else []) + TEST_COLUMNS
-    lines += _table(columns + ["Holm p"], [[_speaker(row.get(c)) if c == "speaker" else _fmt(row.get(c))
-                                            for c in columns + ["pvalue_holm"]] for row in results.tests])
+    several = len(results.systems) > 1
+    lines += _table((["system"] if several else []) + TEST_COLUMNS + ["Holm p"],
+                    [_test_cells(row, several) for row in results.tests])
     lines += ["## Odds ratios (headline test)", "", "The odds of the outcome against even odds (1 = a rate of 50%).",
               ""]
     lines += _table(["task", "speaker", "odds ratio", "95% CI"],
-                    [[_label(results, r), _speaker(r["speaker"]), f"{r['odds_ratio']:.3f}",
-                      f"{r['odds_ratio_ci'][0]:.3f}–{r['odds_ratio_ci'][1]:.3f}"]
-                     for r in results.tests if r.get("odds_ratio") is not None])
+                    [[_label(results, r), _speaker(r.speaker), f"{r.odds_ratio:.3f}",
+                      f"{r.odds_ratio_ci[0]:.3f}–{r.odds_ratio_ci[1]:.3f}"]
+                     for r in results.tests if isinstance(r, HeadlineTest)])
     lines += _mixed(results)
     lines += ["## Sensitivity analysis: exclusions relaxed", "",
               "The headline test again, keeping participants who failed an attention check or never finished, "
               "and trials interrupted, never fetched, stalled or hidden too long.", ""]
     lines += _table(["task", "participants", "responses", "estimate", "95% CI", "p", "decision", "same as main"],
-                    [[_label(results, r), str(r["n_participants"]), str(r["n_responses"]), _percent(r["estimate"]),
-                      _ci(r), _fmt(r["pvalue"]), r["outcome"], "yes" if r["same_outcome"] else "**no**"]
+                    [[_label(results, r), str(r.n_participants), str(r.n_responses), _percent(r.estimate),
+                      _ci(r), _fmt(r.pvalue), r.outcome, "yes" if r.same_outcome else "**no**"]
                      for r in results.sensitivity])
     lines += ["## Side bias", ""]
     for row in results.side_bias:
-        tested = f"{_ci(row)}, p = {row['pvalue']:.3g}" if row["pvalue"] is not None else row["decision"]
-        lines.append(f"- {_label(results, row)}: chose left {_percent(row['estimate'])} ({tested}); "
+        tested = f"{_ci(row)}, p = {row.pvalue:.3g}" if row.pvalue is not None else row.decision
+        lines.append(f"- {_label(results, row)}: chose left {_percent(row.estimate)} ({tested}); "
                      "the side is also a covariate of the headline model.")
     lines += ["", "## Rates", "", "The headline estimate with its 95% CI; the raw share and the SD across participants "
               "(the paper's error bars) beside it.", ""]
     lines += _table(["task", "speaker", "estimate", "95% CI", "raw rate", "SD across participants", "responses",
                      "participants"],
-                    [[_label(results, r, short=True), _speaker(r["speaker"]), _percent(r["estimate"]), _ci(r),
-                      f"{r['rate']:.3f}",
-                      f"{r['spread_participants']:.3f}", str(r["n_responses"]), str(r["n_participants"])]
+                    [[_label(results, r, short=True), _speaker(r.speaker), _percent(r.estimate), _ci(r),
+                      f"{r.rate:.3f}",
+                      f"{r.spread_participants:.3f}", str(r.n_responses), str(r.n_participants)]
                      for r in results.rates])
     lines += ["## Per-participant rates", ""]
     lines += _table(["task", "participants", "min", "quartiles", "max", "at 0%", "at 100%", "responses each (median)"],
-                    [[TASK_NAMES[task], str(p["n"]), f"{p['min']:.2f}", f"{p['q1']:.2f} / {p['median']:.2f} / "
-                      f"{p['q3']:.2f}", f"{p['max']:.2f}", str(p["all_zero"]), str(p["all_one"]),
-                      f"{p['responses_median']:g}"] for task, p in results.participants.items()])
+                    [[_name(task), str(p.n), f"{p.min:.2f}", f"{p.q1:.2f} / {p.median:.2f} / "
+                      f"{p.q3:.2f}", f"{p.max:.2f}", str(p.all_zero), str(p.all_one),
+                      f"{p.responses_median:g}"] for task, p in results.participants.items()])
     lines += ["![per-participant rates](participants.png)", "", "## Allocation: responses per stimulus", "",
               "Effective stimuli = (Σn)²/Σn² (Kish): equal to the stimuli shown when each has as many responses.", ""]
     lines += _table(["task", "speaker", "stimuli", "responses per stimulus", "effective stimuli", "balance"],
-                    [[_label(results, r, short=True), _speaker(r["speaker"]), str(r["stimuli"]),
-                      f"{r['responses_min']}–{r['responses_max']}",
-                      f"{r['effective_stimuli']:.1f}", f"{r['stimulus_ratio']:.2f}"] for r in results.balance])
+                    [[_label(results, r, short=True), _speaker(r.speaker), str(r.stimuli),
+                      f"{r.responses_min}–{r.responses_max}",
+                      f"{r.effective_stimuli:.1f}", f"{r.stimulus_ratio:.2f}"] for r in results.balance])
     for task, rows in results.stimuli.items():
-        lines += [f"## Per stimulus: {TASK_NAMES[task]}", ""]
+        lines += [f"## Per stimulus: {_name(task)}", ""]
         lines += _table(["stimulus", "speaker", "fragment", "n", "rate", "Wilson 95%", "Clopper–Pearson 95%", "p",
                          "Holm p"],
-                        [[_fmt(r["pair"]), _fmt(r["speaker"]), _fmt(r["fragment"]), str(r["n"]), f"{r['rate']:.2f}",
-                          f"{r['wilson_low']:.2f}–{r['wilson_high']:.2f}",
-                          f"{r['exact_low']:.2f}–{r['exact_high']:.2f}",
-                          f"{r['pvalue']:.3g}", f"{r['pvalue_holm']:.3g}"] for r in rows])
+                        [[_fmt(r.pair), _fmt(r.speaker), _fmt(r.fragment), str(r.n), f"{r.rate:.2f}",
+                          f"{r.wilson_low:.2f}–{r.wilson_high:.2f}",
+                          f"{r.exact_low:.2f}–{r.exact_high:.2f}",
+                          f"{r.pvalue:.3g}", f"{r.pvalue_holm:.3g}"] for r in rows])
     lines += ["![rates](rates.png)", "", "![stimuli](stimuli.png)", "", "## Software", "",
               ", ".join(f"{name} {version or 'unknown'}" for name, version in results.software.items()), ""]
     return "\n".join(lines)
@@ -216,12 +244,12 @@ def _markdown(results: Results, source: str) -> str:
 
 def render(results: Results, source: str = "") -> dict[str, bytes]:
     """Every file of the report, by name, as bytes."""
-    data = results.to_json()
+    data = results.to_dict()
     text = _markdown(results, source)
     body = markdown.markdown(text, extensions=["tables"], output_format="html")
     page = (f"<!doctype html><html><head><meta charset='utf-8'><title>Analysis</title><style>{STYLE}</style>"
             f"</head><body>{body}</body></html>")
-    overall = {r["task"]: r["estimate"] for r in results.rates if r["speaker"] is None and len(results.systems) < 2}
+    overall = {r.task: r.estimate for r in results.rates if r.speaker is None and len(results.systems) < 2}
     return {"results.json": json.dumps(data, indent=2, allow_nan=False, ensure_ascii=False).encode("utf-8"),
             "report.md": text.encode("utf-8"), "report.html": page.encode("utf-8"),
             "rates.png": figures.rates(results.rates),

@@ -2,9 +2,11 @@
 import argparse
 from pathlib import Path
 
+from stimuli.tasks import task
+
 from .data import Rules, read_participants, read_responses
 from .report import write_report
-from .results import TASK_NAMES, Results, analyse
+from .results import Results, analyse, named
 from .settings import STUDY_FILE, resolve
 
 
@@ -27,7 +29,7 @@ def run(responses: str | Path, out: str | Path, margin: float | None = None, alp
 
 def summary(results: Results, out: str | Path) -> list[str]:
     """The lines a command prints: each hypothesis's decision, and where the report is."""
-    lines = [f"{key}: {d.outcome} ({TASK_NAMES[d.task]}). {d.sentences[0]}" for key, d in results.decisions.items()]
+    lines = [f"{key}: {d.outcome} ({named(task(d.task))}). {d.sentences[0]}" for key, d in results.decisions.items()]
     lines += results.comparison_sentences
     return lines + [f"report: {Path(out) / 'report.html'} (and report.md, results.json, rates.png, stimuli.png, "
                     "participants.png)"]

@@ -5,7 +5,7 @@ The study server exports ``study.json`` beside ``responses.csv``::
 
     {"study": "NAME", "equivalence_margin": 0.05,
      "margin_justification": "±5 pp was chosen before data collection because …",
-     "margin_recorded_at": "2026-01-01T00:00:00+00:00"}
+     "study_created_at": "2026-01-01T00:00:00+00:00"}
 
 Only ``equivalence_margin`` and ``margin_justification`` are read; other fields are allowed.
 An option given on the command line overrides the file, and the report says which was used.

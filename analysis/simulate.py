@@ -22,17 +22,21 @@ was hidden (the export's media_requested_at, stall_ms, hidden_ms).
 import argparse
 import sys
 from collections.abc import Callable
-from typing import NoReturn
+from typing import Any, NoReturn
 
 import numpy as np
 import pandas as pd
 from scipy.special import expit, logit
 
-from .data import COLUMNS
+from stimuli.tasks import TASKS, TESTED
+
+from . import columns
+from .data import as_text
 
 SPEAKERS = ("JO", "JG")
 START = np.datetime64("2026-01-01T00:00:00", "s")
 ALLOCATIONS = ("balanced", "skewed")
+CHECK = next(task for task in TASKS if not task.tested)  # the trials no hypothesis is tested on
 
 
 def _allocate(rng: np.random.Generator, count: int, per_participant: int | None, shown: np.ndarray,
@@ -54,56 +58,61 @@ def _allocate(rng: np.random.Generator, count: int, per_participant: int | None,
     return rng.permutation(chosen_array)
 
 
-def simulate(participants: int, stimuli_per_task: int, turing_rate: float, match_rate: float,
-             sd_participant: float = 0.0, sd_stimulus: float = 0.0, inattentive: float = 0.0, seed: int = 0,
-             match_stimuli: int | None = None, training: int = 3, attention: int = 2,
-             per_participant: int | None = None, allocation: str = "balanced", side_bias: float = 0.0,
-             interrupted: float = 0.0, dropout: float = 0.0, unfetched: float = 0.0, stalled: float = 0.0,
-             hidden: float = 0.0, systems: list[tuple[str, float, float]] | None = None) -> pd.DataFrame:
-    """A DataFrame of responses (strings, as read from a file) with the export's columns. ``unfetched``,
-    ``stalled`` and ``hidden``: the shares of test trials whose clip was never fetched, whose playback stalled
-    (0.5–8 s), or whose page was hidden (0.5–20 s); the others fetched once, never stalled or hidden.
-    ``systems``: (name, task-1 rate, task-2 rate) for each system, each with its own stimuli of both tasks on the
-    same fragments, every participant seeing each system's (in place of ``turing_rate`` and ``match_rate``; one
-    system "gan" when None)."""
+def responses(participants: int, stimuli_per_task: int, turing_rate: float, match_rate: float,
+              sd_participant: float = 0.0, sd_stimulus: float = 0.0, inattentive: float = 0.0, seed: int = 0,
+              match_stimuli: int | None = None, training: int = 3, attention: int = 2,
+              per_participant: int | None = None, allocation: str = "balanced", side_bias: float = 0.0,
+              interrupted: float = 0.0, dropout: float = 0.0, unfetched: float = 0.0, stalled: float = 0.0,
+              hidden: float = 0.0, systems: list[tuple[str, float, float]] | None = None) -> pd.DataFrame:
+    """The responses of simulated participants, typed as ``data.parse`` returns an export, with the export's
+    columns. The rates, the stimuli counts (``stimuli_per_task``, ``match_stimuli``) and each system's rates are
+    given in the order of ``stimuli.tasks.TESTED`` (task 1, task 2). ``unfetched``, ``stalled`` and ``hidden``: the
+    shares of test trials whose clip was never fetched, whose playback stalled (0.5–8 s), or whose page was hidden
+    (0.5–20 s); the others fetched once, never stalled or hidden. ``systems``: (name, task-1 rate, task-2 rate) for
+    each system, each with its own stimuli of both tasks on the same fragments, every participant seeing each
+    system's (in place of ``turing_rate`` and ``match_rate``; one system "gan" when None)."""
     if allocation not in ALLOCATIONS:
         raise ValueError(f"allocation must be one of {', '.join(ALLOCATIONS)}, not {allocation!r}")
     rng = np.random.default_rng(seed)
-    extra = np.random.default_rng([seed, 1])  # draws for the options, so the defaults reproduce earlier studies
+    # Each option draws from its own stream, so turning one on leaves every other draw of the study as it was.
+    extra = np.random.default_rng([seed, 1])
     systems = systems or [("gan", turing_rate, match_rate)]
     names = [name for name, _, _ in systems]
-    rates = {"turing": logit([t for _, t, _ in systems]), "match": logit([m for _, _, m in systems])}
-    others = np.random.default_rng([seed, 3])  # the systems after the first, so one system reproduces earlier studies
-    counts = {"turing": stimuli_per_task, "match": match_stimuli or stimuli_per_task}
-    effects = {"turing": rng.normal(0, sd_stimulus, counts["turing"]),
-               "match": rng.normal(0, sd_stimulus, counts["match"])}
-    effects = {task: np.vstack([first] + [others.normal(0, sd_stimulus, len(first)) for _ in names[1:]])
-               for task, first in effects.items()}
-    shown = {(task, k): np.zeros(n, dtype=int) for task, n in counts.items() for k in range(len(names))}
-    weights = {task: extra.permutation(np.geomspace(1, 6, n)) if allocation == "skewed" else None
-               for task, n in counts.items()}
+    tested = [task.name for task in TESTED]
+    rates = {name: logit([system[1 + k] for system in systems]) for k, name in enumerate(tested)}
+    others = np.random.default_rng([seed, 3])  # the systems after the first
+    counts = dict(zip(tested, (stimuli_per_task, match_stimuli or stimuli_per_task)))
+    effects = {name: rng.normal(0, sd_stimulus, counts[name]) for name in tested}
+    effects = {name: np.vstack([first] + [others.normal(0, sd_stimulus, len(first)) for _ in names[1:]])
+               for name, first in effects.items()}
+    shown = {(name, k): np.zeros(n, dtype=int) for name, n in counts.items() for k in range(len(names))}
+    weights = {name: extra.permutation(np.geomspace(1, 6, n)) if allocation == "skewed" else None
+               for name, n in counts.items()}
+    on_target = {task.name: task.outcome_is_target for task in TASKS}
     parts = []
     for p in range(participants):
         u = rng.normal(0, sd_participant)
         kind = "attentive"
         if rng.random() < inattentive:
             kind = "random" if rng.random() < 0.5 else "left"
-        plan = [("turing", True, k, 0) for k in range(training)] + [("match", True, k, 0) for k in range(training)]
+        plan = [(name, True, k, 0) for name in tested for k in range(training)]
         for system in range(len(names)):
             draws = rng if system == 0 else others
             if per_participant is None:
-                plan += [("turing", False, k, system) for k in draws.permutation(counts["turing"])]
-                plan += [("match", False, k, system) for k in draws.permutation(counts["match"])]
+                plan += [(name, False, k, system) for name in tested for k in draws.permutation(counts[name])]
             else:
-                for name in ("turing", "match"):
+                for name in tested:
                     plan += [(name, False, k, system) for k in _allocate(extra, counts[name], per_participant,
                                                                          shown[name, system], weights[name])]
+        lead = len(tested) * training
         for k in range(attention):
-            plan.insert(2 * training + int(rng.integers(0, len(plan) - 2 * training + 1)), ("attention", False, k, 0))
+            plan.insert(lead + int(rng.integers(0, len(plan) - lead + 1)), (CHECK.name, False, k, 0))
         task = np.array([t for t, _, _, _ in plan])
         is_training = np.array([tr for _, tr, _, _ in plan])
         index = np.array([kk for _, _, kk, _ in plan])
         of = np.array([system for _, _, _, system in plan])
+        is_check = task == CHECK.name
+        target_is_outcome = np.array([on_target[t] for t in task], dtype=bool)
         target_left = rng.random(len(plan)) < 0.5
         coin = rng.random(len(plan)) < 0.5
         if kind == "random":
@@ -112,19 +121,20 @@ def simulate(participants: int, stimuli_per_task: int, turing_rate: float, match
             chose_target = target_left
         else:
             effect = np.zeros(len(plan))
-            for name in ("turing", "match"):
+            rate = np.zeros(len(plan))
+            for name in tested:
                 test = (task == name) & ~is_training
                 effect[test] = effects[name][of[test], index[test]]
-            rate = np.where(task == "turing", rates["turing"][of], rates["match"][of])
+                rate[task == name] = rates[name][of[task == name]]
             if side_bias:
-                # The outcome's option is the other one in task 1; a left bias favours whichever is on the left.
-                outcome_left = np.where(task == "turing", ~target_left, target_left)
+                # A left bias favours whichever option is on the left: the outcome's when it is there.
+                outcome_left = np.where(target_is_outcome, target_left, ~target_left)
                 rate = rate + np.where(outcome_left, side_bias, -side_bias)
             outcome = rng.random(len(plan)) < expit(rate + u + effect)
-            chose_target = np.where(task == "turing", ~outcome, outcome)
-            chose_target[task == "attention"] = True
+            chose_target = np.where(target_is_outcome, outcome, ~outcome)
+            chose_target[is_check] = True
         length = len(plan)
-        failures = np.flatnonzero((task == "attention") & ~chose_target)
+        failures = np.flatnonzero(is_check & ~chose_target)
         if len(failures) >= 2:
             length = failures[1] + 1
         if dropout and extra.random() < dropout:
@@ -133,49 +143,75 @@ def simulate(participants: int, stimuli_per_task: int, turing_rate: float, match
         parts.append({"participant": np.full(length, f"p{p:04d}"), "trial_index": np.arange(length),
                       "task": task[:length], "is_training": is_training[:length], "k": index[:length],
                       "target_left": target_left[:length], "chose_target": chose_target[:length],
-                      "interrupted": (cut & (task != "attention") & ~is_training)[:length], "of": of[:length],
+                      "interrupted": (cut & ~is_check & ~is_training)[:length], "of": of[:length],
                       "order": np.full(length, p)})
-    frame = pd.DataFrame({name: np.concatenate([part[name] for part in parts]) for name in parts[0]})
-    failed = frame[(frame.task == "attention") & ~frame.chose_target].participant.unique()
-    system = np.array(names)[frame.of]
-    named = ("-" + pd.Series(system, index=frame.index)) if len(names) > 1 else ""
-    pair = np.where(frame.is_training, "train-", "") + frame.task + named + "-" + frame.k.map("{:03d}".format)
-    target = np.where(frame.target_left, "left", "right")
-    other = np.where(frame.target_left, "right", "left")
-    target_condition = np.select([frame.task == "turing", frame.task == "match"], ["ground_truth", system], "still")
-    other_condition = system
-    playback = np.random.default_rng([seed, 2])  # its own draws, so the responses stay those of earlier versions
-    test = ~frame.is_training.to_numpy() & (frame.task != "attention").to_numpy()
-    never = test & (playback.random(len(frame)) < unfetched)
-    stall = np.where(test & ~never & (playback.random(len(frame)) < stalled),
-                     playback.integers(500, 8000, len(frame)), 0)
-    away = np.where(test & ~never & (playback.random(len(frame)) < hidden), playback.integers(500, 20000, len(frame)),
-                    0)
-    served = START + (1200 * frame.order.to_numpy() + 20 * frame.trial_index.to_numpy()).astype("timedelta64[s]")
+    frame = {name: np.concatenate([part[name] for part in parts]) for name in parts[0]}
+    n = len(frame["task"])
+    is_check = frame["task"] == CHECK.name
+    failed = np.unique(frame["participant"][is_check & ~frame["chose_target"]])
+    system = np.array(names)[frame["of"]]
+    fragment = np.char.add("f", np.char.zfill(frame["k"].astype(str), 3))
+    pair = np.char.add(np.char.add(np.where(frame["is_training"], "train-", ""), frame["task"]),
+                       np.char.add(np.char.add("-", system), "-") if len(names) > 1 else "-")
+    pair = np.char.add(pair, np.char.zfill(frame["k"].astype(str), 3))
+    target = np.where(frame["target_left"], "left", "right")
+    other = np.where(frame["target_left"], "right", "left")
+    fixed = {task.name: task.target for task in TASKS}  # None: the system's own motion
+    condition = np.array([fixed[t] or "" for t in frame["task"]], dtype=object)
+    target_condition = np.where(condition == "", system, condition).astype(str)
+    playback = np.random.default_rng([seed, 2])  # its own stream, as the options' draws
+    test = ~frame["is_training"] & ~is_check
+    never = test & (playback.random(n) < unfetched)
+    stall = np.where(test & ~never & (playback.random(n) < stalled), playback.integers(500, 8000, n), 0)
+    away = np.where(test & ~never & (playback.random(n) < hidden), playback.integers(500, 20000, n), 0)
+    served = START + (1200 * frame["order"] + 20 * frame["trial_index"]).astype("timedelta64[s]")
 
     def iso(times: np.ndarray) -> np.ndarray:
         return np.char.add(np.datetime_as_string(times, unit="s"), "+00:00")
 
-    out = pd.DataFrame({
-        "study": "simulated", "participant": frame.participant, "platform": "simulated",
-        "trial_index": frame.trial_index, "training": np.where(frame.is_training, "true", "false"), "task": frame.task,
-        "speaker": np.array(SPEAKERS)[frame.k % 2], "fragment": "f" + frame.k.map("{:03d}".format),
-        "stimulus": pair + "-" + target, "pair": pair,
-        "left": np.where(frame.target_left, target_condition, other_condition),
-        "right": np.where(frame.target_left, other_condition, target_condition), "target_side": target,
-        "chosen_side": np.where(frame.chose_target, target, other),
-        "chose_target": np.where(frame.chose_target, "true", "false"),
-        "served_at": iso(served), "started_at": iso(served + np.timedelta64(1, "s")),
-        "ended_at": iso(served + np.timedelta64(13, "s")), "answered_at": iso(served + np.timedelta64(15, "s")),
-        "response_ms": 2000,
-        "interrupted": np.where(frame.interrupted, "true", "false"),
-        "attention_failed": np.where(frame.participant.isin(failed), "true", "false"),
-        "media_requested_at": np.where(never, "", iso(served + np.timedelta64(1, "s"))),
-        "media_bytes": np.where(never, 0, 1_800_000), "window_seen": "false",
-        "stalls": (np.asarray(stall) > 0).astype(int), "stall_ms": stall, "hidden_ms": away, "pauses": 0,
-        "rate_changes": 0, "seek_attempts": 0, "system": np.where(frame.task == "attention", "", system),
-    })
-    return out[COLUMNS].astype(str)
+    started = iso(served + np.timedelta64(1, "s"))
+    simulated: dict[str, Any] = {
+        "participant": frame["participant"], "trial_index": frame["trial_index"].astype(str),
+        "training": frame["is_training"], "task": frame["task"], "speaker": np.array(SPEAKERS)[frame["k"] % 2],
+        "fragment": fragment, "stimulus": np.char.add(np.char.add(pair, "-"), target), "pair": pair,
+        "left": np.where(frame["target_left"], target_condition, system),
+        "right": np.where(frame["target_left"], system, target_condition), "target_side": target,
+        "chosen_side": np.where(frame["chose_target"], target, other), "chose_target": frame["chose_target"],
+        "served_at": iso(served), "started_at": started, "ended_at": iso(served + np.timedelta64(13, "s")),
+        "answered_at": iso(served + np.timedelta64(15, "s")), "interrupted": frame["interrupted"],
+        "attention_failed": np.isin(frame["participant"], failed),
+        "media_requested_at": np.where(never, "", started), "media_bytes": np.where(never, 0, 1_800_000),
+        "stalls": (stall > 0).astype(int), "stall_ms": stall, "hidden_ms": away,
+        "system": np.where(is_check, "", system),
+    }
+    return _typed(simulated, n)
+
+
+def _typed(simulated: dict[str, Any], n: int) -> pd.DataFrame:
+    """The simulated values as a frame of the export's columns, typed by their declared kind; a ``ValueError``
+    naming a declared column with no simulated value, so that a new column cannot be left out unnoticed."""
+    missing = [column.name for column in columns.RESPONSE
+               if column.name not in simulated and column.simulated is None]
+    if missing:
+        raise ValueError(f"the simulator has no value for the export's column(s) {', '.join(missing)}: simulate "
+                         "them in analysis/simulate.py, or give a constant simulated= in analysis/columns.py")
+    data: dict[str, Any] = {}
+    for column in columns.RESPONSE:
+        value = simulated.get(column.name, column.simulated)
+        if column.kind == columns.BOOLEAN:
+            data[column.name] = (np.full(n, value == "true") if isinstance(value, str)
+                                 else np.asarray(value, dtype=bool))
+        elif column.kind == columns.COUNT:
+            data[column.name] = np.full(n, float(value)) if isinstance(value, str) else np.asarray(value, float)
+        else:
+            data[column.name] = np.full(n, value, dtype=object) if isinstance(value, str) else value
+    return pd.DataFrame(data).astype({name: str for name, value in data.items()
+                                      if not isinstance(value, np.ndarray) or value.dtype.kind not in "bf"})
+
+
+def simulate(*args: Any, **options: Any) -> pd.DataFrame:
+    """``responses(...)`` as the export's text, as read from a file of it: strings throughout."""
+    return as_text(responses(*args, **options))
 
 
 def system_rates(error: Callable[[str], NoReturn], specs: list[str]) -> list[tuple[str, float, float]]:

@@ -1,7 +1,9 @@
-"""The export: one row per answered trial, and one per participant. Worker ids appear only as keyed hashes."""
+"""The export: one row per answered trial, and one per participant, each as its row type in analysis/columns.py
+declares it. Worker ids appear only as keyed hashes."""
 import csv
 from dataclasses import asdict
 
+from analysis import columns
 from analysis.columns import PARTICIPANT_COLUMNS as PARTICIPANT_COLUMNS
 from analysis.columns import RESPONSE_COLUMNS as RESPONSE_COLUMNS
 
@@ -24,7 +26,7 @@ def response_rows(study):
         s, p = trial.stimulus, trial.participant
         reference = trial.ended_at or trial.started_at
         response_ms = int((trial.answered_at - reference).total_seconds() * 1000) if reference else ""
-        yield {
+        yield columns.row(columns.RESPONSE, {
             "study": study.slug, "participant": p.pseudonym, "platform": p.platform, "trial_index": trial.index,
             "training": _flag(trial.training), "task": s.task, "speaker": s.speaker, "fragment": s.fragment,
             "stimulus": s.key, "pair": s.pair, "left": s.left, "right": s.right, "target_side": s.target_side,
@@ -35,14 +37,14 @@ def response_rows(study):
             "media_requested_at": _time(trial.media_requested_at), "media_bytes": trial.media_bytes,
             "window_seen": _flag(trial.window_seen),
             **asdict(playback.summarize(trial.client_events)), "system": s.system,
-        }
+        })
 
 
 def participant_rows(study):
     for p in Participant.objects.filter(study=study).order_by("created_at"):
         trials = p.trials.all()
         end = p.completed_at
-        yield {
+        yield columns.row(columns.PARTICIPANT, {
             "study": study.slug, "participant": p.pseudonym, "platform": p.platform, "status": p.status,
             "created_at": _time(p.created_at), "started_at": _time(p.started_at),
             "completed_at": _time(p.completed_at), "submitted_at": _time(p.submitted_at),
@@ -51,7 +53,7 @@ def participant_rows(study):
             "attention_failures": p.attention_failures, "user_agent": p.user_agent,
             "sound_check": {True: "passed", False: "failed", None: ""}[p.sound_check_passed],
             "sound_check_attempts": p.sound_check_attempts,
-        }
+        })
 
 
 FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")

@@ -11,7 +11,7 @@ from analysis.data import (
     read_participants,
     read_responses,
 )
-from analysis.simulate import simulate
+from analysis.simulate import responses, simulate
 
 
 def test_it_names_a_missing_column(tmp_path):
@@ -215,3 +215,16 @@ def test_a_test_trial_without_a_system_when_others_have_one_is_refused():
     frame.loc[line, "system"] = " "
     with pytest.raises(AnalysisError, match=f"line {line + 2}: empty system"):
         parse(frame)
+
+
+def test_a_simulated_study_written_as_text_and_read_back_is_the_same_frame(tmp_path):
+    typed = responses(30, 8, 0.5, 0.6, 0.3, 0.3, inattentive=0.2, seed=5, per_participant=4, interrupted=0.1,
+                      dropout=0.2, unfetched=0.1, stalled=0.2, hidden=0.2, systems=[("A", 0.4, 0.6), ("B", 0.5, 0.7)])
+    simulate(30, 8, 0.5, 0.6, 0.3, 0.3, inattentive=0.2, seed=5, per_participant=4, interrupted=0.1, dropout=0.2,
+             unfetched=0.1, stalled=0.2, hidden=0.2, systems=[("A", 0.4, 0.6), ("B", 0.5, 0.7)]
+             ).to_csv(tmp_path / "r.csv", index=False)
+    text = (tmp_path / "r.csv").read_text()
+    assert ",true," in text and ",false," in text and ",1800000," in text  # as the export spells them
+    read = read_responses(tmp_path / "r.csv")
+    pd.testing.assert_frame_equal(read, typed)
+    assert read.media_bytes.dtype == float and read.interrupted.dtype == bool

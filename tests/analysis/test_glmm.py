@@ -6,13 +6,13 @@ from statsmodels.genmod.bayes_mixed_glm import BinomialBayesMixedGLM
 from statsmodels.genmod.generalized_linear_model import GLM
 
 from analysis import glmm, stats
-from analysis.simulate import simulate
+from analysis.simulate import responses
 from tests.analysis.conftest import kept
 
 
 @pytest.fixture(scope="module")
 def spread_study():
-    data = kept(simulate(150, 30, 0.62, 0.5, 0.6, 0.6, seed=8))
+    data = kept(responses(150, 30, 0.62, 0.5, 0.6, 0.6, seed=8))
     return data[data.task == "turing"]
 
 
@@ -38,7 +38,7 @@ def test_it_agrees_with_statsmodels_bayesian_fit_on_the_sds_but_not_its_narrow_i
 
 
 def test_with_no_spread_it_is_the_plain_logistic_model():
-    data = kept(simulate(60, 20, 0.6, 0.5, 0.0, 0.0, seed=2))
+    data = kept(responses(60, 20, 0.6, 0.5, 0.0, 0.0, seed=2))
     turing = data[data.task == "turing"]
     model = glmm.mixed_logit(turing, side_covariate=None)
     plain = GLM(turing.outcome.to_numpy(float), np.ones((len(turing), 1)), family=families.Binomial()).fit()
@@ -48,6 +48,6 @@ def test_with_no_spread_it_is_the_plain_logistic_model():
 
 
 def test_every_answer_the_same_is_not_computed():
-    data = kept(simulate(20, 6, 0.5, 0.5, seed=1))
+    data = kept(responses(20, 6, 0.5, 0.5, seed=1))
     with pytest.raises(stats.AllSameAnswer):
         glmm.mixed_logit(data[data.task == "turing"].assign(outcome=0))

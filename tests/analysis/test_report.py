@@ -2,6 +2,7 @@ import json
 
 from analysis.__main__ import main
 from analysis.columns import RESPONSE_COLUMNS
+from analysis.results import HeadlineTest
 from analysis.simulate import main as simulate_main
 from analysis.simulate import simulate
 
@@ -72,7 +73,7 @@ def decision(results, task):
 
 
 def test_a_stimulus_with_identical_answers_still_gets_a_report(tmp_path):
-    # The reviewer's reproduction: Wilson's upper bound 0.9999999999999999 drew a negative error bar and crashed.
+    # Wilson's upper bound can come out as 0.9999999999999999 at a rate of 1: a negative error bar would crash.
     simulate_main(["--participants", "7", "--stimuli-per-task", "30", "--turing-rate", "0.5", "--match-rate", "0.65",
                    "--sd-stimulus", "1.5", "--seed", "1", "--out", str(tmp_path / "p7.csv")])
     assert main([str(tmp_path / "p7.csv"), "--out", str(tmp_path / "o")]) == 0
@@ -128,7 +129,7 @@ def test_everyone_excluded_is_an_error_and_writes_nothing(tmp_path, capsys):
 def test_a_speaker_named_all_stays_apart_from_the_pooled_rows():
     frame = simulate(20, 6, 0.5, 0.6, seed=2)
     frame["speaker"] = frame.speaker.replace({"JO": "all"})
-    results = analysed(frame).to_json()
+    results = analysed(frame).to_dict()
     pooled = [t for t in results["tests"] if t["speaker"] is None and t["method"].startswith("logistic")]
     named = [t for t in results["tests"] if t["speaker"] == "all" and t["method"].startswith("logistic")]
     assert len(pooled) == len(named) == 2
@@ -269,10 +270,10 @@ def test_several_systems_get_their_own_tests_comparisons_and_ranking(tmp_path, c
 def test_one_system_is_named_from_the_export_or_from_task_1(tmp_path):
     frame = simulate(20, 6, 0.5, 0.6, seed=4)
     one = analysed(frame)
-    assert one.systems == ["gan"] and not one.comparisons and set(one.decisions) == {"turing", "match"}
-    assert all(t["system"] == "gan" for t in one.tests)
+    assert one.systems == ("gan",) and not one.comparisons and set(one.decisions) == {"turing", "match"}
+    assert all(t.system == "gan" for t in one.tests)
     older = analysed(frame.drop(columns=["system"]).replace({"left": {"gan": "sg"}, "right": {"gan": "sg"}}))
-    assert older.systems == ["sg"] and [t["pvalue"] for t in older.tests] == [t["pvalue"] for t in one.tests]
+    assert older.systems == ("sg",) and [t.pvalue for t in older.tests] == [t.pvalue for t in one.tests]
 
 
 def test_ground_truth_tested_as_a_system_in_task_2_only_gets_no_task_1_decision():
@@ -281,10 +282,10 @@ def test_ground_truth_tested_as_a_system_in_task_2_only_gets_no_task_1_decision(
     frame["trial_index"] = frame.groupby("participant").cumcount().astype(str)
     results = analysed(frame)
     assert set(results.decisions) == {"turing:A", "match:A", "match:ground_truth"}
-    assert {r["system"] for r in results.rates if r["task"] == "turing"} == {"A"}
-    assert [r["system"] for r in results.ranking if r["task"] == "match"][0] == "ground_truth"
-    assert {s["system"] for s in results.stimuli["match"]} == {"A", "ground_truth"}
-    assert [row["system"] for row in results.side_bias] == ["all", "all"]  # pooled over the systems
+    assert {r.system for r in results.rates if r.task == "turing"} == {"A"}
+    assert [r.system for r in results.ranking if r.task == "match"][0] == "ground_truth"
+    assert {s.system for s in results.stimuli["match"]} == {"A", "ground_truth"}
+    assert [row.system for row in results.side_bias] == ["all", "all"]  # pooled over the systems
 
 
 def test_systems_are_pooled_as_all_only_when_asked(tmp_path):
@@ -294,16 +295,16 @@ def test_systems_are_pooled_as_all_only_when_asked(tmp_path):
 
     frame = simulate(30, 8, 0.5, 0.6, seed=6, systems=[("A", 0.5, 0.7), ("B", 0.2, 0.6)])
     separate = analysed(frame)
-    assert {r["system"] for r in separate.rates} == {"A", "B"} and "turing:all" not in separate.decisions
+    assert {r.system for r in separate.rates} == {"A", "B"} and "turing:all" not in separate.decisions
     pooled = analysed(frame, pool_systems=True)
-    overall = {r["task"]: r for r in pooled.rates if r["system"] == "all" and r["speaker"] is None}
+    overall = {r.task: r for r in pooled.rates if r.system == "all" and r.speaker is None}
     for task in ("turing", "match"):
-        by_system = [r for r in pooled.rates if r["task"] == task and r["speaker"] is None and r["system"] != "all"]
-        assert overall[task]["n_responses"] == sum(r["n_responses"] for r in by_system)
-        assert min(r["rate"] for r in by_system) <= overall[task]["rate"] <= max(r["rate"] for r in by_system)
+        by_system = [r for r in pooled.rates if r.task == task and r.speaker is None and r.system != "all"]
+        assert overall[task].n_responses == sum(r.n_responses for r in by_system)
+        assert min(r.rate for r in by_system) <= overall[task].rate <= max(r.rate for r in by_system)
     assert {"turing:all", "match:all"} <= set(pooled.decisions)
-    holm = [t for t in pooled.tests if "pvalue_holm" in t]
-    assert {t["system"] for t in holm} == {"A", "B"}  # the pooled rows are no part of the systems' Holm family
+    holm = [t for t in pooled.tests if isinstance(t, HeadlineTest) and t.pvalue_holm is not None]
+    assert {t.system for t in holm} == {"A", "B"}  # the pooled rows are no part of the systems' Holm family
     assert pooled.comparisons == separate.comparisons
     frame.to_csv(tmp_path / "r.csv", index=False)
     assert main([str(tmp_path / "r.csv"), "--out", str(tmp_path / "o"), "--pool-systems"]) == 0

@@ -1,15 +1,18 @@
 """The tests' error rates and power on simulated studies (fixed seeds, so the counts are reproducible)."""
-from analysis.simulate import simulate
+import pytest
+
+from analysis.simulate import responses
 from analysis.stats import clustered_logit, pooled_binomial
 from tests.analysis.conftest import kept
 
 STUDIES = 500
 
 
+@pytest.mark.montecarlo
 def test_the_headline_test_holds_its_false_positive_rate_and_the_pooled_test_does_not():
     headline = pooled = 0
     for seed in range(STUDIES):
-        data = kept(simulate(100, 20, 0.5, 0.5, 0.4, 0.4, seed=1000 + seed, match_stimuli=2, training=0,
+        data = kept(responses(100, 20, 0.5, 0.5, 0.4, 0.4, seed=1000 + seed, match_stimuli=2, training=0,
                              attention=0))
         turing = data[data.task == "turing"]
         headline += clustered_logit(turing).pvalue < 0.05
@@ -18,11 +21,12 @@ def test_the_headline_test_holds_its_false_positive_rate_and_the_pooled_test_doe
     assert pooled / STUDIES > 0.2  # the notes: .367 for these settings
 
 
+@pytest.mark.montecarlo
 def test_at_the_papers_rates_the_headline_test_finds_task_2_but_not_task_1():
     task1 = task2 = pooled1 = 0
     studies = 40
     for seed in range(studies):
-        data = kept(simulate(100, 20, 0.525, 0.65, 0.4, 0.4, seed=seed, match_stimuli=10))
+        data = kept(responses(100, 20, 0.525, 0.65, 0.4, 0.4, seed=seed, match_stimuli=10))
         turing, match = data[data.task == "turing"], data[data.task == "match"]
         task1 += clustered_logit(turing).pvalue < 0.05
         task2 += clustered_logit(match).pvalue < 0.05
@@ -32,12 +36,13 @@ def test_at_the_papers_rates_the_headline_test_finds_task_2_but_not_task_1():
     assert pooled1 > task1
 
 
+@pytest.mark.montecarlo
 def test_per_speaker_tests_hold_their_rate_under_skewed_allocation():
     # 8 stimuli per speaker, 3 per participant, skewed: the plain cluster count gave 6.3 % (300 studies), the
     # effective count 5.2 %.
     rejected = tests = 0
     for seed in range(300):
-        data = kept(simulate(60, 16, 0.5, 0.5, 0.4, 0.4, seed=seed, per_participant=6, allocation="skewed",
+        data = kept(responses(60, 16, 0.5, 0.5, 0.4, 0.4, seed=seed, per_participant=6, allocation="skewed",
                              training=0, attention=0))
         turing = data[data.task == "turing"]
         for speaker in ("JO", "JG"):
@@ -55,6 +60,7 @@ OUTCOMES = {"turing": {"indistinguishable", "different but within the margin", "
             "match": {"fits", "mismatched preferred", "not shown", "not tested"}}
 
 
+@pytest.mark.montecarlo
 def test_the_full_report_runs_on_100_simulated_studies():
     """Skewed and balanced designs, side bias, training, attention checks with the two-failure stop, interrupted
     trials, dropouts: no traceback, no NaN in the JSON, one decision per hypothesis. The mixed model (the slowest
@@ -63,7 +69,7 @@ def test_the_full_report_runs_on_100_simulated_studies():
 
     import numpy as np
 
-    from analysis.data import AnalysisError, parse
+    from analysis.data import AnalysisError
     from analysis.report import render
     from analysis.results import analyse
 
@@ -71,19 +77,19 @@ def test_the_full_report_runs_on_100_simulated_studies():
     refused = 0
     for k in range(100):
         participants, stimuli, per_participant, allocation = DESIGNS[k % len(DESIGNS)]
-        frame = simulate(participants, stimuli, float(rng.choice([0.3, 0.5, 0.52, 0.65])),
+        frame = responses(participants, stimuli, float(rng.choice([0.3, 0.5, 0.52, 0.65])),
                          float(rng.choice([0.35, 0.5, 0.65, 0.8])), float(rng.uniform(0, 0.8)),
                          float(rng.uniform(0, 1.5)), inattentive=float(rng.uniform(0, 0.3)), seed=k,
                          per_participant=per_participant, allocation=allocation,
                          side_bias=float(rng.choice([0.0, 0.5, 3.0])), interrupted=float(rng.uniform(0, 0.1)),
                          dropout=float(rng.uniform(0, 0.3)))
         try:
-            results = analyse(parse(frame), mixed_models=k % 10 == 0)
+            results = analyse(frame, mixed_models=k % 10 == 0)
         except AnalysisError as error:
             assert "no test responses are left" in str(error)
             refused += 1
             continue
-        text = json.dumps(results.to_json(), allow_nan=False)
+        text = json.dumps(results.to_dict(), allow_nan=False)
         assert "NaN" not in text
         assert set(results.decisions) == {"turing", "match"}
         for task, decision in results.decisions.items():
@@ -94,6 +100,7 @@ def test_the_full_report_runs_on_100_simulated_studies():
     assert refused < 5
 
 
+@pytest.mark.montecarlo
 def test_comparing_equal_systems_keeps_the_family_wise_error_rate_and_a_known_order_is_recovered():
     """Three equal systems (three pairs, Holm) over 120 simulated studies: the family-wise rate of any pair called
     different stays near 5 %; three systems 15 points apart are ranked in their true order."""
@@ -104,7 +111,7 @@ def test_comparing_equal_systems_keeps_the_family_wise_error_rate_and_a_known_or
     equal = [("A", 0.4, 0.6), ("B", 0.4, 0.6), ("C", 0.4, 0.6)]
     any_rejected = 0
     for seed in range(120):
-        data = kept(simulate(30, 8, 0.5, 0.5, 0.4, 0.4, seed=seed, training=0, attention=0, systems=equal))
+        data = kept(responses(30, 8, 0.5, 0.5, 0.4, 0.4, seed=seed, training=0, attention=0, systems=equal))
         model = system_model(data[data.task == "turing"])
         pvalues = [model.difference(a, b).pvalue for a, b in combinations(model.systems, 2)]
         any_rejected += min(holm(pvalues)) < 0.05
@@ -112,7 +119,7 @@ def test_comparing_equal_systems_keeps_the_family_wise_error_rate_and_a_known_or
     ordered = [("low", 0.25, 0.5), ("middle", 0.4, 0.5), ("high", 0.55, 0.5)]
     recovered = 0
     for seed in range(10):
-        data = kept(simulate(40, 10, 0.5, 0.5, 0.3, 0.3, seed=seed, training=0, attention=0, systems=ordered))
+        data = kept(responses(40, 10, 0.5, 0.5, 0.3, 0.3, seed=seed, training=0, attention=0, systems=ordered))
         model = system_model(data[data.task == "turing"])
         recovered += sorted(model.systems, key=lambda name: model.rate(name)[0]) == ["low", "middle", "high"]
     assert recovered >= 9

@@ -3,7 +3,7 @@ import pandas as pd
 import pytest
 
 from analysis import stats
-from analysis.simulate import simulate
+from analysis.simulate import responses
 from tests.analysis.conftest import kept
 
 
@@ -35,7 +35,7 @@ def test_holm_matches_statsmodels_documented_behaviour():
 
 
 def test_the_headline_model_uses_t_with_fewest_clusters_minus_one_df():
-    data = kept(simulate(60, 12, 0.6, 0.5, 0.3, 0.3, seed=3))
+    data = kept(responses(60, 12, 0.6, 0.5, 0.3, 0.3, seed=3))
     result = stats.clustered_logit(data[data.task == "turing"])
     assert result.df == 11
     low, high = result.confidence_interval()
@@ -51,24 +51,25 @@ def marginal(rate, *sds):
 
 
 def test_the_headline_estimate_recovers_the_true_rate():
-    data = kept(simulate(300, 40, 0.6, 0.7, 0.3, 0.2, seed=5))
+    data = kept(responses(300, 40, 0.6, 0.7, 0.3, 0.2, seed=5))
     for task, rate in (("turing", 0.6), ("match", 0.7)):
         truth = marginal(rate, 0.3, 0.2)
         result = stats.clustered_logit(data[data.task == task])
         assert abs(result.estimate - truth) < 0.03
 
 
+@pytest.mark.montecarlo
 def test_the_headline_interval_covers_the_true_rate_about_95_percent_of_the_time():
     truth, covered, studies = marginal(0.6, 0.4, 0.4), 0, 200
     for seed in range(studies):
-        data = kept(simulate(80, 20, 0.6, 0.5, 0.4, 0.4, seed=500 + seed, match_stimuli=2, training=0, attention=0))
+        data = kept(responses(80, 20, 0.6, 0.5, 0.4, 0.4, seed=500 + seed, match_stimuli=2, training=0, attention=0))
         low, high = stats.clustered_logit(data[data.task == "turing"]).confidence_interval()
         covered += low < truth < high
     assert 0.90 <= covered / studies <= 0.99
 
 
 def test_variance_components_agree_with_the_headline_and_find_the_spread():
-    data = kept(simulate(150, 30, 0.62, 0.5, 0.6, 0.6, seed=8))
+    data = kept(responses(150, 30, 0.62, 0.5, 0.6, 0.6, seed=8))
     turing = data[data.task == "turing"]
     headline, components = stats.clustered_logit(turing), stats.variance_components(turing)
     assert abs(headline.estimate - components.estimate) < 0.02
@@ -77,16 +78,16 @@ def test_variance_components_agree_with_the_headline_and_find_the_spread():
 
 
 def test_equivalence_holds_only_when_the_interval_lies_inside_the_margin():
-    close = kept(simulate(200, 60, 0.5, 0.5, 0.1, 0.1, seed=9))
+    close = kept(responses(200, 60, 0.5, 0.5, 0.1, 0.1, seed=9))
     result = stats.equivalence(stats.clustered_logit(close[close.task == "turing"]), margin=0.1)
     low, high = result.confidence_interval()
     assert result.equivalent and 0.4 < low < high < 0.6
-    small = kept(simulate(20, 6, 0.5, 0.5, 0.4, 0.4, seed=9))
+    small = kept(responses(20, 6, 0.5, 0.5, 0.4, 0.4, seed=9))
     assert not stats.equivalence(stats.clustered_logit(small[small.task == "turing"]), margin=0.05).equivalent
 
 
 def test_per_stimulus_rates_carry_intervals_and_holm():
-    data = kept(simulate(40, 8, 0.5, 0.5, 0.2, 1.0, seed=1))
+    data = kept(responses(40, 8, 0.5, 0.5, 0.2, 1.0, seed=1))
     table = stats.per_stimulus(data[data.task == "turing"])
     assert len(table) == 8 and (table.n == 40).all()
     assert (table.wilson_low <= table.rate).all() and (table.rate <= table.wilson_high).all()
@@ -94,13 +95,13 @@ def test_per_stimulus_rates_carry_intervals_and_holm():
 
 
 def test_too_few_stimuli_are_reported_not_tested():
-    data = kept(simulate(10, 2, 0.5, 0.5, seed=1))
+    data = kept(responses(10, 2, 0.5, 0.5, seed=1))
     with pytest.raises(stats.TooFewClusters):
         stats.clustered_logit(data[data.task == "turing"])
 
 
 def test_answers_the_side_alone_predicts_still_give_a_rate():
-    data = kept(simulate(40, 10, 0.5, 0.5, inattentive=1.0, seed=2))
+    data = kept(responses(40, 10, 0.5, 0.5, inattentive=1.0, seed=2))
     left_only = data[data.participant.isin(data[data.chose_left].participant.unique())]
     always_left = left_only.groupby("participant").chose_left.transform("all")
     result = stats.clustered_logit(left_only[always_left])
@@ -118,7 +119,7 @@ def test_an_interval_holds_a_rate_of_0_or_1(n):
 
 
 def test_intervals_are_named_and_the_equivalence_level_is_explicit():
-    data = kept(simulate(60, 12, 0.5, 0.5, 0.3, 0.3, seed=3))
+    data = kept(responses(60, 12, 0.5, 0.5, 0.3, 0.3, seed=3))
     headline = stats.clustered_logit(data[data.task == "turing"])
     interval = headline.confidence_interval(confidence_level=0.9)
     assert isinstance(interval, stats.ConfidenceInterval) and interval.low < interval.high
@@ -129,7 +130,7 @@ def test_intervals_are_named_and_the_equivalence_level_is_explicit():
 
 
 def test_every_answer_the_same_is_its_own_error_not_too_few_clusters():
-    data = kept(simulate(20, 6, 0.5, 0.5, seed=1))
+    data = kept(responses(20, 6, 0.5, 0.5, seed=1))
     turing = data[data.task == "turing"].assign(outcome=1)
     with pytest.raises(stats.AllSameAnswer, match="same outcome"):
         stats.clustered_logit(turing)
@@ -138,11 +139,12 @@ def test_every_answer_the_same_is_its_own_error_not_too_few_clusters():
     assert not issubclass(stats.AllSameAnswer, stats.TooFewClusters)
 
 
+@pytest.mark.montecarlo
 def test_a_two_way_variance_that_is_not_positive_falls_back_to_the_larger_one_way():
     # 4 stimuli per speaker: V_participant + V_stimulus − V_both often goes negative (it gave "CI nan, p nan").
     fallbacks = 0
     for seed in range(30):
-        data = kept(simulate(30, 8, 0.5, 0.5, 0.1, 0.0, seed=seed))
+        data = kept(responses(30, 8, 0.5, 0.5, 0.1, 0.0, seed=seed))
         for speaker in ("JO", "JG"):
             result = stats.clustered_logit(data[(data.task == "turing") & (data.speaker == speaker)])
             assert np.isfinite(result.logit_se) and result.logit_se > 0 and np.isfinite(result.pvalue)
@@ -151,19 +153,19 @@ def test_a_two_way_variance_that_is_not_positive_falls_back_to_the_larger_one_wa
 
 
 def test_tost_has_three_outcomes():
-    far = kept(simulate(100, 40, 0.27, 0.5, 0.2, 0.2, seed=4))
+    far = kept(responses(100, 40, 0.27, 0.5, 0.2, 0.2, seed=4))
     outside = stats.equivalence(stats.clustered_logit(far[far.task == "turing"]), margin=0.05)
     assert outside.outcome == stats.NOT_EQUIVALENT and outside.pvalue > 0.5
-    close = kept(simulate(200, 60, 0.5, 0.5, 0.1, 0.1, seed=9))
+    close = kept(responses(200, 60, 0.5, 0.5, 0.1, 0.1, seed=9))
     assert stats.equivalence(stats.clustered_logit(close[close.task == "turing"]), 0.1).outcome == stats.EQUIVALENT
-    small = kept(simulate(20, 6, 0.5, 0.5, 0.4, 0.4, seed=9))
+    small = kept(responses(20, 6, 0.5, 0.5, 0.4, 0.4, seed=9))
     assert stats.equivalence(stats.clustered_logit(small[small.task == "turing"]), 0.05).outcome == stats.CANNOT_TELL
 
 
 def test_the_df_count_effective_clusters_under_unbalanced_allocation():
-    balanced = kept(simulate(60, 12, 0.5, 0.5, 0.3, 0.3, seed=3))
+    balanced = kept(responses(60, 12, 0.5, 0.5, 0.3, 0.3, seed=3))
     assert stats.clustered_logit(balanced[balanced.task == "turing"]).df == 11
-    skewed = kept(simulate(60, 16, 0.5, 0.5, 0.3, 0.3, seed=3, per_participant=6, allocation="skewed"))
+    skewed = kept(responses(60, 16, 0.5, 0.5, 0.3, 0.3, seed=3, per_participant=6, allocation="skewed"))
     turing = skewed[skewed.task == "turing"]
     result, balance = stats.clustered_logit(turing), stats.balance(turing)
     assert result.df == pytest.approx(balance.effective_stimuli - 1) and result.df < 15

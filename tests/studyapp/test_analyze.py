@@ -33,6 +33,8 @@ def test_the_margin_recorded_with_the_study_reaches_the_report(study, tmp_path):
     call_command("analyze", "demo", "--out", str(tmp_path / "analysis"))
     recorded = json.loads((tmp_path / "analysis" / "study.json").read_text(encoding="utf-8"))
     assert recorded["equivalence_margin"] == 0.08 and recorded["study"] == "demo"
+    assert set(recorded) == {"study", "equivalence_margin", "margin_justification", "study_created_at"}  # as
+    # analysis/settings.py documents the file
     results = json.loads((tmp_path / "analysis" / "results.json").read_text(encoding="utf-8"))
     assert results["margin_justification"] == "±8 pp, fixed before data collection (pilot SD)"
     assert "±8 pp, fixed before data collection" in (tmp_path / "analysis" / "report.md").read_text(encoding="utf-8")
