@@ -1,4 +1,6 @@
-"""Simulated participants, written in the export's exact schema.
+"""Simulated participants in the export's row type (analysis/columns.py): ``responses`` typed, as the analysis
+reads an export (what Monte Carlo loops feed the analysis), ``simulate`` as the export's text (what the command
+writes).
 
 By default each participant sees every test stimulus of both tasks (in both speakers'
 halves), 3 + 3 training trials and 2 attention checks, with the target's side random.

@@ -3,6 +3,9 @@
 Prints the in-process time (analysis + writing the report and figures), split into the
 analysis with and without the crossed GLMM and the writing, and the whole command line's
 wall time, imports included. Goal: under 5 s. Then the analysis of five systems (each 20 + 10 test stimuli).
+Then what a Monte Carlo loop pays per simulated study (the paper's design), as text parsed back (as before) and as
+the typed frame it now uses, beside the statistics of one headline test; and power.stimuli_needed answering "more
+than 2000", by its search and by a scan of every count from 3 (as before).
 Run: .venv/bin/python bench/analysis_report.py
 """
 import subprocess
@@ -11,10 +14,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from analysis.data import parse, read_responses
+from analysis.data import apply_exclusions, parse, read_responses
+from analysis.power import formula, stimuli_needed
 from analysis.report import write_report
 from analysis.results import analyse
-from analysis.simulate import simulate
+from analysis.simulate import responses, simulate
+from analysis.stats import clustered_logit
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -28,21 +33,44 @@ def best(function, repeats=3):
     return min(timings), max(timings), result
 
 
+def scanned(participants, sd_participant, sd_stimulus, rate, most=2000):
+    for stimuli in range(3, most + 1):
+        if formula(participants, stimuli, sd_participant, sd_stimulus, rate).headline >= 0.8:
+            return stimuli
+    return None
+
+
+def monte_carlo():
+    design = (100, 20, 0.525, 0.65, 0.4, 0.4)
+    text = best(lambda: parse(simulate(*design, seed=1, match_stimuli=10)), repeats=5)
+    typed = best(lambda: responses(*design, seed=1, match_stimuli=10), repeats=5)
+    kept = apply_exclusions(typed[2])[0]
+    test = best(lambda: clustered_logit(kept[kept.task == "turing"]), repeats=5)
+    print(f"one simulated study (100 × 30 test trials), best of 5: simulated as text and parsed "
+          f"{1000 * text[0]:.0f} ms, simulated typed {1000 * typed[0]:.0f} ms ({text[0] / typed[0]:.1f}× less); "
+          f"one headline test {1000 * test[0]:.0f} ms")
+    search = best(lambda: stimuli_needed(30, 0.4, 0.4, 0.5), repeats=1)
+    scan = best(lambda: scanned(30, 0.4, 0.4, 0.5), repeats=1)
+    assert search[2] is None and scan[2] is None
+    print(f"stimuli_needed for a rate of 0.5 (more than 2000): search {search[0]:.2f} s, scan of 3…2000 "
+          f"{scan[0]:.1f} s ({scan[0] / search[0]:.0f}×)")
+
+
 def main():
     with tempfile.TemporaryDirectory() as out:
-        responses = Path(out) / "responses.csv"
+        path = Path(out) / "responses.csv"
         frame = simulate(100, 20, 0.525, 0.65, 0.4, 0.4, inattentive=0.1, seed=1, match_stimuli=10)
-        frame.to_csv(responses, index=False)
+        frame.to_csv(path, index=False)
         data = parse(frame)
         without = best(lambda: analyse(data, mixed_models=False))
         full = best(lambda: analyse(data))
         writing = best(lambda: write_report(full[2], Path(out) / "report"))
-        whole = best(lambda: write_report(analyse(read_responses(responses)), Path(out) / "report"))
-        several = parse(simulate(100, 20, 0.5, 0.65, 0.4, 0.4, seed=1, match_stimuli=10,
-                                 systems=[(f"S{k}", 0.3 + 0.05 * k, 0.6) for k in range(5)]))
+        whole = best(lambda: write_report(analyse(read_responses(path)), Path(out) / "report"))
+        several = responses(100, 20, 0.5, 0.65, 0.4, 0.4, seed=1, match_stimuli=10,
+                            systems=[(f"S{k}", 0.3 + 0.05 * k, 0.6) for k in range(5)])
         systems = best(lambda: analyse(several, mixed_models=False), repeats=2)
         started = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "analysis", str(responses), "--out", str(Path(out) / "cli")],
+        subprocess.run([sys.executable, "-m", "analysis", str(path), "--out", str(Path(out) / "cli")],
                        check=True, cwd=ROOT, capture_output=True)
         cli = time.perf_counter() - started
     print(f"{len(frame)} responses of 100 participants (best and worst of 3)")
@@ -53,6 +81,7 @@ def main():
     print(f"command line, imports included:                     {cli:.2f} s (goal < 5 s)")
     print(f"5 systems ({len(several)} responses), analysis without the GLMM, comparisons included: "
           f"{systems[0]:.2f}–{systems[1]:.2f} s")
+    monte_carlo()
 
 
 if __name__ == "__main__":

@@ -141,7 +141,7 @@ def test_every_answer_the_same_is_its_own_error_not_too_few_clusters():
 
 @pytest.mark.montecarlo
 def test_a_two_way_variance_that_is_not_positive_falls_back_to_the_larger_one_way():
-    # 4 stimuli per speaker: V_participant + V_stimulus − V_both often goes negative (it gave "CI nan, p nan").
+    # 4 stimuli per speaker: V_participant + V_stimulus − V_both often goes negative, which would give no SE at all.
     fallbacks = 0
     for seed in range(30):
         data = kept(responses(30, 8, 0.5, 0.5, 0.1, 0.0, seed=seed))

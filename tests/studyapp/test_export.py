@@ -7,6 +7,7 @@ from django.core.management import CommandError, call_command
 from django.test import Client
 from django.utils import timezone
 
+from analysis import columns
 from studyapp.export import PARTICIPANT_COLUMNS, RESPONSE_COLUMNS
 from studyapp.models import Trial
 from tests.studyapp.conftest import Walker, attentive
@@ -33,6 +34,14 @@ def test_it_exports_one_row_per_answered_trial_with_pseudonymous_ids(study, tmp_
     people = list(csv.DictReader((tmp_path / "participants.csv").read_text().splitlines()))
     assert list(people[0]) == PARTICIPANT_COLUMNS and {p["status"] for p in people} == {"completed"}
     assert "WORKER-SECRET" not in (tmp_path / "participants.csv").read_text()
+
+
+def test_a_declared_column_the_export_does_not_write_is_one_clear_error(study, tmp_path, monkeypatch):
+    Walker(study, worker="W").run(attentive)
+    monkeypatch.setattr(columns, "RESPONSE", columns.RESPONSE + (columns.Column("new_column", columns.TEXT),))
+    with pytest.raises(ValueError, match=r"no value for new_column"):
+        call_command("export_responses", "demo", "--out", str(tmp_path / "responses.csv"))
+    assert not (tmp_path / "responses.csv").exists()
 
 
 def test_it_names_an_unknown_study(db, tmp_path):
