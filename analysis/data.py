@@ -10,7 +10,6 @@ from stimuli.tasks import GROUND_TRUTH, TASKS
 
 from . import columns
 
-COLUMNS = columns.RESPONSE_COLUMNS
 REQUIRED = [column.name for column in columns.RESPONSE if not column.optional]
 BOOLEANS = columns.of_kind(columns.RESPONSE, columns.BOOLEAN)
 COUNTS = columns.of_kind(columns.RESPONSE, columns.COUNT)  # read as floats, NaN for unknown

@@ -32,7 +32,8 @@ from .data import apply_exclusions
 from .simulate import responses
 from .stats import clustered_logit, equivalence, system_model
 
-EQUIVALENCE_TASK = next(task for task in TESTED if task.equivalence)  # simulated at the rate, the other at 0.5
+# Task 1: the first of TESTED, so the simulator gives it the rate and the stimuli (the other task 0.5 and 2).
+EQUIVALENCE_TASK = next(task for task in TESTED if task.equivalence)
 
 
 @dataclass(frozen=True)
