@@ -16,7 +16,7 @@ SPEAKER_MARKERS = "osD^v<>"
 
 
 def _title(name: str) -> str:
-    """"task 1: generated taken for real"."""
+    """The task's title in the figures, e.g. "task 1: generated taken for real"."""
     return f"{task(name).label}: {task(name).outcome}"
 
 
