@@ -312,3 +312,17 @@ def test_systems_are_pooled_as_all_only_when_asked(tmp_path):
     assert "all" in {r["system"] for r in results["rates"]} and "turing:all" in results["decisions"]
     with pytest.raises(AnalysisError, match="a system is named 'all', the name results.json gives rows pooled"):
         analysed(frame.replace({"system": {"B": "all"}}))
+
+
+def test_the_decision_follows_the_tasks_registry_fields_not_its_name(monkeypatch):
+    from dataclasses import replace
+
+    from analysis import results as module
+    from stimuli.tasks import MATCH, TURING
+
+    as_equivalence = replace(MATCH, equivalence=True, verdicts=TURING.verdicts)
+    monkeypatch.setattr(module, "TESTED", (TURING, as_equivalence))
+    decided = analysed(simulate(30, 8, 0.5, 0.6, seed=2))
+    assert decided.decisions["match"].decided_by.endswith("and TOST")
+    assert decided.decisions["match"].outcome in {v.outcome for v in TURING.verdicts}
+    assert any(t.task == "match" and t.method.startswith("TOST") for t in decided.tests)
