@@ -1,25 +1,30 @@
 """The export: one row per answered trial, and one per participant, each as its row type in analysis/columns.py
 declares it. Worker ids appear only as keyed hashes."""
 import csv
+from collections.abc import Iterable, Iterator
 from dataclasses import asdict
+from datetime import datetime
+from typing import IO
 
 from analysis import columns
 from analysis.columns import PARTICIPANT_COLUMNS as PARTICIPANT_COLUMNS
 from analysis.columns import RESPONSE_COLUMNS as RESPONSE_COLUMNS
 
 from . import playback
-from .models import Participant, Trial
+from .models import Participant, Study, Trial
+
+Row = dict[str, object]
 
 
-def _time(value):
+def _time(value: datetime | None) -> str:
     return value.isoformat() if value else ""
 
 
-def _flag(value):
+def _flag(value: bool | None) -> str:
     return "" if value is None else str(bool(value)).lower()
 
 
-def response_rows(study):
+def response_rows(study: Study) -> Iterator[Row]:
     trials = (Trial.objects.filter(participant__study=study, answered_at__isnull=False)
               .select_related("participant", "stimulus").order_by("participant_id", "index"))
     for trial in trials:
@@ -40,7 +45,7 @@ def response_rows(study):
         })
 
 
-def participant_rows(study):
+def participant_rows(study: Study) -> Iterator[Row]:
     for p in Participant.objects.filter(study=study).order_by("created_at"):
         trials = p.trials.all()
         end = p.completed_at
@@ -59,17 +64,17 @@ def participant_rows(study):
 FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
 
 
-def neutralised(value):
+def neutralised(value: object) -> object:
     """A text cell a spreadsheet would run as a formula gets a leading ' (OWASP's advice); numbers stay numbers."""
     if isinstance(value, str) and value.startswith(FORMULA_STARTS):
         return "'" + value
     return value
 
 
-def write_csv(handle, columns, rows):
+def write_csv(handle: IO[str], header: list[str], rows: Iterable[Row]) -> int:
     """Every CSV the product writes goes through here, so no cell of it is a formula. Lines end in CRLF (RFC 4180),
     so that a CR inside a cell is quoted too."""
-    writer = csv.DictWriter(handle, fieldnames=columns, lineterminator="\r\n")
+    writer = csv.DictWriter(handle, fieldnames=header, lineterminator="\r\n")
     writer.writeheader()
     count = 0
     for row in rows:
@@ -78,7 +83,7 @@ def write_csv(handle, columns, rows):
     return count
 
 
-def study_settings(study):
+def study_settings(study: Study) -> Row:
     """What the analysis reads from study.json: the equivalence margin and why it was chosen, as recorded."""
     return {"study": study.slug, "equivalence_margin": study.equivalence_margin,
             "margin_justification": study.margin_justification, "study_created_at": _time(study.created_at)}
