@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from stimuli.tasks import GROUND_TRUTH, TASKS
+from stimuli.tasks import TASKS
 
 from . import columns
 
@@ -27,7 +27,7 @@ class AnalysisError(ValueError):
 
 _tested = {task.name: task.tested for task in TASKS}
 _outcome_is_target = {task.name: task.outcome_is_target for task in TASKS}
-_against_ground_truth = {task.name: task.target == GROUND_TRUTH for task in TASKS}
+_fixed_target = {task.name: task.target is not None for task in TASKS}
 
 
 def _line(mask: pd.Series) -> int:
@@ -58,7 +58,8 @@ def _count(series: pd.Series, name: str, path: object) -> pd.Series:
 
 def _systems(frame: pd.DataFrame, path: object) -> pd.Series:
     """The system of each test trial: the export's ``system``, or, for an export without one (or with it empty
-    throughout), the one generated condition shown against the ground truth ("generated" when they name several)."""
+    throughout), the condition on the side that is not the target's: the generated motion shown against the ground
+    truth (task 1), the system of both sides (task 2, whose two sides must then name the same condition)."""
     test = frame.task.map(_tested)
     given = frame["system"].str.strip() if "system" in frame.columns else pd.Series("", index=frame.index)
     if (given[test] != "").any():
@@ -66,10 +67,22 @@ def _systems(frame: pd.DataFrame, path: object) -> pd.Series:
         if empty.any():
             raise AnalysisError(f"{path}, line {_line(empty)}: empty system (other trials name theirs)")
         return given.where(test, "")
-    against_real = frame[frame.task.map(_against_ground_truth) & ~frame.training]
-    generated = set(np.where(against_real.target_side == "left", against_real.right, against_real.left))
-    name = generated.pop() if len(generated) == 1 else "generated"
-    return pd.Series(np.where(test, name, ""), index=frame.index)
+    target_left = frame.target_side == "left"
+    other = pd.Series(np.where(target_left, frame.right, frame.left), index=frame.index).str.strip()
+    target = pd.Series(np.where(target_left, frame.left, frame.right), index=frame.index).str.strip()
+    unnamed = test & (other == "")
+    if unnamed.any():
+        raise AnalysisError(f"{path}, line {_line(unnamed)}: no system column and an empty left/right condition, "
+                            "so the system judged is not known")
+    both_sides = test & ~frame.task.map(_fixed_target)
+    differ = both_sides & (target != other)
+    if differ.any():
+        row = _line(differ)
+        raise AnalysisError(f"{path}, line {row}: no system column, and the two sides of a "
+                            f"{frame.task.iloc[row - 2]} trial name different conditions "
+                            f"({frame.left.iloc[row - 2]!r}, {frame.right.iloc[row - 2]!r}), so the system judged is "
+                            "not known: add the system column")
+    return other.where(test, "")
 
 
 def _read_csv(path: Path) -> pd.DataFrame:
@@ -174,6 +187,13 @@ def read_participants(path: str | Path) -> pd.DataFrame:
     return frame
 
 
+# Response validity, declared before any data: answers that carry no information about the motion. One side in 90 %
+# of 20 test trials happens by chance to an attentive participant with probability 4e-4 (side at random).
+DEFAULT_MAX_SIDE_SHARE = 0.9
+# response_ms counts from the clip's end: a median under 200 ms is faster than a choice can follow what was seen.
+DEFAULT_MIN_MEDIAN_RESPONSE_MS = 200.0
+
+
 @dataclass(frozen=True)
 class Rules:
     """The exclusions that can be switched: clips never fetched and participants who never finished are excluded
@@ -183,6 +203,12 @@ class Rules:
     include_incomplete: bool = False
     max_stall_ms: float | None = None
     max_hidden_ms: float | None = None
+    max_side_share: float | None = DEFAULT_MAX_SIDE_SHARE
+    """Response validity: a participant who chose one side in at least this share of their test trials is excluded
+    (None: not applied)."""
+    min_median_response_ms: float | None = DEFAULT_MIN_MEDIAN_RESPONSE_MS
+    """Response validity: a participant whose median response_ms (answer after the clip) is below this is excluded
+    (None: not applied)."""
 
 
 @dataclass(frozen=True)
@@ -205,6 +231,11 @@ class Exclusions:
     """How completion was known, or why it was not applied, in words."""
     not_applied: tuple[str, ...] = ()
     """Exclusions the export could not support, each in a sentence."""
+    one_sided_participants: int = 0
+    """Excluded by the validity rule on the side (first reason after the attention checks)."""
+    fast_participants: int = 0
+    """Excluded by the validity rule on the response time."""
+    uninformative_responses: int = 0
 
 
 def _recorded(frame: pd.DataFrame, name: str) -> bool:
@@ -261,6 +292,8 @@ def apply_exclusions(frame: pd.DataFrame, relaxed: bool = False, rules: Rules | 
     strict = not relaxed
     failed_checks = frame[~frame.task.map(_tested) & ~frame.chose_target].participant
     failed = set(failed_checks) | set(frame[frame.attention_failed].participant)
+    one_sided, fast = uninformative(frame, rules)
+    one_sided, fast = one_sided - failed, fast - failed - one_sided
     not_applied = []
     if rules.include_incomplete:
         finished, completion = set(frame.participant), "not applied (--include-incomplete)"
@@ -278,13 +311,15 @@ def apply_exclusions(frame: pd.DataFrame, relaxed: bool = False, rules: Rules | 
     attention = ~training & ~frame.task.map(_tested)
     test = ~training & ~attention
     by_failed = test & frame.participant.isin(failed) & strict
-    incomplete = test & ~by_failed & ~frame.participant.isin(finished) & strict
-    unfetched = test & ~by_failed & ~incomplete & ~fetched & strict
-    rest = test & ~by_failed & ~incomplete & ~unfetched
+    by_validity = test & ~by_failed & frame.participant.isin(one_sided | fast) & strict
+    by_failed_or_validity = by_failed | by_validity
+    incomplete = test & ~by_failed_or_validity & ~frame.participant.isin(finished) & strict
+    unfetched = test & ~by_failed_or_validity & ~incomplete & ~fetched & strict
+    rest = test & ~by_failed_or_validity & ~incomplete & ~unfetched
     interrupted = rest & frame.interrupted & strict
     stalled = rest & ~interrupted & stall & strict
     hidden = rest & ~interrupted & ~stalled & hide & strict
-    dropped = training | attention | by_failed | incomplete | unfetched | interrupted | stalled | hidden
+    dropped = training | attention | by_failed_or_validity | incomplete | unfetched | interrupted | stalled | hidden
     kept = frame[~dropped].copy()
     kept["chose_left"] = kept.chosen_side == "left"
     # The outcome each hypothesis is about: choosing the target, or the other side (task 1: generated taken for real).
@@ -293,12 +328,33 @@ def apply_exclusions(frame: pd.DataFrame, relaxed: bool = False, rules: Rules | 
     # +0.5 when the outcome's option was on the left, for the side covariate.
     outcome_left = np.where(on_target, kept.target_side == "left", kept.target_side == "right")
     kept["outcome_side"] = np.where(outcome_left, 0.5, -0.5)
-    unfinished = set(frame.participant) - finished - failed
+    unfinished = set(frame.participant) - finished - failed - (one_sided | fast if strict else set())
     return kept, Exclusions(len(frame), int(training.sum()), int(attention.sum()), len(failed),
                             int(by_failed.sum()), int(interrupted.sum()), len(kept),
                             int(frame.participant.nunique()), int(kept.participant.nunique()),
                             len(unfinished), int(incomplete.sum()), int(unfetched.sum()), int(stalled.sum()),
-                            int(hidden.sum()), completion, tuple(not_applied))
+                            int(hidden.sum()), completion, tuple(not_applied),
+                            len(one_sided) if strict else 0, len(fast) if strict else 0, int(by_validity.sum()))
+
+
+def uninformative(frame: pd.DataFrame, rules: Rules) -> tuple[set, set]:
+    """(participants who chose one side in at least ``rules.max_side_share`` of their test trials, those whose
+    median response_ms is under ``rules.min_median_response_ms``): answers that carry no information about the
+    motion, whatever they say about it."""
+    test = frame[~frame.training & frame.task.map(_tested)]
+    one_sided: set = set()
+    if rules.max_side_share is not None:
+        if not 0.5 < rules.max_side_share <= 1:
+            raise AnalysisError(f"--max-side-share must lie above 0.5 and at most 1, not {rules.max_side_share:g}")
+        left = (test.chosen_side == "left").groupby(test.participant).mean()
+        one_sided = set(left.index[np.maximum(left, 1 - left) >= rules.max_side_share])
+    fast: set = set()
+    if rules.min_median_response_ms is not None:
+        times = pd.to_numeric(test.response_ms.astype(str).str.strip(), errors="coerce")
+        if times.notna().any():
+            median = times.groupby(test.participant).median()
+            fast = set(median.index[median < rules.min_median_response_ms])
+    return one_sided, fast
 
 
 @dataclass(frozen=True)
@@ -316,16 +372,18 @@ class Flow:
     without_test_responses: int
     analysed: int
     excluded_incomplete: int = 0
+    excluded_uninformative: int = 0
 
 
 def participant_flow(frame: pd.DataFrame, exclusions: Exclusions, participants: pd.DataFrame | None = None) -> Flow:
     """From participants.csv (recruited, consented, completed) when given, and the responses (excluded, analysed)."""
     answered = frame.participant.nunique()
-    without = answered - exclusions.failed_participants - exclusions.incomplete_participants \
+    invalid = exclusions.one_sided_participants + exclusions.fast_participants
+    without = answered - exclusions.failed_participants - exclusions.incomplete_participants - invalid \
         - exclusions.participants_kept
     common = {"with_responses": int(answered), "excluded_attention": exclusions.failed_participants,
               "without_test_responses": max(0, int(without)), "analysed": exclusions.participants_kept,
-              "excluded_incomplete": exclusions.incomplete_participants}
+              "excluded_incomplete": exclusions.incomplete_participants, "excluded_uninformative": invalid}
     if participants is None:
         return Flow(None, None, None, None, None, None, **common)
     status = participants.status.str.strip().str.lower()

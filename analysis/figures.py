@@ -3,6 +3,8 @@ import io
 from typing import TYPE_CHECKING
 
 import matplotlib
+import matplotlib.font_manager
+import matplotlib.ft2font
 
 from stimuli.tasks import TESTED, task
 
@@ -13,6 +15,31 @@ if TYPE_CHECKING:
     from .results import ParticipantRates, Rate, StimulusRate
 
 SPEAKER_MARKERS = "osD^v<>"
+# Fonts with CJK glyphs first where installed (matplotlib falls back glyph by glyph along the list); names with
+# characters none of them has are written escaped (\\u4e2d) instead of as empty boxes.
+CJK_FONTS = ["Noto Sans CJK JP", "Noto Sans CJK SC", "Source Han Sans", "WenQuanYi Zen Hei", "Droid Sans Fallback"]
+_installed = {entry.name for entry in matplotlib.font_manager.fontManager.ttflist}
+matplotlib.rcParams["font.family"] = [name for name in CJK_FONTS if name in _installed] + ["DejaVu Sans"]
+
+
+def _glyphs() -> set[int]:
+    covered: set[int] = set()
+    for entry in matplotlib.font_manager.fontManager.ttflist:
+        if entry.name in matplotlib.rcParams["font.family"]:
+            try:
+                covered |= set(matplotlib.ft2font.FT2Font(entry.fname).get_charmap())
+            except (OSError, RuntimeError):
+                continue
+    return covered
+
+
+_COVERED = _glyphs()
+
+
+def shown(name: str) -> str:
+    """A name as the figures can draw it: as it is when the installed fonts have its characters, else with those
+    they lack escaped."""
+    return "".join(c if ord(c) < 128 or ord(c) in _COVERED else c.encode("unicode_escape").decode() for c in name)
 
 
 def _title(name: str) -> str:
@@ -43,7 +70,7 @@ def rates(rows: "tuple[Rate, ...]") -> bytes:
         ax.text(x, 0.02, f"n={row.n_responses}\n{row.n_participants} p.", ha="center", va="bottom",
                 fontsize=7, color="white")
     ax.set_xticks(range(len(rows)),
-                  [f"{'all' if r.speaker is None else r.speaker}\n{task(r.task).label}" for r in rows],
+                  [f"{'all' if r.speaker is None else shown(r.speaker)}\n{task(r.task).label}" for r in rows],
                   fontsize=8)
     ax.axhline(0.5, color="#444", lw=1, ls="--")
     ax.set_ylim(0, 1)
@@ -75,10 +102,11 @@ def _system_rates(rows: "tuple[Rate, ...]") -> bytes:
                                 capsize=3)
                 ax.text(x, 0.02, f"n={row.n_responses}", ha="center", va="bottom", fontsize=6, color="white",
                         rotation=90)
-            ax.set_xticks(range(len(systems)), systems, fontsize=7, rotation=45 if len(systems) > 4 else 0)
+            ax.set_xticks(range(len(systems)), [shown(name) for name in systems], fontsize=7,
+                          rotation=45 if len(systems) > 4 else 0)
             ax.axhline(0.5, color="#444", lw=1, ls="--")
             ax.set_ylim(0, 1)
-            ax.set_title(f"{_title(name)}\n{'all speakers' if speaker is None else 'speaker ' + speaker}",
+            ax.set_title(f"{_title(name)}\n{'all speakers' if speaker is None else 'speaker ' + shown(speaker)}",
                          fontsize=8)
         axes[i][0].set_ylabel("rate (headline estimate, 95% CI)", fontsize=8)
     fig.tight_layout()
@@ -86,13 +114,17 @@ def _system_rates(rows: "tuple[Rate, ...]") -> bytes:
 
 
 def stimuli(per_stimulus: "dict[str, tuple[StimulusRate, ...]]", overall: dict[str, float | None]) -> bytes:
-    """Per stimulus: rate and Wilson 95 % interval, marker by speaker, n in the label, the overall estimate."""
-    tasks = [t.name for t in TESTED if per_stimulus.get(t.name)]
-    tall = max([len(per_stimulus[t]) for t in tasks] + [10])
-    fig, axes = plt.subplots(1, max(1, len(tasks)), figsize=(6.5 * max(1, len(tasks)), 1.4 + 0.16 * tall),
+    """Per stimulus: rate and Wilson 95 % interval, marker by speaker, n in the label, the overall estimate; a panel
+    per task and system."""
+    panels = [(t.name, system) for t in TESTED for system in sorted({r.system for r in per_stimulus.get(t.name, ())})]
+    rows_of = {(name, system): sorted((r for r in per_stimulus[name] if r.system == system),
+                                      key=lambda r: (r.rate, r.pair)) for name, system in panels}
+    several = len({system for _, system in panels}) > 1
+    tall = max([len(rows) for rows in rows_of.values()] + [10])
+    fig, axes = plt.subplots(1, max(1, len(panels)), figsize=(6.5 * max(1, len(panels)), 1.4 + 0.16 * tall),
                              squeeze=False)
-    for ax, name in zip(axes[0], tasks):
-        rows = sorted(per_stimulus[name], key=lambda r: (r.rate, r.pair))
+    for ax, (name, system) in zip(axes[0], panels):
+        rows = rows_of[name, system]
         speakers = sorted({r.speaker for r in rows})
         for index, speaker in enumerate(speakers):
             ys = [y for y, r in enumerate(rows) if r.speaker == speaker]
@@ -100,32 +132,34 @@ def stimuli(per_stimulus: "dict[str, tuple[StimulusRate, ...]]", overall: dict[s
             ax.errorbar([r.rate for r in chosen], ys, fmt=SPEAKER_MARKERS[index % len(SPEAKER_MARKERS)], ms=4,
                         xerr=[[max(0.0, r.rate - r.wilson_low) for r in chosen],
                               [max(0.0, r.wilson_high - r.rate) for r in chosen]],
-                        label=f"speaker {speaker}", clip_on=False)
+                        label=f"speaker {shown(speaker)}", clip_on=False)
         ax.axvline(0.5, color="#444", lw=1, ls="--", label="50%")
         estimate = overall.get(name)
         if estimate is not None:
             ax.axvline(estimate, color="#c33", lw=1.2, label=f"overall estimate {100 * estimate:.1f}%")
-        ax.set_yticks(range(len(rows)), [f"{r.pair} (n={r.n})" for r in rows], fontsize=6)
+        ax.set_yticks(range(len(rows)), [f"{shown(r.pair)} (n={r.n})" for r in rows], fontsize=6)
         ax.set_xlim(-0.04, 1.04)
         ax.set_ylim(-1, len(rows))
         ax.set_xlabel("rate (95% Wilson interval)")
         ax.set_ylabel("stimulus (responses)")
-        ax.set_title(f"{_title(name)}: per stimulus", fontsize=9)
+        ax.set_title(f"{_title(name)}: per stimulus" + (f", system {shown(system)}" if several else ""), fontsize=9)
         ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     return _png(fig, dpi=110)
 
 
 def participants(per_task: "dict[str, ParticipantRates]") -> bytes:
-    """Histograms of each participant's own rate, per task."""
-    tasks = [t.name for t in TESTED if t.name in per_task]
-    fig, axes = plt.subplots(1, max(1, len(tasks)), figsize=(4.5 * max(1, len(tasks)), 3.2), squeeze=False)
-    for ax, name in zip(axes[0], tasks):
-        ax.hist(per_task[name].rates, bins=[i / 20 for i in range(21)], color=task(name).colour, edgecolor="white")
+    """Histograms of each participant's own rate, per task (and system, with several)."""
+    keys = [key for t in TESTED for key in per_task if per_task[key].task == t.name]
+    fig, axes = plt.subplots(1, max(1, len(keys)), figsize=(4.5 * max(1, len(keys)), 3.2), squeeze=False)
+    for ax, key in zip(axes[0], keys):
+        rates = per_task[key]
+        ax.hist(rates.rates, bins=[i / 20 for i in range(21)], color=task(rates.task).colour, edgecolor="white")
         ax.axvline(0.5, color="#444", lw=1, ls="--")
         ax.set_xlim(0, 1)
         ax.set_xlabel("participant's own rate")
         ax.set_ylabel("participants")
-        ax.set_title(f"{_title(name)} (n = {per_task[name].n})", fontsize=9)
+        system = f", {shown(rates.system)}" if key != rates.task else ""
+        ax.set_title(f"{_title(rates.task)}{system} (n = {rates.n})", fontsize=9)
     fig.tight_layout()
     return _png(fig)

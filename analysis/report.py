@@ -9,11 +9,11 @@ import markdown
 from stimuli.tasks import task as task_named
 
 from . import figures
-from .results import HeadlineTest, Results, Test, named
+from .results import ComponentsTest, EquivalenceTest, HeadlineTest, Results, Test, named
 
 # The tests table's columns: each a Test attribute's name, as results.json has them.
-TEST_COLUMNS = ["task", "speaker", "method", "estimate", "ci_low", "ci_high", "pvalue", "n_responses",
-                "n_participants", "n_stimuli", "decision"]
+TEST_COLUMNS = ["task", "speaker", "method", "estimate", "CI level", "ci_low", "ci_high", "pvalue", "df",
+                "n_responses", "n_participants", "n_stimuli", "decision"]
 STYLE = ("body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em}"
          "table{border-collapse:collapse;font-size:.85em}td,th{border:1px solid #ccc;padding:3px 6px}"
          "img{max-width:100%}")
@@ -68,15 +68,77 @@ def _label(results: Results, row: _OfTask, short: bool = False) -> str:
 def _test_cells(row: Test, several: bool) -> list[str]:
     """The tests table's cells: the row's documented attributes, and Holm's p where it is in a Holm family."""
     holm = row.pvalue_holm if isinstance(row, HeadlineTest) else None
+    level = f"{100 * row.ci_level:.3g}% (TOST)" if isinstance(row, EquivalenceTest) else \
+        "–" if row.ci_low is None else "95%"
+    df = f"{row.df:.1f}" if isinstance(row, HeadlineTest | ComponentsTest) else "–"
     return ([_fmt(row.system)] if several else []) + [
-        _fmt(row.task), _speaker(row.speaker), _fmt(row.method), _fmt(row.estimate), _fmt(row.ci_low),
-        _fmt(row.ci_high), _fmt(row.pvalue), _fmt(row.n_responses), _fmt(row.n_participants), _fmt(row.n_stimuli),
-        _fmt(row.decision), _fmt(holm)]
+        _fmt(row.task), _speaker(row.speaker), _fmt(row.method), _fmt(row.estimate), level, _fmt(row.ci_low),
+        _fmt(row.ci_high), _fmt(row.pvalue), df, _fmt(row.n_responses), _fmt(row.n_participants),
+        _fmt(row.n_stimuli), _fmt(row.decision), _fmt(holm)]
 
 
 def _table(header: list[str], rows: list[list[str]]) -> list[str]:
     return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + \
         ["| " + " | ".join(cells) + " |" for cells in rows] + [""]
+
+
+def _share(value: float | None) -> str:
+    return "– (rule not applied)" if value is None else f"{100 * value:g}%"
+
+
+def _ms(value: float | None) -> str:
+    return "– (rule not applied)" if value is None else f"{value:g} ms"
+
+
+def _plan(results: Results) -> list[str]:
+    """The pre-registration-style summary: what decides, at which margin, recorded when, excluding whom, adjusted
+    across which families."""
+    s, rules = results.settings, results.settings.rules
+    recorded = f"recorded with the study on {s.recorded_at}" if s.recorded_at else \
+        f"{s.margin_source}; when it was recorded is not known (no study_created_at in study.json)"
+    families = sorted({d.family for d in results.decisions.values() if d.family and "none" not in d.family})
+    lines = ["## Analysis plan", "",
+             "- Primary test, per task and system: the logistic model with two-way cluster-robust errors "
+             "(participant and stimulus), t with the fewest effective clusters − 1 df; for the equivalence task, "
+             f"TOST against 50% ± {100 * s.margin:g} pp with the same standard error (α = {s.alpha}).",
+             f"- Margin: ±{s.margin:g}, {recorded}.",
+             "- Exclusions, before any test and never by performance: training and attention-check trials; "
+             "participants who failed an attention check; participants whose answers carry no information "
+             f"(one side in ≥ {_share(rules.max_side_share)} of their test trials; median response time after the "
+             f"clip under {_ms(rules.min_median_response_ms)}); participants who never finished; trials never "
+             "fetched or interrupted. All relaxed in the sensitivity analysis.",
+             "- Positive-control gate: equivalence is claimed only where the positive-control task, on the same "
+             "participants' answers, shows its expected effect (rate above 50%, p < α).",
+             "- Multiplicity families: "
+             + ("; ".join(families) if families else "one system per task, so no adjustment across systems")
+             + (" (each decision's interval is quoted at the adjusted level, so it agrees with the decision)"
+                if families else "")
+             + "; per task, each speaker's headline test, Holm across "
+             + ("systems × speakers" if len(results.systems) > 1 else "speakers")
+             + ("; per task, the pairwise comparisons of systems, Bonferroni across the pairs (intervals at the "
+                "adjusted level)" if len(results.systems) > 1 else "") + ".",
+             "- The GLMM is descriptive only; the variance-components test is a cross-check.", ""]
+    return lines
+
+
+def _control_and_power(results: Results) -> list[str]:
+    lines = []
+    control = results.positive_control
+    if control is not None:
+        lines += ["## Positive control", "", f"{control.sentence[0].upper()}{control.sentence[1:]}.", ""]
+    if results.power:
+        lines += ["## Power at the observed design", "",
+                  "From each headline test's standard error and df as observed (the design, not the observed "
+                  f"effect): the power to find a rate of {_percent(0.5 + results.settings.margin)} different from "
+                  "50%, to claim equivalence if the true rate is 50% (equivalence task), and the smallest "
+                  "difference from 50% found with 80% power, each at the family's α.", ""]
+        lines += _table(["task", "system", "participants", "stimuli", "stimuli per participant (median)", "α",
+                         "power (headline)", "power (equivalence at 50%)", "minimum detectable difference"],
+                        [[_name(p.task), _fmt(p.system), str(p.participants), str(p.stimuli),
+                          f"{p.per_participant:g}", f"{p.alpha:.3g}", f"{100 * p.headline:.0f}%",
+                          "–" if p.equivalence is None else f"{100 * p.equivalence:.0f}%",
+                          f"±{100 * p.minimum_detectable:.1f} pp"] for p in results.power])
+    return lines
 
 
 def _flow(results: Results) -> list[str]:
@@ -95,6 +157,7 @@ def _flow(results: Results) -> list[str]:
     rules = results.settings.rules
     lines += [f"- with at least one answer in the export: {f.with_responses}",
               f"- excluded, failed an attention check: {f.excluded_attention}",
+              f"- excluded, answers carrying no information (response-validity rules): {f.excluded_uninformative}",
               f"- excluded, never finished: {f.excluded_incomplete}",
               f"- excluded, no test responses left (e.g. only training or interrupted trials): "
               f"{f.without_test_responses}",
@@ -105,6 +168,11 @@ def _flow(results: Results) -> list[str]:
               f"- attention-check trials: {e.attention_trials}",
               f"- participants who failed an attention check: {e.failed_participants} "
               f"({e.failed_participant_responses} responses)",
+              f"- participants who chose one side in at least {_share(rules.max_side_share)} of their test trials: "
+              f"{e.one_sided_participants}",
+              f"- participants whose median response time after the clip was under "
+              f"{_ms(rules.min_median_response_ms)}: {e.fast_participants} (with the one-sided, "
+              f"{e.uninformative_responses} responses)",
               f"- participants who never finished: {e.incomplete_participants} ({e.incomplete_responses} responses; "
               f"completion {e.completion})",
               f"- trials whose clip was never fetched: "
@@ -137,7 +205,11 @@ def _mixed(results: Results) -> list[str]:
     lines = ["## Sensitivity analysis: crossed random-effects model (GLMM)", "",
              "A logistic model with random intercepts for participants and stimuli, as lme4's `glmer(outcome ~ side + "
              "(1|participant) + (1|stimulus), family = binomial)`, fitted here by the Laplace approximation "
-             "(numpy/scipy, `analysis/glmm.py`), with Wald z tests. Its estimate is the rate for a typical participant "
+             "(numpy/scipy, `analysis/glmm.py`). **Descriptive only: it decides nothing and raises no caution.** "
+             "In simulated "
+             "crossed designs its Laplace estimates of the SDs ran low (a participant SD of 0.37 for a true 0.5, 16% "
+             "of fits at exactly 0), so its ICCs understate the clustering, and its Wald z test ran liberal (7.6–10% "
+             "false positives at a nominal 5%). Its estimate is the rate for a typical participant "
              "on a typical stimulus (conditional), a little further from 50% than the headline's population average. "
              "statsmodels' `BinomialBayesMixedGLM` was not used for inference: its posterior intervals run 2–5× "
              "too narrow. ICC: the share of the latent logit-scale variance (σp² + σs² + π²/3) due to each.", ""]
@@ -161,29 +233,38 @@ def _comparisons(results: Results) -> list[str]:
     if len(results.systems) < 2:
         return []
     lines = ["## Comparisons between systems", "",
-             "Per task, every system in one logistic model (an intercept per system and the side) with participant- "
-             "and stimulus-clustered (two-way) errors, t with the fewest clusters within any one system − 1 df; Holm "
-             "across the pairs of each task. A difference is said only where the Holm-adjusted test is significant.",
-             ""] + [f"- {sentence}" for sentence in results.comparison_sentences] + ["", "### Ranking", ""]
+             "Per task, each pair of systems in a logistic model of those two systems' answers only (an intercept "
+             "per system and the side), participant- and stimulus-clustered (two-way) errors, t with the fewest "
+             "effective clusters within either system − 1 df; the rate difference tested by the delta method, "
+             "Bonferroni across the pairs of each task, its interval at the adjusted level, so that it excludes 0 "
+             "exactly when the difference is said. Each difference is stated higher minus lower.", ""]
+    lines += [f"- {sentence}" for sentence in results.comparison_sentences] + [""]
+    lines += [f"- {sentence}" for sentence in results.left_out] + ([""] if results.left_out else [])
+    lines += ["### Ranking", ""]
     lines += _table(["task", "rank", "system", "estimate", "95% CI", "responses", "significantly above"],
                     [[_name(r.task), str(r.rank), _fmt(r.system), _percent(r.estimate), _ci(r),
                       str(r.n_responses), ", ".join(r.significantly_above) or "–"] for r in results.ranking])
     lines += ["### Pairs", ""]
-    lines += _table(["task", "pair", "difference (first − second)", "95% CI", "log odds ratio", "df", "p", "Holm p"],
+    lines += _table(["task", "pair", "difference (higher − lower)", "CI (adjusted level)", "log odds ratio", "df",
+                     "p", "adjusted p"],
                     [[_name(c.task), f"{_fmt(c.first)} − {_fmt(c.second)}",
-                      f"{100 * c.difference:+.1f} pp", f"{100 * c.ci_low:+.1f} to {100 * c.ci_high:+.1f} pp",
-                      f"{c.log_odds_ratio:.3f}", f"{c.df:g}", f"{c.pvalue:.3g}", f"{c.pvalue_holm:.3g}"]
+                      f"{100 * c.difference:+.1f} pp",
+                      f"{100 * c.ci_level:.3g}%: {100 * c.ci_low:+.1f} to {100 * c.ci_high:+.1f} pp",
+                      f"{c.log_odds_ratio:.3f}", f"{c.df:.1f}", f"{c.pvalue:.3g}", f"{c.pvalue_adjusted:.3g}"]
                      for c in results.comparisons])
     return lines
 
 
 def _markdown(results: Results, source: str) -> str:
-    lines = [f"# Analysis{' of ' + source if source else ''}", ""] + _margin(results) + ["## Decisions", ""]
+    lines = [f"# Analysis{' of ' + source if source else ''}", ""] + _plan(results) + _margin(results) + \
+        ["## Decisions", ""]
     for decision in results.decisions.values():
+        family = f"; adjusted across {decision.family}" if decision.family and "none" not in decision.family else ""
         lines += [f"**{_label(results, decision)}** (hypothesis: {decision.hypothesis}; decided by "
-                  f"{decision.decided_by}). " + " ".join(decision.sentences), ""]
+                  f"{decision.decided_by}{family}). " + " ".join(decision.sentences), ""]
     if results.notes:
         lines += ["**Cautions.**", ""] + [f"- {note}" for note in results.notes] + [""]
+    lines += _control_and_power(results)
     lines += _comparisons(results)
     lines += _flow(results)
     lines += ["## Tests", "", "Speaker *all speakers* is every speaker pooled. The headline test is the two-way "
@@ -220,9 +301,9 @@ def _markdown(results: Results, source: str) -> str:
                      for r in results.rates])
     lines += ["## Per-participant rates", ""]
     lines += _table(["task", "participants", "min", "quartiles", "max", "at 0%", "at 100%", "responses each (median)"],
-                    [[_name(task), str(p.n), f"{p.min:.2f}", f"{p.q1:.2f} / {p.median:.2f} / "
+                    [[_label(results, p), str(p.n), f"{p.min:.2f}", f"{p.q1:.2f} / {p.median:.2f} / "
                       f"{p.q3:.2f}", f"{p.max:.2f}", str(p.all_zero), str(p.all_one),
-                      f"{p.responses_median:g}"] for task, p in results.participants.items()])
+                      f"{p.responses_median:g}"] for p in results.participants.values()])
     lines += ["![per-participant rates](participants.png)", "", "## Allocation: responses per stimulus", "",
               "Effective stimuli = (Σn)²/Σn² (Kish): equal to the stimuli shown when each has as many responses.", ""]
     lines += _table(["task", "speaker", "stimuli", "responses per stimulus", "effective stimuli", "balance"],
@@ -231,12 +312,13 @@ def _markdown(results: Results, source: str) -> str:
                       f"{r.effective_stimuli:.1f}", f"{r.stimulus_ratio:.2f}"] for r in results.balance])
     for task, rows in results.stimuli.items():
         lines += [f"## Per stimulus: {_name(task)}", ""]
-        lines += _table(["stimulus", "speaker", "fragment", "n", "rate", "Wilson 95%", "Clopper–Pearson 95%", "p",
-                         "Holm p"],
-                        [[_fmt(r.pair), _fmt(r.speaker), _fmt(r.fragment), str(r.n), f"{r.rate:.2f}",
+        lines += _table(["system", "stimulus", "speaker", "fragment", "n", "rate", "Wilson 95%",
+                         "Clopper–Pearson 95%", "p", "Holm p"],
+                        [[_fmt(r.system), _fmt(r.pair), _fmt(r.speaker), _fmt(r.fragment), str(r.n), f"{r.rate:.2f}",
                           f"{r.wilson_low:.2f}–{r.wilson_high:.2f}",
                           f"{r.exact_low:.2f}–{r.exact_high:.2f}",
-                          f"{r.pvalue:.3g}", f"{r.pvalue_holm:.3g}"] for r in rows])
+                          f"{r.pvalue:.3g}", f"{r.pvalue_holm:.3g}"]
+                         for r in sorted(rows, key=lambda r: (r.system, r.pair))])
     lines += ["![rates](rates.png)", "", "![stimuli](stimuli.png)", "", "## Software", "",
               ", ".join(f"{name} {version or 'unknown'}" for name, version in results.software.items()), ""]
     return "\n".join(lines)

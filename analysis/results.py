@@ -18,12 +18,13 @@ from stimuli.tasks import TESTED, Task
 
 from . import glmm, stats
 from .data import AnalysisError, Exclusions, Flow, apply_exclusions, participant_flow
+from .power import design_power
 from .settings import Settings
 
 ALL = "all"  # the system of a row pooled over every system
 # The smallest design whose per-speaker error rate was checked by simulation: 60 participants, 8 stimuli per speaker,
 # 3 per participant, skewed: 5.7-8 effective stimuli, 5.2 % false positives per test, 6 % family-wise after Holm.
-FEW_EFFECTIVE_STIMULI = 6
+FEW_EFFECTIVE_STIMULI = 5.7
 SOFTWARE = ("numpy", "scipy", "pandas", "statsmodels", "matplotlib", "markdown")
 # A field with this metadata is left out of results.json where it is None: it belongs to some rows only.
 ONLY_WHERE_SET = {"only_where_set": True}
@@ -107,6 +108,29 @@ class Decision:
     decided_by: str
     sentences: tuple[str, ...]
     system: str | None = None
+    family: str = ""
+    """The multiplicity family the decision was adjusted in, in words."""
+    pvalue: float | None = None
+    pvalue_adjusted: float | None = None
+    """The headline test's p, and Bonferroni's across the family's systems (the same with one system)."""
+    ci_level: float | None = None
+    ci_low: float | None = None
+    ci_high: float | None = None
+    """The headline interval at the family's adjusted level, the one quoted beside the decision."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class PositiveControl:
+    """Whether the participants' answers demonstrably carry information: the positive-control task's headline test,
+    pooled over the systems, shows its expected effect (rate above 50 %, p < α)."""
+
+    task: str | None
+    shown: bool
+    estimate: float | None
+    ci_low: float | None
+    ci_high: float | None
+    pvalue: float | None
+    sentence: str
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -171,6 +195,8 @@ class ParticipantRates:
     all_one: int
     responses_median: float
     rates: tuple[float, ...]
+    task: str = ""
+    system: str = ""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -215,20 +241,23 @@ class Sensitivity:
 
 @dataclass(frozen=True, kw_only=True)
 class Comparison:
-    """One pair of systems in one task: first's rate − second's, its test and Holm across the task's pairs."""
+    """One pair of systems in one task, ``first`` the higher rate: first's rate − second's (≥ 0), tested on the rate
+    difference with the two systems' own clusters (its own df), Bonferroni across the task's pairs; the interval at
+    the adjusted level (``ci_level``), so it excludes 0 exactly when the adjusted test is significant."""
 
     task: str
     first: str
     second: str
     method: str
     difference: float
+    ci_level: float
     ci_low: float
     ci_high: float
     log_odds_ratio: float
     se: float
     df: float
     pvalue: float
-    pvalue_holm: float
+    pvalue_adjusted: float
     significant: bool
     variance_note: str | None
 
@@ -248,6 +277,26 @@ class Ranking:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Power:
+    """The power of one system's headline test (and TOST) at the observed design: its standard error and df, as
+    observed, against a true rate of 50 % ± the margin; and the smallest difference from 50 % it detects with 80 %."""
+
+    task: str
+    system: str
+    participants: int
+    stimuli: int
+    per_participant: float
+    """Stimuli of this task and system each participant saw (median)."""
+    alpha: float
+    headline: float
+    """Power to find a rate of 50 % + margin different from 50 %, at the family's adjusted α."""
+    equivalence: float | None
+    """Power to claim equivalence when the true rate is 50 % (equivalence tasks)."""
+    minimum_detectable: float
+    """The difference from 50 % (rate scale) found with 80 % power."""
+
+
+@dataclass(frozen=True, kw_only=True)
 class Results:
     settings: Settings
     exclusions: Exclusions
@@ -259,7 +308,7 @@ class Results:
     """Per task name."""
     balance: tuple[Balance, ...]
     participants: dict[str, ParticipantRates]
-    """Each participant's own rate, per task name."""
+    """Each participant's own rate, per decision key (task, or task:system with several systems)."""
     mixed_models: tuple[MixedModel, ...]
     sensitivity: tuple[Sensitivity, ...]
     decisions: dict[str, Decision]
@@ -272,6 +321,10 @@ class Results:
     ranking: tuple[Ranking, ...] = ()
     """Per task, the systems from the highest rate down, with intervals from the comparison model."""
     comparison_sentences: tuple[str, ...] = ()
+    positive_control: PositiveControl | None = None
+    left_out: tuple[str, ...] = ()
+    """The systems left out of the comparisons and the ranking, each with the reason, in a sentence."""
+    power: tuple["Power", ...] = ()
 
     def to_dict(self) -> dict[str, object]:
         """results.json: a JSON-ready dict in which a number that could not be computed is None, never NaN."""
@@ -282,7 +335,11 @@ class Results:
                 "participants": self.participants, "mixed_models": self.mixed_models,
                 "sensitivity": self.sensitivity, "decisions": self.decisions, "notes": self.notes,
                 "software": self.software, "systems": self.systems, "comparisons": self.comparisons,
-                "ranking": self.ranking, "comparison_sentences": self.comparison_sentences}
+                "ranking": self.ranking, "comparison_sentences": self.comparison_sentences,
+                "positive_control": self.positive_control, "left_out": self.left_out, "power": self.power,
+                "validity_rules": {"max_side_share": self.settings.rules.max_side_share,
+                                   "min_median_response_ms": self.settings.rules.min_median_response_ms},
+                "recorded_at": self.settings.recorded_at}
         return {key: _plain(value) for key, value in data.items()}
 
 
@@ -382,25 +439,61 @@ def _percent(x: float) -> str:
     return f"{100 * x:.1f}%"
 
 
-def _summary(headline: stats.ClusteredLogit) -> str:
-    low, high = headline.confidence_interval()
-    return f"{_percent(headline.estimate)} (95% CI {_percent(low)}–{_percent(high)}, p = {headline.pvalue:.3g})"
+def _level(level: float) -> str:
+    """A confidence level in words: 95%, 98.3%."""
+    return f"{100 * level:.3g}%"
 
 
-def _decide_equivalence(task: Task, fit: _TaskFit, settings: Settings) -> tuple[str, str]:
+@dataclass(frozen=True)
+class Family:
+    """The systems one task's headline decisions are adjusted across (Bonferroni: the one adjustment whose intervals
+    agree with its decisions, so the interval quoted beside a decision says the same as the decision)."""
+
+    size: int = 1
+    task_label: str = ""
+
+    def alpha(self, alpha: float) -> float:
+        return alpha / self.size
+
+    def adjusted(self, pvalue: float) -> float:
+        return min(1.0, self.size * pvalue)
+
+    def words(self) -> str:
+        if self.size == 1:
+            return "none (one system)"
+        return f"{self.task_label}: the {self.size} systems' headline decisions, Bonferroni"
+
+    def note(self) -> str:
+        return "" if self.size == 1 else f", Bonferroni across {self.size} systems"
+
+
+def _summary(headline: stats.ClusteredLogit, family: Family, alpha: float) -> str:
+    level = 1 - family.alpha(alpha)
+    low, high = headline.confidence_interval(level)
+    adjusted = f", adjusted p = {family.adjusted(headline.pvalue):.3g}" if family.size > 1 else ""
+    return (f"{_percent(headline.estimate)} ({_level(level)} CI {_percent(low)}–{_percent(high)}{family.note()}, "
+            f"p = {headline.pvalue:.3g}{adjusted})")
+
+
+def _decide_equivalence(task: Task, fit: _TaskFit, settings: Settings, family: Family,
+                        control: "PositiveControl | None") -> tuple[str, str]:
     """(outcome, sentence) of a task whose claim is "indistinguishable within the margin": the headline test and
-    TOST together."""
+    TOST together, each at the family's α; the claim only where the positive control showed information."""
     headline, tost = fit.headline, fit.tost
     assert headline is not None and tost is not None
-    margin, alpha = settings.margin, settings.alpha
+    margin, alpha = settings.margin, family.alpha(settings.alpha)
+    tost = stats.equivalence(headline, margin, alpha)
     bounds = f"{_percent(0.5 - margin)}–{_percent(0.5 + margin)}"
     low, high = tost.confidence_interval(tost.level)
-    interval = f"the {100 * tost.level:.0f}% CI {_percent(low)}–{_percent(high)}"
+    interval = f"the {_level(tost.level)} CI {_percent(low)}–{_percent(high)}"
     significant = headline.pvalue < alpha
-    tost_p = f"TOST p = {tost.pvalue:.3g}"
+    tost_p = f"TOST p = {tost.pvalue:.3g}" + (f", adjusted {family.adjusted(tost.pvalue):.3g}"
+                                              if family.size > 1 else "")
     size = ""
     if tost.outcome == stats.EQUIVALENT:
         situation = "within_margin" if significant else "equivalent"
+        if control is None or not control.shown:
+            situation = "no_positive_control"
     elif significant:
         situation = "different"
         if tost.outcome == stats.NOT_EQUIVALENT:
@@ -412,50 +505,86 @@ def _decide_equivalence(task: Task, fit: _TaskFit, settings: Settings) -> tuple[
         situation = "not_different"
     verdict = task.verdict(situation)
     sentence = verdict.sentence.format(
-        estimate=f"{task.estimated} {_summary(headline)}", margin=f"{margin:g}", interval=interval, bounds=bounds,
-        tost=tost_p, size=size, direction=task.less_often if headline.estimate < 0.5 else task.more_often)
+        estimate=f"{task.estimated} {_summary(headline, family, settings.alpha)}", margin=f"{margin:g}",
+        interval=interval, bounds=bounds, tost=tost_p, size=size,
+        direction=task.less_often if headline.estimate < 0.5 else task.more_often,
+        control=control.sentence if control else "the study has no positive-control task")
     return verdict.outcome, sentence
 
 
-def _decide_superiority(task: Task, fit: _TaskFit, settings: Settings) -> tuple[str, str]:
-    """(outcome, sentence) of a task whose claim is a rate different from 50%: the headline test."""
+def _decide_superiority(task: Task, fit: _TaskFit, settings: Settings, family: Family) -> tuple[str, str]:
+    """(outcome, sentence) of a task whose claim is a rate different from 50%: the headline test at the family's α."""
     headline = fit.headline
     assert headline is not None
-    if headline.pvalue < settings.alpha and headline.estimate > 0.5:
+    alpha = family.alpha(settings.alpha)
+    if headline.pvalue < alpha and headline.estimate > 0.5:
         verdict, direction = task.verdict("higher"), task.more_often
-    elif headline.pvalue < settings.alpha:
+    elif headline.pvalue < alpha:
         verdict, direction = task.verdict("lower"), task.less_often
     else:
         verdict, direction = task.verdict("not_different"), ""
-    return verdict.outcome, verdict.sentence.format(estimate=f"{task.estimated} {_summary(headline)}",
-                                                    direction=direction)
+    return verdict.outcome, verdict.sentence.format(
+        estimate=f"{task.estimated} {_summary(headline, family, settings.alpha)}", direction=direction)
 
 
-def _decision(task: Task, fit: _TaskFit, settings: Settings, system: str | None = None) -> Decision:
+def _decision(task: Task, fit: _TaskFit, settings: Settings, system: str | None = None,
+              family: Family = Family(), control: PositiveControl | None = None) -> Decision:
     if fit.headline is None:
         return Decision(task=task.name, hypothesis=task.hypothesis, outcome="not tested", decided_by="none",
-                        sentences=(f"Not tested: {fit.reason}.",), system=system)
+                        sentences=(f"Not tested: {fit.reason}.",), system=system, family=family.words())
     if task.equivalence:
-        outcome, sentence = _decide_equivalence(task, fit, settings)
+        outcome, sentence = _decide_equivalence(task, fit, settings, family, control)
         decided_by = "the headline test (two-way cluster-robust logistic) and TOST"
     else:
-        outcome, sentence = _decide_superiority(task, fit, settings)
+        outcome, sentence = _decide_superiority(task, fit, settings, family)
         decided_by = "the headline test (two-way cluster-robust logistic)"
     extra = []
-    alpha, headline, components = settings.alpha, fit.headline, fit.components
+    alpha, headline, components = family.alpha(settings.alpha), fit.headline, fit.components
     if headline.variance_note:
         extra.append(f"For this test {headline.variance_note}.")
     if components is not None and (headline.pvalue < alpha) != (components.pvalue < alpha):
         extra.append(f"The two-way cluster-robust test and the variance-components estimate disagree "
-                     f"(p = {headline.pvalue:.3g} vs {components.pvalue:.3g}): treat the result as borderline.")
+                     f"(p = {headline.pvalue:.3g} vs {components.pvalue:.3g}, at α = {alpha:.3g}): treat the result "
+                     "as borderline.")
     pooled = fit.pooled.pvalue
     assert pooled is not None
     if (pooled < alpha) != (headline.pvalue < alpha):
         extra.append(f"The paper's pooled binomial test, which assumes every response independent, gives "
                      f"p = {pooled:.3g}; it ignores that answers to one stimulus, and by one "
                      f"participant, are correlated.")
+    level = 1 - alpha
+    low, high = headline.confidence_interval(level)
     return Decision(task=task.name, hypothesis=task.hypothesis, outcome=outcome, decided_by=decided_by,
-                    sentences=(sentence, *extra), system=system)
+                    sentences=(sentence, *extra), system=system, family=family.words(), pvalue=headline.pvalue,
+                    pvalue_adjusted=family.adjusted(headline.pvalue), ci_level=level, ci_low=low, ci_high=high)
+
+
+def positive_control(kept: pd.DataFrame, alpha: float) -> PositiveControl | None:
+    """The positive-control task's headline test on every kept answer to it (all systems: whether answers carry
+    information is the participants' property); None when the registry has no such task."""
+    control = next((task for task in TESTED if task.positive_control), None)
+    if control is None:
+        return None
+    data = kept[kept.task == control.name]
+    words = f"the positive control, {named(control)},"
+    if data.empty:
+        return PositiveControl(task=control.name, shown=False, estimate=None, ci_low=None, ci_high=None,
+                               pvalue=None, sentence=f"{words} has no answers left to show that the answers carry "
+                                                     "information")
+    try:
+        fit = stats.clustered_logit(data)
+    except stats.NotComputable as error:
+        return PositiveControl(task=control.name, shown=False, estimate=float(data.outcome.mean()), ci_low=None,
+                               ci_high=None, pvalue=None,
+                               sentence=f"{words} could not be tested ({error}), so it does not show that the "
+                                        "answers carry information")
+    low, high = fit.confidence_interval(1 - alpha)
+    shown = fit.pvalue < alpha and fit.estimate > 0.5
+    summary = f"{_percent(fit.estimate)}, {_level(1 - alpha)} CI {_percent(low)}–{_percent(high)}, p = {fit.pvalue:.3g}"
+    sentence = (f"{words} shows that the same participants' answers carry information ({summary})" if shown else
+                f"{words} does not show that the same participants' answers carry information ({summary})")
+    return PositiveControl(task=control.name, shown=bool(shown), estimate=fit.estimate, ci_low=low, ci_high=high,
+                           pvalue=fit.pvalue, sentence=sentence)
 
 
 def _rate(task: Task, speaker: str | None, system: str, frame: pd.DataFrame,
@@ -475,13 +604,13 @@ def _balance(task: Task, speaker: str | None, system: str, frame: pd.DataFrame) 
                    effective_participants=b.effective_participants)
 
 
-def _participant_rates(frame: pd.DataFrame) -> ParticipantRates:
+def _participant_rates(frame: pd.DataFrame, task: Task, system: str) -> ParticipantRates:
     rates = stats.participant_rates(frame)
     quartiles = [float(q) for q in rates.quantile([0, 0.25, 0.5, 0.75, 1]).to_numpy()]
     return ParticipantRates(n=len(rates), min=quartiles[0], q1=quartiles[1], median=quartiles[2], q3=quartiles[3],
                             max=quartiles[4], all_zero=int((rates == 0).sum()), all_one=int((rates == 1).sum()),
                             responses_median=float(frame.participant.value_counts().median()),
-                            rates=tuple(float(r) for r in rates.to_numpy()))
+                            rates=tuple(float(r) for r in rates.to_numpy()), task=task.name, system=system)
 
 
 def _mixed(task: Task, system: str, frame: pd.DataFrame, alpha: float) -> MixedModel:
@@ -497,11 +626,26 @@ def _mixed(task: Task, system: str, frame: pd.DataFrame, alpha: float) -> MixedM
                       odds_ratio=model.odds_ratio, odds_ratio_ci=(odds_low, odds_high),
                       sd_participant=model.sd_participant, sd_stimulus=model.sd_stimulus,
                       icc_participant=model.icc_participant, icc_stimulus=model.icc_stimulus,
-                      converged=model.converged, decision=_significance(model.pvalue, alpha), system=system)
+                      converged=model.converged, decision=GLMM_DESCRIPTIVE, system=system)
 
 
-RELAXED = ("exclusions relaxed (attention failures, participants who never finished, clips never fetched, "
-           "interrupted, stalled and hidden trials kept)")
+# Its Laplace fit estimates the SDs biased low (a participant SD of 0.37 for a true 0.5, 16 % of fits at exactly 0)
+# and its Wald z test ran liberal (7.6–10 % at a nominal 5 %) in simulated crossed designs: so it decides nothing.
+GLMM_DESCRIPTIVE = "descriptive only (not a test: its SDs run low and its Wald test liberal)"
+
+
+def _power(task: Task, system: str, data: pd.DataFrame, headline: stats.ClusteredLogit, settings: Settings,
+           family: Family) -> Power:
+    alpha = family.alpha(settings.alpha)
+    at = design_power(headline.logit_se, headline.df, settings.margin, alpha, task.equivalence)
+    return Power(task=task.name, system=system, participants=int(data.participant.nunique()),
+                 stimuli=int(data.pair.nunique()),
+                 per_participant=float(data.groupby("participant").pair.nunique().median()), alpha=alpha,
+                 headline=at.headline, equivalence=at.equivalence, minimum_detectable=at.minimum_detectable)
+
+
+RELAXED = ("exclusions relaxed (attention failures, participants flagged by the response-validity rules, "
+           "participants who never finished, clips never fetched, interrupted, stalled and hidden trials kept)")
 
 
 def _key(task: Task, system: str, systems: tuple[str, ...]) -> str:
@@ -509,17 +653,19 @@ def _key(task: Task, system: str, systems: tuple[str, ...]) -> str:
     return task.name if len(systems) == 1 else f"{task.name}:{system}"
 
 
-def _sensitivity(frame: pd.DataFrame, settings: Settings, main: dict[str, Decision], systems: tuple[str, ...]
-                 ) -> tuple[Sensitivity, ...]:
-    """The headline test again keeping everyone and every test trial (all but training and attention trials)."""
+def _sensitivity(frame: pd.DataFrame, settings: Settings, main: dict[str, Decision], systems: tuple[str, ...],
+                 families: dict[str, Family]) -> tuple[Sensitivity, ...]:
+    """The headline test again keeping everyone and every test trial (all but training and attention trials), the
+    response-validity rules relaxed too; the positive control again on the same relaxed answers."""
     relaxed, _ = apply_exclusions(frame, relaxed=True, rules=settings.rules)
+    control = positive_control(relaxed, settings.alpha)
     rows = []
     for task, system in ((t, s) for t in TESTED for s in systems):
         data = relaxed[(relaxed.task == task.name) & (relaxed.system == system)]
         if data.empty:
             continue
         fit = _task_tests(task, None, system, data, settings)
-        decision = _decision(task, fit, settings)
+        decision = _decision(task, fit, settings, system, families.get(task.name, Family()), control)
         key = _key(task, system, systems)
         low, high = fit.headline.confidence_interval() if fit.headline else (None, None)
         rows.append(Sensitivity(task=task.name, system=system, analysis=RELAXED,
@@ -580,6 +726,10 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
     notes: list[str] = []
     tested = kept[kept.task.isin(tested_names)]
     systems = tuple(sorted(tested.system.unique()))
+    control = positive_control(kept, settings.alpha)
+    families: dict[str, Family] = {}
+    uncomputed: dict[str, dict[str, stats.ClusteredLogit]] = {}  # per task, the systems whose headline was computed
+    power: list[Power] = []
     several = len(systems) > 1
     if several and ALL in systems:
         raise AnalysisError(f"a system is named {ALL!r}, the name results.json gives rows pooled over every system: "
@@ -587,6 +737,11 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
     for task in TESTED:
         task_data = kept[kept.task == task.name]
         in_export = set(frame.system[frame.task == task.name]) | {ALL}
+        with_data = [name for name in systems if name in set(task_data.system)]
+        across_systems = Family(max(1, len(with_data)), named(task))
+        families[task.name] = across_systems
+        computed: dict[str, stats.ClusteredLogit] = {}
+        uncomputed[task.name] = computed
         family: list[int] = []  # where in ``tests`` the speakers' headline tests are, for Holm
         for system in systems + ((ALL,) if several and pool_systems else ()):
             if several and system not in in_export:
@@ -602,7 +757,8 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
                 continue
             fit = _task_tests(task, None, system, data, settings)
             tests += fit.rows
-            decisions[key] = fitted[key] = _decision(task, fit, settings, system)
+            family_of = Family(1, named(task)) if system == ALL else across_systems
+            decisions[key] = fitted[key] = _decision(task, fit, settings, system, family_of, control)
             rates.append(_rate(task, None, system, data, fit.headline))
             balance.append(_balance(task, None, system, data))
             for speaker in sorted(data.speaker.unique()):
@@ -622,14 +778,10 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
                                  "per-speaker error rate was checked by simulation: too few, or too unevenly "
                                  "allocated, to rely on the per-speaker test; read it as descriptive.")
             if mixed_models:
-                mixed = _mixed(task, system, data, settings.alpha)
-                models.append(mixed)
-                if fit.headline and mixed.pvalue is not None and \
-                        (mixed.pvalue < settings.alpha) != (fit.headline.pvalue < settings.alpha):
-                    notes.append(f"{called}: the crossed random-effects model (sensitivity analysis) is "
-                                 f"{mixed.decision} (p = {mixed.pvalue:.3g}) where the headline test is "
-                                 f"{_significance(fit.headline.pvalue, settings.alpha)} "
-                                 f"(p = {fit.headline.pvalue:.3g}).")
+                models.append(_mixed(task, system, data, settings.alpha))
+            if fit.headline is not None and system != ALL:
+                computed[system] = fit.headline
+                power.append(_power(task, system, data, fit.headline, settings, family_of))
         across = "systems × speakers" if several else "speakers"
         headlines = [row for row in (tests[k] for k in family) if isinstance(row, HeadlineTest)]
         for k, row, adjusted in zip(family, headlines, stats.holm([row.pvalue for row in headlines])):
@@ -640,15 +792,20 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
         system_of = task_data.groupby("pair").system.first()
         stimuli[task.name] = tuple(_stimulus_rate(row, system_of[row["pair"]])
                                    for row in stats.per_stimulus(task_data).to_dict(orient="records"))
-        own_rates[task.name] = _participant_rates(task_data)
+        for system in sorted(set(task_data.system)):
+            key = _key(task, system, systems)
+            own_rates[key] = _participant_rates(task_data[task_data.system == system], task, system)
         # Which side is chosen is the participant's habit, not a system's: pooled over the systems.
         side.append(_side_bias(task, ALL if several else systems[0], task_data, settings.alpha))
-    comparisons, ranking, sentences = _compare(kept, systems, settings.alpha) if several else ((), (), ())
+    comparisons, ranking, sentences, left_out = (_compare(kept, systems, uncomputed, settings.alpha) if several
+                                                 else ((), (), (), ()))
     return Results(settings=settings, exclusions=exclusions, flow=flow, tests=tuple(tests), rates=tuple(rates),
                    side_bias=tuple(side), stimuli=stimuli, balance=tuple(balance), participants=own_rates,
-                   mixed_models=tuple(models), sensitivity=_sensitivity(frame, settings, fitted, systems),
+                   mixed_models=tuple(models),
+                   sensitivity=_sensitivity(frame, settings, fitted, systems, families),
                    decisions=decisions, notes=tuple(notes), software=software(), systems=systems,
-                   comparisons=comparisons, ranking=ranking, comparison_sentences=sentences)
+                   comparisons=comparisons, ranking=ranking, comparison_sentences=sentences,
+                   positive_control=control, left_out=left_out, power=tuple(power))
 
 
 def _stimulus_rate(row: dict, system: str) -> StimulusRate:
@@ -659,47 +816,65 @@ def _stimulus_rate(row: dict, system: str) -> StimulusRate:
                         pvalue_holm=float(row["pvalue_holm"]), system=system)
 
 
-def _compare(kept: pd.DataFrame, systems: tuple[str, ...], alpha: float
-             ) -> tuple[tuple[Comparison, ...], tuple[Ranking, ...], tuple[str, ...]]:
-    """(pairwise comparisons, ranking, sentences): per task, every pair of systems in one model, Holm across pairs."""
+def _compare(kept: pd.DataFrame, systems: tuple[str, ...], computed: dict[str, dict[str, stats.ClusteredLogit]],
+             alpha: float) -> tuple[tuple[Comparison, ...], tuple[Ranking, ...], tuple[str, ...], tuple[str, ...]]:
+    """(pairwise comparisons, ranking, sentences, systems left out): per task, each pair of the systems whose own
+    headline test could be computed, in a model of those two systems' answers only (their own clusters and df),
+    Bonferroni across the pairs; a system that cannot be tested is left out with its reason."""
     comparisons: list[Comparison] = []
     ranking: list[Ranking] = []
     sentences: list[str] = []
+    left_out: list[str] = []
     for task in TESTED:
         data = kept[kept.task == task.name]
-        try:
-            model = stats.system_model(data)
-        except stats.NotComputable as error:
-            sentences.append(f"{named(task)}: the systems could not be compared: {error}.")
+        present = [name for name in systems if name in set(data.system)]
+        fits = computed.get(task.name, {})
+        for name in present:
+            if name not in fits:
+                left_out.append(f"{named(task)}: system {name} is left out of the comparisons and the ranking: its "
+                                "own headline test could not be computed (see its decision).")
+        testable = [name for name in present if name in fits]
+        pairs = [(a, b) for k, a in enumerate(testable) for b in testable[k + 1:]]
+        if not pairs:
             continue
-        pairs = [(a, b) for k, a in enumerate(model.systems) for b in model.systems[k + 1:]]
-        differences = [model.difference(a, b) for a, b in pairs]
-        adjusted = stats.holm([d.pvalue for d in differences])
+        level = 1 - alpha / len(pairs)
         these = []
-        for d, holm in zip(differences, adjusted):
-            significant = holm < alpha
-            these.append(Comparison(task=task.name, first=d.first, second=d.second, method=model.method,
-                                    difference=d.estimate, ci_low=d.interval.low, ci_high=d.interval.high,
-                                    log_odds_ratio=d.log_odds_ratio, se=d.se, df=d.df, pvalue=d.pvalue,
-                                    pvalue_holm=holm, significant=significant, variance_note=model.variance_note))
-            higher, lower = (d.first, d.second) if d.estimate > 0 else (d.second, d.first)
-            detail = (f"{d.first} − {d.second} = {100 * d.estimate:+.1f} percentage points, unadjusted 95% CI "
-                      f"{100 * d.interval.low:+.1f} to {100 * d.interval.high:+.1f}, Holm p = {holm:.3g}")
+        for a, b in pairs:
+            both = data[data.system.isin([a, b])]
+            try:
+                d = stats.system_model(both).difference(a, b, level)
+            except stats.NotComputable as error:
+                left_out.append(f"{named(task)}: {a} and {b} could not be compared: {error}.")
+                continue
+            if d.estimate < 0:
+                d = stats.system_model(both).difference(b, a, level)
+            adjusted = min(1.0, len(pairs) * d.pvalue)
+            significant = adjusted < alpha
+            these.append(Comparison(task=task.name, first=d.first, second=d.second,
+                                    method=stats.SystemModel.method, difference=d.estimate, ci_level=level,
+                                    ci_low=d.interval.low, ci_high=d.interval.high, log_odds_ratio=d.log_odds_ratio,
+                                    se=d.se, df=d.df, pvalue=d.pvalue, pvalue_adjusted=adjusted,
+                                    significant=significant, variance_note=d.variance_note))
+            detail = (f"{_level(level)} CI {100 * d.interval.low:+.1f} to {100 * d.interval.high:+.1f} pp"
+                      + (f", Bonferroni across {len(pairs)} pairs" if len(pairs) > 1 else "")
+                      + f"; p = {d.pvalue:.3g}" + (f", adjusted p = {adjusted:.3g}" if len(pairs) > 1 else "")
+                      + f", {d.df:.1f} df")
+            gap = f"{d.first} is {task.measured} {100 * d.estimate:.1f} percentage points more often than {d.second}"
             if significant:
-                sentences.append(f"{named(task)}: {higher} {task.compared} {lower} ({detail}).")
+                sentences.append(f"{named(task)}: {gap} ({detail}).")
             else:
                 sentences.append(f"{named(task)}: the data do not show a difference between {d.first} and "
-                                 f"{d.second} in how often each is {task.measured} ({detail}).")
+                                 f"{d.second} in how often each is {task.measured}: {gap} in these data, but the "
+                                 f"interval includes 0 ({detail}).")
         comparisons += these
-        order = sorted(model.systems, key=lambda name: -model.rate(name)[0])
+        order = sorted(testable, key=lambda name: -fits[name].estimate)
         for rank, name in enumerate(order, 1):
-            rate, interval = model.rate(name)
-            above = [c.second if c.first == name else c.first for c in these
-                     if c.significant and ((c.first == name) == (c.difference > 0)) and name in (c.first, c.second)]
-            ranking.append(Ranking(task=task.name, rank=rank, system=name, estimate=rate, ci_low=interval.low,
-                                   ci_high=interval.high, n_responses=int((data.system == name).sum()),
+            low, high = fits[name].confidence_interval()
+            above = [c.second for c in these if c.significant and c.first == name]
+            ranking.append(Ranking(task=task.name, rank=rank, system=name, estimate=fits[name].estimate,
+                                   ci_low=low, ci_high=high, n_responses=int((data.system == name).sum()),
                                    significantly_above=tuple(sorted(above))))
-    return tuple(comparisons), tuple(ranking), tuple(sentences)
+    return tuple(comparisons), tuple(ranking), tuple(sentences), tuple(left_out)
 
 
 def _side_bias(task: Task, system: str, data: pd.DataFrame, alpha: float) -> Test:

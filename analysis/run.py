@@ -4,7 +4,7 @@ from pathlib import Path
 
 from stimuli.tasks import task
 
-from .data import Rules, read_participants, read_responses
+from .data import DEFAULT_MAX_SIDE_SHARE, DEFAULT_MIN_MEDIAN_RESPONSE_MS, Rules, read_participants, read_responses
 from .report import write_report
 from .results import Results, analyse, named
 from .settings import STUDY_FILE, resolve
@@ -48,10 +48,21 @@ def add_exclusion_options(parser: argparse.ArgumentParser) -> None:
                         help="exclude trials whose playback stalled longer than this (default: none)")
     parser.add_argument("--max-hidden-ms", type=float, default=None,
                         help="exclude trials whose page was hidden longer than this (default: none)")
+    parser.add_argument("--max-side-share", type=float, default=DEFAULT_MAX_SIDE_SHARE,
+                        help="response validity: exclude participants who chose one side in at least this share of "
+                             f"their test trials (default {DEFAULT_MAX_SIDE_SHARE:g})")
+    parser.add_argument("--min-median-response-ms", type=float, default=DEFAULT_MIN_MEDIAN_RESPONSE_MS,
+                        help="response validity: exclude participants whose median response_ms after the clip is "
+                             f"below this (default {DEFAULT_MIN_MEDIAN_RESPONSE_MS:g})")
+    parser.add_argument("--keep-uninformative", action="store_true",
+                        help="apply neither response-validity rule (default: both applied)")
 
 
 def rules(args: argparse.Namespace | dict) -> Rules:
     """The Rules the options of ``add_exclusion_options`` ask for (parsed arguments, or Django's options)."""
     options = args if isinstance(args, dict) else vars(args)
+    keep = options.get("keep_uninformative", False)
     return Rules(options["keep_unfetched"], options["include_incomplete"], options["max_stall_ms"],
-                 options["max_hidden_ms"])
+                 options["max_hidden_ms"],
+                 None if keep else options.get("max_side_share", DEFAULT_MAX_SIDE_SHARE),
+                 None if keep else options.get("min_median_response_ms", DEFAULT_MIN_MEDIAN_RESPONSE_MS))

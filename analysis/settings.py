@@ -7,7 +7,8 @@ The study server exports ``study.json`` beside ``responses.csv``::
      "margin_justification": "±5 pp was chosen before data collection because …",
      "study_created_at": "2026-01-01T00:00:00+00:00"}
 
-Only ``equivalence_margin`` and ``margin_justification`` are read; other fields are allowed.
+Only ``equivalence_margin``, ``margin_justification`` and ``study_created_at`` (when the margin was recorded) are
+read; other fields are allowed.
 An option given on the command line overrides the file, and the report says which was used.
 """
 import json
@@ -28,6 +29,8 @@ class Settings:
     margin_note: str | None = None
     margin_source: str = "the default"
     rules: Rules = Rules()
+    recorded_at: str | None = None
+    """When the study (and so its margin) was recorded: study.json's study_created_at."""
 
 
 def check(margin: float, alpha: float) -> None:
@@ -60,6 +63,9 @@ def read_study_file(path: str | Path) -> dict:
             raise AnalysisError(f"{path}: margin_justification must be text, not {note!r}")
         if note.strip():
             fields["margin_note"] = note.strip()
+    created = data.get("study_created_at")
+    if isinstance(created, str) and created.strip():
+        fields["recorded_at"] = created.strip()
     return fields
 
 
@@ -77,4 +83,5 @@ def resolve(study_file: str | Path | None, margin: float | None = None, alpha: f
     chosen_alpha = DEFAULT_ALPHA if alpha is None else alpha
     check(chosen_margin, chosen_alpha)
     note = margin_note.strip() if margin_note and margin_note.strip() else recorded.get("margin_note")
-    return Settings(chosen_margin, chosen_alpha, note, source, rules or Rules())
+    recorded_at = recorded.get("recorded_at") if margin is None else None
+    return Settings(chosen_margin, chosen_alpha, note, source, rules or Rules(), recorded_at)

@@ -398,21 +398,21 @@ class SystemModel:
                                                                 float(expit(self.logits[k] + half)))
 
     def difference(self, first: str, second: str, confidence_level: float = 0.95) -> "Difference":
-        """first's rate − second's: tested on the logit scale (their log odds ratio), the interval of the rate
-        difference by the delta method."""
+        """first's rate − second's, by the delta method: tested and bounded on the same scale, so the interval excludes
+        0 exactly when the test at 1 − level is significant; the log odds ratio and its SE beside it."""
         a, b = self.systems.index(first), self.systems.index(second)
         contrast = np.zeros(len(self.systems))
         contrast[[a, b]] = 1.0, -1.0
         log_odds = float(contrast @ self.logits)
         se = float(np.sqrt(contrast @ self.covariance @ contrast))
-        pvalue = float(2 * stats.t.sf(abs(log_odds) / se, self.df))
         pa, pb = expit(self.logits[a]), expit(self.logits[b])
         gradient = contrast * np.array([p * (1 - p) for p in expit(self.logits)])
         rate_se = float(np.sqrt(gradient @ self.covariance @ gradient))
+        pvalue = float(2 * stats.t.sf(abs(pa - pb) / rate_se, self.df))
         half = stats.t.ppf(0.5 + confidence_level / 2, self.df) * rate_se
         return Difference(first, second, float(pa - pb), ConfidenceInterval(float(pa - pb - half),
                                                                             float(pa - pb + half)),
-                          log_odds, se, pvalue, self.df)
+                          log_odds, se, pvalue, self.df, self.variance_note)
 
 
 @dataclass(frozen=True)
@@ -426,6 +426,7 @@ class Difference:
     se: float
     pvalue: float
     df: float
+    variance_note: str | None = None
 
 
 def system_model(frame: pd.DataFrame, outcome: str = "outcome", side_covariate: str | None = "outcome_side"

@@ -14,10 +14,11 @@ STILL = "still"
 @dataclass(frozen=True)
 class Verdict:
     """One outcome of a task's headline decision, in the report's words. ``situation``: for an ``equivalence`` task
-    ``equivalent``, ``within_margin``, ``different`` or ``not_different``; otherwise ``higher``, ``lower`` or
+    ``equivalent``, ``within_margin``, ``different``, ``not_different`` or ``no_positive_control`` (equivalence
+    held, but the positive control did not show that the answers carry information); otherwise ``higher``, ``lower`` or
     ``not_different``. ``sentence`` is filled in by the analysis: {estimate} (the task's ``estimated`` and the
     headline rate), {direction} (its ``more_often`` or ``less_often``), {margin}, {interval}, {bounds}, {tost},
-    {size}."""
+    {size}, {control} (what the positive control showed)."""
 
     situation: str
     outcome: str  # the decision's short code in results.json
@@ -96,6 +97,9 @@ TURING = Task(
         Verdict("different", "told apart",
                 "Participants told generated from real motion apart: {estimate}, {direction} (headline test); "
                 "{size}."),
+        Verdict("no_positive_control", "cannot claim equivalence",
+                "Equivalence cannot be claimed: {estimate} and {interval} lies inside {bounds} ({tost}), but "
+                "{control}, so answers that carry no information about the motion would give the same result."),
         Verdict("not_different", "cannot tell",
                 "The data show no significant difference between generated and real motion: {estimate} (headline "
                 "test); but they cannot tell whether generated motion is indistinguishable within ±{margin}: "
