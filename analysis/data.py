@@ -188,8 +188,10 @@ def read_participants(path: str | Path) -> pd.DataFrame:
 
 
 # Response validity, declared before any data: answers that carry no information about the motion. One side in 90 %
-# of 20 test trials happens by chance to an attentive participant with probability 4e-4 (side at random).
+# of 20 test trials happens by chance to an attentive participant with probability 4e-4 (side at random); with fewer
+# than 12 test trials (11 of 12: 0.6 %) chance alone would flag too many, so the side rule judges no one there.
 DEFAULT_MAX_SIDE_SHARE = 0.9
+SIDE_RULE_TRIALS = 12
 # response_ms counts from the clip's end: a median under 200 ms is faster than a choice can follow what was seen.
 DEFAULT_MIN_MEDIAN_RESPONSE_MS = 200.0
 
@@ -338,7 +340,8 @@ def apply_exclusions(frame: pd.DataFrame, relaxed: bool = False, rules: Rules | 
 
 
 def uninformative(frame: pd.DataFrame, rules: Rules) -> tuple[set, set]:
-    """(participants who chose one side in at least ``rules.max_side_share`` of their test trials, those whose
+    """(participants who chose one side in at least ``rules.max_side_share`` of their test trials (of at least
+    ``SIDE_RULE_TRIALS``), those whose
     median response_ms is under ``rules.min_median_response_ms``): answers that carry no information about the
     motion, whatever they say about it."""
     test = frame[~frame.training & frame.task.map(_tested)]
@@ -346,8 +349,9 @@ def uninformative(frame: pd.DataFrame, rules: Rules) -> tuple[set, set]:
     if rules.max_side_share is not None:
         if not 0.5 < rules.max_side_share <= 1:
             raise AnalysisError(f"--max-side-share must lie above 0.5 and at most 1, not {rules.max_side_share:g}")
-        left = (test.chosen_side == "left").groupby(test.participant).mean()
-        one_sided = set(left.index[np.maximum(left, 1 - left) >= rules.max_side_share])
+        left = (test.chosen_side == "left").groupby(test.participant).agg(["mean", "size"])
+        judged = left[left["size"] >= SIDE_RULE_TRIALS]["mean"]
+        one_sided = set(judged.index[np.maximum(judged, 1 - judged) >= rules.max_side_share])
     fast: set = set()
     if rules.min_median_response_ms is not None:
         times = pd.to_numeric(test.response_ms.astype(str).str.strip(), errors="coerce")

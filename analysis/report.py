@@ -9,6 +9,7 @@ import markdown
 from stimuli.tasks import task as task_named
 
 from . import figures
+from .data import SIDE_RULE_TRIALS
 from .results import ComponentsTest, EquivalenceTest, HeadlineTest, Results, Test, named
 
 # The tests table's columns: each a Test attribute's name, as results.json has them.
@@ -104,7 +105,8 @@ def _plan(results: Results) -> list[str]:
              f"- Margin: ±{s.margin:g}, {recorded}.",
              "- Exclusions, before any test and never by performance: training and attention-check trials; "
              "participants who failed an attention check; participants whose answers carry no information "
-             f"(one side in ≥ {_share(rules.max_side_share)} of their test trials; median response time after the "
+             f"(one side in ≥ {_share(rules.max_side_share)} of their test trials, judged from {SIDE_RULE_TRIALS} test "
+             f"trials on; median response time after the "
              f"clip under {_ms(rules.min_median_response_ms)}); participants who never finished; trials never "
              "fetched or interrupted. All relaxed in the sensitivity analysis.",
              "- Positive-control gate: equivalence is claimed only where the positive-control task, on the same "

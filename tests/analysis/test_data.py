@@ -55,7 +55,8 @@ def test_exclusions_come_before_any_test_and_never_use_performance():
     assert not set(kept.participant) & failed
     assert exclusions.training == (frame.training == "true").sum()
     assert exclusions.kept + exclusions.training + exclusions.attention_trials + \
-        exclusions.failed_participant_responses + exclusions.interrupted == exclusions.responses
+        exclusions.failed_participant_responses + exclusions.uninformative_responses + exclusions.interrupted \
+        == exclusions.responses
 
 
 def test_the_outcome_is_generated_taken_for_real_in_task_1_and_matched_chosen_in_task_2():
@@ -104,7 +105,8 @@ def test_the_participant_flow_counts_each_step(tmp_path):
     flow = participant_flow(frame, exclusions, read_participants(tmp_path / "participants.csv"))
     assert (flow.recruited, flow.declined, flow.consented, flow.completed) == (34, 4, 30, 25)
     assert (flow.stopped_by_attention_checks, flow.left_early) == (3, 2)
-    assert flow.analysed == kept.participant.nunique() == 30 - exclusions.failed_participants
+    assert flow.analysed == kept.participant.nunique() == 30 - exclusions.failed_participants \
+        - flow.excluded_uninformative
     assert flow.excluded_attention == exclusions.failed_participants > 0
 
 
@@ -117,20 +119,23 @@ def test_relaxed_exclusions_keep_attention_failures_and_interrupted_trials():
     assert not relaxed.training.any() and "attention" not in set(relaxed.task)
 
 
+SIDE_FREE = Rules(max_side_share=None)  # the always-left simulated participants kept
+
+
 def every_reason_adds_up(exclusions):
     return exclusions.kept + exclusions.training + exclusions.attention_trials + \
-        exclusions.failed_participant_responses + exclusions.incomplete_responses + exclusions.unfetched + \
-        exclusions.interrupted + exclusions.stalled + exclusions.hidden == exclusions.responses
+        exclusions.failed_participant_responses + exclusions.uninformative_responses + \
+        exclusions.incomplete_responses + exclusions.unfetched + exclusions.interrupted + exclusions.stalled + exclusions.hidden == exclusions.responses
 
 
 def test_trials_whose_clip_was_never_fetched_are_excluded_unless_kept():
     frame = parse(simulate(30, 6, 0.5, 0.5, inattentive=0.2, unfetched=0.15, seed=5))
-    kept, exclusions = apply_exclusions(frame)
+    kept, exclusions = apply_exclusions(frame, rules=SIDE_FREE)
     assert exclusions.unfetched > 0 and (kept.media_requested_at != "").all() and every_reason_adds_up(exclusions)
     failed = frame[frame.attention_failed].participant
     never = frame[(frame.media_requested_at == "") & ~frame.participant.isin(failed)]
     assert exclusions.unfetched == len(never) and not exclusions.not_applied
-    kept_all, kept_exclusions = apply_exclusions(frame, rules=Rules(keep_unfetched=True))
+    kept_all, kept_exclusions = apply_exclusions(frame, rules=Rules(keep_unfetched=True, max_side_share=None))
     assert kept_exclusions.unfetched == 0 and len(kept_all) == len(kept) + exclusions.unfetched
 
 

@@ -87,12 +87,15 @@ def test_a_total_side_bias_is_said_in_words_and_nothing_is_nan(tmp_path):
     frame["chose_target"] = (frame.target_side == "left").map({True: "true", False: "false"})
     frame["attention_failed"] = "false"
     frame.to_csv(tmp_path / "left.csv", index=False)
-    assert main([str(tmp_path / "left.csv"), "--out", str(tmp_path / "o")]) == 0
+    # Everyone on one side carries no information: excluded by default, so nothing is left to analyse.
+    assert main([str(tmp_path / "left.csv"), "--out", str(tmp_path / "refused")]) == 2
+    assert main([str(tmp_path / "left.csv"), "--out", str(tmp_path / "o"), "--keep-uninformative"]) == 0
     results = strict_json(tmp_path / "o" / "results.json")
     text = (tmp_path / "o" / "report.md").read_text(encoding="utf-8")
     assert "nan" not in text.lower().replace("nanc", "")
     assert all("total side bias" in row["decision"] for row in results["side_bias"])
     assert "every response chose the left option" in text
+    assert results["decisions"]["turing"]["outcome"] not in ("indistinguishable", "different but within the margin")
 
 
 def test_tost_outside_the_margin_says_not_equivalent():
@@ -103,7 +106,7 @@ def test_tost_outside_the_margin_says_not_equivalent():
 
 
 def test_every_decision_names_its_direction_and_test():
-    small = analysed(simulate(300, 60, 0.53, 0.5, 0.1, 0.1, seed=6, match_stimuli=4))
+    small = analysed(simulate(300, 60, 0.53, 0.65, 0.1, 0.1, seed=6, match_stimuli=4))
     assert small.decisions["turing"].outcome == "different but within the margin"
     text = decision(small, "turing")
     assert "more often than the real motion" in text and "within ±0.05" in text and "headline test" in text
@@ -260,9 +263,12 @@ def test_several_systems_get_their_own_tests_comparisons_and_ranking(tmp_path, c
     assert not match[0]["significant"]  # both 70 %
     assert [r["system"] for r in results["ranking"] if r["task"] == "turing"] == ["A", "B"]
     text = (tmp_path / "o" / "report.md").read_text(encoding="utf-8")
-    assert "## Comparisons between systems" in text and "A is taken for real more often than B" in text
-    assert "B is taken for real more often than A" not in text and "is matched to its speech more often" not in text
-    assert "the data do not show a difference between A and B in how often each is matched" in text
+    assert "## Comparisons between systems" in text
+    gap = 100 * turing[0]["difference"]
+    assert f"A is taken for real {gap:.1f} percentage points more often than B (95% CI +" in text
+    assert "B is taken for real" not in text
+    assert "the data do not show a difference between" in text and "in how often each is matched" in text
+    assert turing[0]["ci_low"] > 0 and match[0]["ci_low"] < 0 < match[0]["ci_high"]
     assert [row["system"] for row in results["side_bias"]] == ["all", "all"]  # pooled over the systems
     assert "- task 1 (generated taken for real), all: chose left" in text
 

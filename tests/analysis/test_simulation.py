@@ -123,3 +123,90 @@ def test_comparing_equal_systems_keeps_the_family_wise_error_rate_and_a_known_or
         model = system_model(data[data.task == "turing"])
         recovered += sorted(model.systems, key=lambda name: model.rate(name)[0]) == ["low", "middle", "high"]
     assert recovered >= 9
+
+
+def _marginal(rate, sd):
+    """The conditional rate whose population average, over normal logit effects of SD ``sd``, is ``rate``."""
+    from scipy import optimize, stats
+    from scipy.special import expit, logit
+
+    nodes, weights = np.polynomial.hermite_e.hermegauss(40)
+    weights = weights / weights.sum()
+
+    def average(theta):
+        return float(weights @ expit(theta + sd * nodes)) - rate
+
+    return float(expit(optimize.brentq(average, logit(rate) - 2, logit(rate) + 2)))
+
+
+import numpy as np  # noqa: E402
+
+
+@pytest.mark.montecarlo
+def test_family_wise_error_across_systems_and_speakers_holds_for_the_headline_and_for_equivalence():
+    """Three systems, two speakers: any per-system headline (Bonferroni across systems) or any per-speaker test
+    (Holm across systems × speakers) significant at a true 50 %; any equivalence claim at a true 50 % + margin."""
+    from analysis.results import Family
+    from analysis.stats import equivalence, holm
+
+    sd_p, sd_s, studies = 0.4, 0.3, 160
+    at_margin = _marginal(0.55, np.hypot(sd_p, sd_s))
+    headline_errors = speaker_errors = equivalence_errors = 0
+    for seed in range(studies):
+        for rate, kind in ((0.5, "headline"), (at_margin, "equivalence")):
+            systems = [(name, rate, 0.5) for name in "ABC"]
+            data = kept(responses(50, 16, rate, 0.5, sd_p, sd_s, seed=seed, match_stimuli=2, training=0,
+                                  attention=0, systems=systems))
+            turing = data[data.task == "turing"]
+            family = Family(3)
+            fits = {name: clustered_logit(turing[turing.system == name]) for name in "ABC"}
+            if kind == "headline":
+                headline_errors += any(family.adjusted(fit.pvalue) < 0.05 for fit in fits.values())
+                speakers = [clustered_logit(group).pvalue for _, group in turing.groupby(["system", "speaker"])]
+                speaker_errors += min(holm(speakers)) < 0.05
+            else:
+                equivalence_errors += any(equivalence(fit, 0.05, family.alpha(0.05)).equivalent
+                                          for fit in fits.values())
+    assert headline_errors / studies <= 0.06
+    assert speaker_errors / studies <= 0.06
+    assert equivalence_errors / studies <= 0.06
+
+
+@pytest.mark.montecarlo
+def test_a_tiny_extra_system_does_not_change_another_pairs_test():
+    """A − B with a 10-point gap, with and without a 4-stimulus system C: each pair is tested on its own two
+    systems' answers, so its p and df are those without C, and its power at any one level the same."""
+    from analysis.results import analyse
+
+    found = {"without": 0, "with": 0}
+    studies = 20
+    for seed in range(studies):
+        frame = responses(60, 24, 0.5, 0.6, 0.3, 0.3, seed=seed, match_stimuli=4, training=0, attention=0,
+                          systems=[("A", 0.5, 0.6), ("B", 0.4, 0.6)])
+        tiny = responses(60, 4, 0.5, 0.6, 0.3, 0.3, seed=seed + 500, match_stimuli=4, training=0, attention=0,
+                         systems=[("C", 0.45, 0.6)])
+        tiny = tiny[tiny.task == "turing"].copy()
+        tiny["pair"] = "tiny-" + tiny.pair
+        tiny["trial_index"] = (tiny.trial_index.astype(int) + 1000).astype(str)
+        import pandas as pd
+
+        for label, data in (("without", frame), ("with", pd.concat([frame, tiny], ignore_index=True))):
+            results = analyse(data, mixed_models=False)
+            pair = next(c for c in results.comparisons if c.task == "turing" and {c.first, c.second} == {"A", "B"})
+            if label == "without":
+                reference = (pair.pvalue, pair.df)
+            else:
+                assert (pair.pvalue, pair.df) == pytest.approx(reference)
+            found[label] += pair.pvalue < 0.05
+    assert abs(found["with"] - found["without"]) / studies <= 0.03
+
+
+@pytest.mark.montecarlo
+def test_the_power_formula_for_a_partial_allocation_matches_simulation():
+    from analysis import power
+
+    design = (60, 24, 0.3, 0.3, 0.56)
+    predicted = power.formula(*design, per_participant=8)
+    counted = power.simulated(*design, simulations=150, per_participant=8)
+    assert abs(predicted.headline - counted.headline) <= 0.05 + 0.02  # ±5 points, and the count's own noise
+    assert 0.2 < counted.headline < 0.8

@@ -101,7 +101,10 @@ def test_too_few_stimuli_are_reported_not_tested():
 
 
 def test_answers_the_side_alone_predicts_still_give_a_rate():
-    data = kept(responses(40, 10, 0.5, 0.5, inattentive=1.0, seed=2))
+    from analysis.data import Rules, apply_exclusions
+
+    data = apply_exclusions(responses(40, 10, 0.5, 0.5, inattentive=1.0, seed=2),
+                            rules=Rules(max_side_share=None, min_median_response_ms=None))[0]
     left_only = data[data.participant.isin(data[data.chose_left].participant.unique())]
     always_left = left_only.groupby("participant").chose_left.transform("all")
     result = stats.clustered_logit(left_only[always_left])
