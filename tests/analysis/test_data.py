@@ -125,7 +125,8 @@ SIDE_FREE = Rules(max_side_share=None)  # the always-left simulated participants
 def every_reason_adds_up(exclusions):
     return exclusions.kept + exclusions.training + exclusions.attention_trials + \
         exclusions.failed_participant_responses + exclusions.uninformative_responses + \
-        exclusions.incomplete_responses + exclusions.unfetched + exclusions.interrupted + exclusions.stalled + exclusions.hidden == exclusions.responses
+        exclusions.incomplete_responses + exclusions.unfetched + exclusions.interrupted + exclusions.stalled + \
+        exclusions.hidden == exclusions.responses
 
 
 def test_trials_whose_clip_was_never_fetched_are_excluded_unless_kept():

@@ -127,7 +127,7 @@ def test_comparing_equal_systems_keeps_the_family_wise_error_rate_and_a_known_or
 
 def _marginal(rate, sd):
     """The conditional rate whose population average, over normal logit effects of SD ``sd``, is ``rate``."""
-    from scipy import optimize, stats
+    from scipy import optimize
     from scipy.special import expit, logit
 
     nodes, weights = np.polynomial.hermite_e.hermegauss(40)

@@ -23,9 +23,9 @@ def _uninformative(frame, how, seed):
     return frame
 
 
-def _outcome(frame, rules=Rules()):
+def _outcome(frame, rules=None):
     try:
-        return analyse(frame, Settings(rules=rules), mixed_models=False).decisions["turing"].outcome
+        return analyse(frame, Settings(rules=rules or Rules()), mixed_models=False).decisions["turing"].outcome
     except AnalysisError as error:
         assert "no test responses are left" in str(error)
         return "refused"
