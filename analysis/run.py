@@ -30,7 +30,7 @@ def run(responses: str | Path, out: str | Path, margin: float | None = None, alp
 def summary(results: Results, out: str | Path) -> list[str]:
     """The lines a command prints: each hypothesis's decision, and where the report is."""
     lines = [f"{key}: {d.outcome} ({named(task(d.task))}). {d.sentences[0]}" for key, d in results.decisions.items()]
-    lines += results.comparison_sentences
+    lines += results.comparison_sentences + results.left_out
     return lines + [f"report: {Path(out) / 'report.html'} (and report.md, results.json, rates.png, stimuli.png, "
                     "participants.png)"]
 

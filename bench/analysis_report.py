@@ -6,7 +6,9 @@ wall time, imports included. Goal: under 5 s. Then the analysis of five systems 
 Then what a Monte Carlo loop pays per simulated study (the paper's design), as text parsed back (as before) and as
 the typed frame it now uses, beside the statistics of one headline test; and power.stimuli_needed answering "more
 than 2000", by its search and by a scan of every count from 3 (as before).
-Run: .venv/bin/python bench/analysis_report.py
+First, the study of the round's target: 120 participants × 38 trials over 3 systems (each participant sees 5 + 5
+test stimuli of each system), on the command line (goal < 5 s).
+Run: .venv/bin/python bench/analysis_report.py [--three-systems-only]
 """
 import subprocess
 import sys
@@ -56,7 +58,25 @@ def monte_carlo():
           f"{scan[0]:.1f} s ({scan[0] / search[0]:.0f}×)")
 
 
+def three_systems():
+    with tempfile.TemporaryDirectory() as out:
+        path = Path(out) / "responses.csv"
+        frame = simulate(120, 20, 0.5, 0.65, 0.4, 0.4, inattentive=0.05, seed=1, match_stimuli=10,
+                         per_participant=5, systems=[("A", 0.45, 0.7), ("B", 0.3, 0.6), ("C", 0.5, 0.7)])
+        frame.to_csv(path, index=False)
+        trials = frame.groupby("participant").size().max()
+        started = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "analysis", str(path), "--out", str(Path(out) / "cli")],
+                       check=True, cwd=ROOT, capture_output=True)
+        cli = time.perf_counter() - started
+    print(f"120 participants × {trials} trials × 3 systems ({len(frame)} responses), command line, imports and "
+          f"the GLMM included: {cli:.2f} s (goal < 5 s)")
+
+
 def main():
+    three_systems()
+    if "--three-systems-only" in sys.argv:
+        return
     with tempfile.TemporaryDirectory() as out:
         path = Path(out) / "responses.csv"
         frame = simulate(100, 20, 0.525, 0.65, 0.4, 0.4, inattentive=0.1, seed=1, match_stimuli=10)

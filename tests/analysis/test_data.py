@@ -234,3 +234,18 @@ def test_a_simulated_study_written_as_text_and_read_back_is_the_same_frame(tmp_p
     read = read_responses(tmp_path / "r.csv")
     pd.testing.assert_frame_equal(read, typed)
     assert read.media_bytes.dtype == float and read.interrupted.dtype == bool
+
+
+def test_an_export_without_the_system_column_takes_each_trials_system_from_its_sides():
+    import pytest
+
+    frame = simulate(12, 4, 0.5, 0.6, seed=2, systems=[("A", 0.5, 0.6), ("B", 0.3, 0.6), ("C", 0.4, 0.6)])
+    given = parse(frame)
+    inferred = parse(frame.drop(columns=["system"]))
+    assert set(inferred.system) - {""} == {"A", "B", "C"}
+    assert (inferred.system == given.system).all()
+    mixed = frame.drop(columns=["system"])
+    row = mixed.index[(mixed.task == "match") & (mixed.training == "false")][0]
+    mixed.loc[row, "left"], mixed.loc[row, "right"] = "A", "B"
+    with pytest.raises(AnalysisError, match=f"line {row + 2}: no system column, and the two sides"):
+        parse(mixed)

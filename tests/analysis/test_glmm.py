@@ -51,3 +51,14 @@ def test_every_answer_the_same_is_not_computed():
     data = kept(responses(20, 6, 0.5, 0.5, seed=1))
     with pytest.raises(stats.AllSameAnswer):
         glmm.mixed_logit(data[data.task == "turing"].assign(outcome=0))
+
+
+def test_the_glmm_is_descriptive_only_and_never_changes_a_decision_or_raises_a_caution():
+    from analysis.results import GLMM_DESCRIPTIVE, analyse
+    from analysis.simulate import responses
+
+    frame = responses(30, 8, 0.55, 0.65, 0.5, 0.5, seed=3)
+    with_glmm, without = analyse(frame), analyse(frame, mixed_models=False)
+    assert with_glmm.mixed_models and all(m.decision == GLMM_DESCRIPTIVE for m in with_glmm.mixed_models)
+    assert [d.outcome for d in with_glmm.decisions.values()] == [d.outcome for d in without.decisions.values()]
+    assert with_glmm.notes == without.notes

@@ -332,3 +332,20 @@ def test_the_decision_follows_the_tasks_registry_fields_not_its_name(monkeypatch
     assert decided.decisions["match"].decided_by.endswith("and TOST")
     assert decided.decisions["match"].outcome in {v.outcome for v in TURING.verdicts}
     assert any(t.task == "match" and t.method.startswith("TOST") for t in decided.tests)
+
+
+def test_a_system_that_cannot_be_tested_is_left_out_and_the_others_are_still_compared():
+    from analysis.simulate import responses
+
+    frame = responses(30, 8, 0.5, 0.6, 0.3, 0.3, seed=9,
+                      systems=[("A", 0.5, 0.7), ("B", 0.4, 0.7), ("C", 0.2, 0.7)])
+    turing_b = (frame.system == "B") & (frame.task == "turing")
+    # Everyone took B's generated motion for real: its rate has no variance to test with.
+    frame.loc[turing_b, "chosen_side"] = frame.loc[turing_b, "target_side"].map({"left": "right", "right": "left"})
+    frame.loc[turing_b, "chose_target"] = False
+    results = analysed(frame)
+    pairs = {(c.first, c.second) for c in results.comparisons if c.task == "turing"}
+    assert pairs == {("A", "C")}
+    assert [r.system for r in results.ranking if r.task == "turing"] == ["A", "C"]
+    assert any("system B is left out of the comparisons and the ranking" in s for s in results.left_out)
+    assert results.decisions["turing:B"].outcome == "not tested"
