@@ -58,7 +58,7 @@ def formula(participants: int, stimuli: int, sd_participant: float, sd_stimulus:
     return Power(float(headline), _tost_power(theta, se, df, logit(0.5 + margin), alpha), float(se), int(df))
 
 
-def _tost_power(theta: float, se: float, df: int, bound: float, alpha: float) -> float:
+def _tost_power(theta: float, se: float, df: float, bound: float, alpha: float) -> float:
     """P(both one-sided t tests reject) for an estimate ~ N(theta, se²) and an SE estimate ~ se·√(χ²_df / df)."""
     critical = stats.t.ppf(1 - alpha, df)
 
