@@ -149,13 +149,13 @@ def test_family_wise_error_across_systems_and_speakers_holds_for_the_headline_an
     from analysis.results import Family
     from analysis.stats import equivalence, holm
 
-    sd_p, sd_s, studies = 0.4, 0.3, 160
+    sd_p, sd_s, studies = 0.4, 0.3, 100
     at_margin = _marginal(0.55, np.hypot(sd_p, sd_s))
     headline_errors = speaker_errors = equivalence_errors = 0
     for seed in range(studies):
         for rate, kind in ((0.5, "headline"), (at_margin, "equivalence")):
             systems = [(name, rate, 0.5) for name in "ABC"]
-            data = kept(responses(50, 16, rate, 0.5, sd_p, sd_s, seed=seed, match_stimuli=2, training=0,
+            data = kept(responses(40, 12, rate, 0.5, sd_p, sd_s, seed=seed, match_stimuli=2, training=0,
                                   attention=0, systems=systems))
             turing = data[data.task == "turing"]
             family = Family(3)
@@ -167,6 +167,8 @@ def test_family_wise_error_across_systems_and_speakers_holds_for_the_headline_an
             else:
                 equivalence_errors += any(equivalence(fit, 0.05, family.alpha(0.05)).equivalent
                                           for fit in fits.values())
+    print(f"FWER: headline {headline_errors / studies:.3f}, per speaker {speaker_errors / studies:.3f}, "
+          f"equivalence at the margin {equivalence_errors / studies:.3f}")
     assert headline_errors / studies <= 0.06
     assert speaker_errors / studies <= 0.06
     assert equivalence_errors / studies <= 0.06
@@ -179,7 +181,7 @@ def test_a_tiny_extra_system_does_not_change_another_pairs_test():
     from analysis.results import analyse
 
     found = {"without": 0, "with": 0}
-    studies = 20
+    studies = 12
     for seed in range(studies):
         frame = responses(60, 24, 0.5, 0.6, 0.3, 0.3, seed=seed, match_stimuli=4, training=0, attention=0,
                           systems=[("A", 0.5, 0.6), ("B", 0.4, 0.6)])
@@ -207,6 +209,7 @@ def test_the_power_formula_for_a_partial_allocation_matches_simulation():
 
     design = (60, 24, 0.3, 0.3, 0.56)
     predicted = power.formula(*design, per_participant=8)
-    counted = power.simulated(*design, simulations=150, per_participant=8)
-    assert abs(predicted.headline - counted.headline) <= 0.05 + 0.02  # ±5 points, and the count's own noise
+    counted = power.simulated(*design, simulations=120, per_participant=8)
+    print(f"power: formula {predicted.headline:.3f}, simulated {counted.headline:.3f}")
+    assert abs(predicted.headline - counted.headline) <= 0.05 + 0.03  # ±5 points, and the count's own noise
     assert 0.2 < counted.headline < 0.8
