@@ -842,12 +842,13 @@ def _compare(kept: pd.DataFrame, systems: tuple[str, ...], computed: dict[str, d
         for a, b in pairs:
             both = data[data.system.isin([a, b])]
             try:
-                d = stats.system_model(both).difference(a, b, level)
+                model = stats.system_model(both)
             except stats.NotComputable as error:
                 left_out.append(f"{named(task)}: {a} and {b} could not be compared: {error}.")
                 continue
+            d = model.difference(a, b, level)
             if d.estimate < 0:
-                d = stats.system_model(both).difference(b, a, level)
+                d = model.difference(b, a, level)
             adjusted = min(1.0, len(pairs) * d.pvalue)
             significant = adjusted < alpha
             these.append(Comparison(task=task.name, first=d.first, second=d.second,
