@@ -50,15 +50,25 @@ class BinomialTest:
 
     def confidence_interval(self, confidence_level: float = 0.95, method: str = "exact") -> ConfidenceInterval:
         """method: 'exact' (Clopper–Pearson) or 'wilson'."""
-        ci = stats.binomtest(self.successes, self.trials, 0.5).proportion_ci(confidence_level, method=method)
-        return ConfidenceInterval(float(ci.low), float(ci.high))
+        if method not in ("exact", "wilson"):
+            raise ValueError(f"method must be 'exact' or 'wilson', not {method!r}")
+        low, high = proportion_confint(self.successes, self.trials, 1 - confidence_level,
+                                       method="beta" if method == "exact" else "wilson")
+        return ConfidenceInterval(float(low), float(high))
+
+
+def binomial_pvalue(k: "np.ndarray | int", n: "np.ndarray | int") -> np.ndarray:
+    """The exact two-sided binomial p against 0.5, as ``scipy.stats.binomtest`` gives it: at 0.5 the distribution
+    is symmetric, so it is twice the tail beyond the nearer of k and n − k (at most 1); vectorised over stimuli."""
+    k, n = np.asarray(k), np.asarray(n)
+    return np.minimum(1.0, 2 * stats.binom.cdf(np.minimum(k, n - k), n, 0.5))
 
 
 def pooled_binomial(outcomes: np.ndarray | pd.Series) -> BinomialTest:
     """outcomes : (n,) 0/1."""
     outcomes = np.asarray(outcomes, dtype=int)
     k, n = int(outcomes.sum()), len(outcomes)
-    return BinomialTest(k, n, float(stats.binomtest(k, n, 0.5).pvalue))
+    return BinomialTest(k, n, float(binomial_pvalue(k, n)))
 
 
 @dataclass(frozen=True)
@@ -331,7 +341,7 @@ def per_stimulus(frame: pd.DataFrame, outcome: str = "outcome") -> pd.DataFrame:
     for name, method in (("wilson", "wilson"), ("exact", "beta")):  # beta: Clopper–Pearson
         low, high = proportion_confint(k, n, method=method)
         table[f"{name}_low"], table[f"{name}_high"] = np.minimum(low, rate), np.maximum(high, rate)
-    table["pvalue"] = [stats.binomtest(int(a), int(b), 0.5).pvalue for a, b in zip(k, n)]
+    table["pvalue"] = binomial_pvalue(k, n)
     table["pvalue_holm"] = holm(table.pvalue)
     return table.drop(columns="k")
 

@@ -56,7 +56,7 @@ DESIGNS = [  # participants, stimuli per task, per participant, allocation
     (50, 24, 8, "balanced"), (12, 6, None, "balanced"), (25, 8, 4, "skewed"),
 ]
 OUTCOMES = {"turing": {"indistinguishable", "different but within the margin", "told apart", "cannot tell",
-                       "not tested"},
+                       "cannot claim equivalence", "not tested"},
             "match": {"fits", "mismatched preferred", "not shown", "not tested"}}
 
 

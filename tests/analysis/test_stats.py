@@ -173,3 +173,15 @@ def test_the_df_count_effective_clusters_under_unbalanced_allocation():
     result, balance = stats.clustered_logit(turing), stats.balance(turing)
     assert result.df == pytest.approx(balance.effective_stimuli - 1) and result.df < 15
     assert balance.responses_min < balance.responses_max and balance.stimulus_ratio < 1
+
+
+def test_the_binomial_p_and_intervals_are_scipys():
+    from scipy.stats import binomtest
+
+    for k, n in ((0, 7), (3, 7), (10, 20), (11, 20), (52, 100), (1050, 2000), (20, 20)):
+        reference = binomtest(k, n, 0.5)
+        assert stats.binomial_pvalue(k, n) == pytest.approx(reference.pvalue, rel=1e-9)
+        result = stats.pooled_binomial([1] * k + [0] * (n - k))
+        for method in ("exact", "wilson"):
+            ci = reference.proportion_ci(0.95, method=method)
+            assert result.confidence_interval(method=method) == pytest.approx((ci.low, ci.high), abs=1e-9)
