@@ -149,14 +149,18 @@ def test_family_wise_error_across_systems_and_speakers_holds_for_the_headline_an
     from analysis.results import Family
     from analysis.stats import equivalence, holm
 
-    sd_p, sd_s, studies = 0.4, 0.3, 100
-    at_margin = _marginal(0.55, np.hypot(sd_p, sd_s))
+    studies = 100
     headline_errors = speaker_errors = equivalence_errors = 0
+    # The equivalence claim is tested where TOST has power (small effects, many stimuli), at a population-average
+    # rate of exactly 50 % + margin; the headline where clustering is strong.
+    designs = {"headline": (40, 12, 0.4, 0.3), "equivalence": (60, 30, 0.2, 0.1)}
+    at_margin = _marginal(0.55, np.hypot(*designs["equivalence"][2:]))
     for seed in range(studies):
-        for rate, kind in ((0.5, "headline"), (at_margin, "equivalence")):
+        for kind, (participants, stimuli, sd_p, sd_s) in designs.items():
+            rate = 0.5 if kind == "headline" else at_margin
             systems = [(name, rate, 0.5) for name in "ABC"]
-            data = kept(responses(40, 12, rate, 0.5, sd_p, sd_s, seed=seed, match_stimuli=2, training=0,
-                                  attention=0, systems=systems))
+            data = kept(responses(participants, stimuli, rate, 0.5, sd_p, sd_s, seed=seed, match_stimuli=2,
+                                  training=0, attention=0, systems=systems))
             turing = data[data.task == "turing"]
             family = Family(3)
             fits = {name: clustered_logit(turing[turing.system == name]) for name in "ABC"}
