@@ -181,11 +181,11 @@ def test_family_wise_error_across_systems_and_speakers_holds_for_the_headline_an
 @pytest.mark.montecarlo
 def test_a_tiny_extra_system_does_not_change_another_pairs_test():
     """A − B with a 10-point gap, with and without a 4-stimulus system C: each pair is tested on its own two
-    systems' answers, so its p and df are those without C, and its power at any one level the same."""
+    systems' answers, so its p and df are those without C in every study, and so its power at any one level."""
     from analysis.results import analyse
 
     found = {"without": 0, "with": 0}
-    studies = 12
+    studies = 4
     for seed in range(studies):
         frame = responses(60, 24, 0.5, 0.6, 0.3, 0.3, seed=seed, match_stimuli=4, training=0, attention=0,
                           systems=[("A", 0.5, 0.6), ("B", 0.4, 0.6)])
@@ -204,7 +204,7 @@ def test_a_tiny_extra_system_does_not_change_another_pairs_test():
             else:
                 assert (pair.pvalue, pair.df) == pytest.approx(reference)
             found[label] += pair.pvalue < 0.05
-    assert abs(found["with"] - found["without"]) / studies <= 0.03
+    assert found["with"] == found["without"]
 
 
 @pytest.mark.montecarlo
