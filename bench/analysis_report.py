@@ -10,6 +10,8 @@ First, the study of the round's target: 120 participants × 38 trials over 3 sys
 test stimuli of each system), on the command line (goal < 5 s).
 Run: .venv/bin/python bench/analysis_report.py [--three-systems-only]
 """
+import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -65,12 +67,17 @@ def three_systems():
                          per_participant=5, systems=[("A", 0.45, 0.7), ("B", 0.3, 0.6), ("C", 0.5, 0.7)])
         frame.to_csv(path, index=False)
         trials = frame.groupby("participant").size().max()
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         started = time.perf_counter()
         subprocess.run([sys.executable, "-m", "analysis", str(path), "--out", str(Path(out) / "cli")],
                        check=True, cwd=ROOT, capture_output=True)
         cli = time.perf_counter() - started
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+    # The CPU time beside the wall time: on a shared machine the wall time counts the other processes' turns too.
     print(f"120 participants × {trials} trials × 3 systems ({len(frame)} responses), command line, imports and "
-          f"the GLMM included: {cli:.2f} s (goal < 5 s)")
+          f"the GLMM included: {cli:.2f} s wall, {cpu:.2f} s CPU (goal < 5 s; load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
 
 
 def main():
