@@ -330,7 +330,7 @@ def apply_exclusions(frame: pd.DataFrame, relaxed: bool = False, rules: Rules | 
     # +0.5 when the outcome's option was on the left, for the side covariate.
     outcome_left = np.where(on_target, kept.target_side == "left", kept.target_side == "right")
     kept["outcome_side"] = np.where(outcome_left, 0.5, -0.5)
-    unfinished = set(frame.participant) - finished - failed - (one_sided | fast if strict else set())
+    unfinished = set(frame.participant.unique()) - finished - failed - (one_sided | fast if strict else set())
     return kept, Exclusions(len(frame), int(training.sum()), int(attention.sum()), len(failed),
                             int(by_failed.sum()), int(interrupted.sum()), len(kept),
                             int(frame.participant.nunique()), int(kept.participant.nunique()),

@@ -736,8 +736,9 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
                             "rename it in the export's system column")
     for task in TESTED:
         task_data = kept[kept.task == task.name]
-        in_export = set(frame.system[frame.task == task.name]) | {ALL}
-        with_data = [name for name in systems if name in set(task_data.system)]
+        in_export = set(frame.system[frame.task == task.name].unique()) | {ALL}
+        answered = set(task_data.system.unique())
+        with_data = [name for name in systems if name in answered]
         across_systems = Family(max(1, len(with_data)), named(task))
         families[task.name] = across_systems
         computed: dict[str, stats.ClusteredLogit] = {}
@@ -792,7 +793,7 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
         system_of = task_data.groupby("pair").system.first()
         stimuli[task.name] = tuple(_stimulus_rate(row, system_of[row["pair"]])
                                    for row in stats.per_stimulus(task_data).to_dict(orient="records"))
-        for system in sorted(set(task_data.system)):
+        for system in sorted(answered):
             key = _key(task, system, systems)
             own_rates[key] = _participant_rates(task_data[task_data.system == system], task, system)
         # Which side is chosen is the participant's habit, not a system's: pooled over the systems.
@@ -827,7 +828,8 @@ def _compare(kept: pd.DataFrame, systems: tuple[str, ...], computed: dict[str, d
     left_out: list[str] = []
     for task in TESTED:
         data = kept[kept.task == task.name]
-        present = [name for name in systems if name in set(data.system)]
+        answered = set(data.system.unique())
+        present = [name for name in systems if name in answered]
         fits = computed.get(task.name, {})
         for name in present:
             if name not in fits:
