@@ -77,17 +77,18 @@ def test_the_full_report_runs_on_100_simulated_studies():
     refused = 0
     for k in range(100):
         participants, stimuli, per_participant, allocation = DESIGNS[k % len(DESIGNS)]
+        side_bias = float(rng.choice([0.0, 0.5, 3.0]))
         frame = responses(participants, stimuli, float(rng.choice([0.3, 0.5, 0.52, 0.65])),
                          float(rng.choice([0.35, 0.5, 0.65, 0.8])), float(rng.uniform(0, 0.8)),
                          float(rng.uniform(0, 1.5)), inattentive=float(rng.uniform(0, 0.3)), seed=k,
-                         per_participant=per_participant, allocation=allocation,
-                         side_bias=float(rng.choice([0.0, 0.5, 3.0])), interrupted=float(rng.uniform(0, 0.1)),
-                         dropout=float(rng.uniform(0, 0.3)))
+                         per_participant=per_participant, allocation=allocation, side_bias=side_bias,
+                         interrupted=float(rng.uniform(0, 0.1)), dropout=float(rng.uniform(0, 0.3)))
         try:
             results = analyse(frame, mixed_models=k % 10 == 0)
         except AnalysisError as error:
             assert "no test responses are left" in str(error)
-            refused += 1
+            # A side bias of 3 logits puts ~95 % of answers on the left: the side rule may exclude everyone.
+            refused += side_bias < 3
             continue
         text = json.dumps(results.to_dict(), allow_nan=False)
         assert "NaN" not in text
