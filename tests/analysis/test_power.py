@@ -24,7 +24,7 @@ def test_the_command_prints_both_powers_and_the_stimuli_needed(capsys):
     out = capsys.readouterr().out
     assert "headline test" in out and "equivalence test" in out and "checked by 20 simulated studies" in out
     assert "stimuli needed for 80% power" in out
-    assert "pairwise comparison, 0.65 vs 0.5: power" in out and "Holm's first step for 3 systems (α / 3)" in out
+    assert "pairwise comparison, 0.65 vs 0.5: power" in out and "under Bonferroni for 3 systems (α / 3)" in out
     assert "checked by 20 simulated two-system studies" in out
 
 
