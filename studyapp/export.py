@@ -29,8 +29,8 @@ def response_rows(study: Study) -> Iterator[Row]:
               .select_related("participant", "stimulus").order_by("participant_id", "index"))
     for trial in trials:
         s, p = trial.stimulus, trial.participant
-        reference = trial.ended_at or trial.started_at
-        response_ms = int((trial.answered_at - reference).total_seconds() * 1000) if reference else ""
+        reference, answered = trial.ended_at or trial.started_at, trial.answered_at
+        response_ms = int((answered - reference).total_seconds() * 1000) if reference and answered else ""
         yield columns.row(columns.RESPONSE, {
             "study": study.slug, "participant": p.pseudonym, "platform": p.platform, "trial_index": trial.index,
             "training": _flag(trial.training), "task": s.task, "speaker": s.speaker, "fragment": s.fragment,
