@@ -27,7 +27,7 @@ from .cluster import ClusterError
 from .encode import EncodeError
 from .errors import InputError, RenderError
 from .layout import LayoutError, scan_layout, write_source_csv
-from .scene import Stage
+from .scene import FRAMINGS, Stage
 from .source import GROUND_TRUTH
 
 AVATARS = ("human", "mannequin")
@@ -67,6 +67,9 @@ def add_render_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fps", type=int, default=defaults.fps, help=f"video frame rate (default {defaults.fps})")
     parser.add_argument("--avatar", choices=AVATARS, default=defaults.avatar,
                         help=f"the figure both sides show (default {defaults.avatar})")
+    parser.add_argument("--framing", choices=FRAMINGS, default=defaults.crop,
+                        help=f"head: the whole figure but the legs, the head shown with a smooth mask for a face; "
+                             f"chin: the paper's crop, the top edge below the chin (default {defaults.crop})")
 
 
 def add_render_set_arguments(parser: argparse.ArgumentParser) -> None:
@@ -121,7 +124,8 @@ def render_settings(options: Mapping[str, Any], webm: bool = True) -> RenderSett
         if options[name] % 2:
             raise OptionError(f"--{name} must be even for yuv420p video, not {options[name]}")
     return RenderSettings(width=options["width"], height=options["height"], fps=options["fps"],
-                          seconds=options["seconds"], webm=webm, avatar=options["avatar"])
+                          seconds=options["seconds"], webm=webm, avatar=options["avatar"],
+                          crop=options["framing"])
 
 
 def run_render_set(options: Mapping[str, Any], write: Callable[[str], object] = print,

@@ -20,7 +20,7 @@ from .overlay import attention_overlay, blend
 from .readers import check_motion_covers as check_motion_covers
 from .readers import load_motion
 from .retarget import AvatarPose, retarget, standing_still
-from .scene import FrameCheck, Framing, Stage, check_avatar, top_down_rgb
+from .scene import FrameCheck, Framing, Stage, check_avatar, check_framing, top_down_rgb
 
 
 @dataclass(frozen=True)
@@ -48,9 +48,11 @@ class RenderSettings:
     webm: bool = True
     avatar: str = "human"
     encode: EncodeSettings = EncodeSettings()
+    crop: str = "head"  # scene.FRAMINGS: the head shown (the default) or the paper's chin crop
 
     def __post_init__(self):
         check_avatar(self.avatar)
+        check_framing(self.crop)
 
     @property
     def frame_count(self) -> int:
@@ -58,8 +60,8 @@ class RenderSettings:
 
     @property
     def framing(self) -> Framing:
-        """What a Stage for these settings is built with: picture size and avatar."""
-        return Framing(width=self.width, height=self.height, avatar=self.avatar)
+        """What a Stage for these settings is built with: picture size, avatar and crop."""
+        return Framing(width=self.width, height=self.height, avatar=self.avatar, crop=self.crop)
 
 
 @dataclass(frozen=True)

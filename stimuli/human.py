@@ -35,6 +35,12 @@ SHOE_HEIGHT = 0.075
 # The picture's top edge sits this far below the chin: the chest's roll lowers the jaw by at most
 # 1.8 mm on the sample data, and every frame is checked anyway.
 CHIN_MARGIN = 0.008
+# The mask covers what lies in these directions from its centre (the cosine of the angle from straight ahead),
+# blended in between: the face, its sockets and mouth, not the ears.
+MASK_EDGE = (0.25, 0.55)
+MASK_INSIDE = 1.1  # a vertex this many times nearer the mask's centre than the mask is lies inside the head
+MASK_CENTRE = 0.35  # the mask's ellipsoid centre, from the back of the head to the nose's tip
+MASK_SMOOTHING = 8
 SHRUG = (0.3, 60.0, 20.0)  # degrees of clavicle lift per degree of arm elevation above 60°, at most 20°
 
 
@@ -130,7 +136,8 @@ def _shrug(pose, side):
 
 @dataclass(frozen=True)
 class Human:
-    """The rest body (one avatar) and what skinning it needs.
+    """The rest body (one avatar) and what skinning it needs; its arrays are read-only (``build`` makes one
+    per process, shared by every caller).
 
     vertices, normals : (V, 3) float32, metres, rest pose
     faces : (F, 3) int
@@ -155,8 +162,10 @@ class Human:
     slot_heads: np.ndarray  # (S, 3)
     slot_directions: np.ndarray  # (S, 3) unit rest directions
     bone_slots: dict  # every rig bone's slot: its own, or its nearest driven ancestor's
-    _palettes: dict = field(default_factory=dict, repr=False, compare=False)
-    _subsets: dict = field(default_factory=dict, repr=False, compare=False)
+    # The last few poses' palettes and row subsets, as (key, value) pairs found by identity: a pose's
+    # arrays and the stage's row arrays are not hashable, and each is reused every frame.
+    _palettes: list = field(default_factory=list, repr=False, compare=False)
+    _subsets: list = field(default_factory=list, repr=False, compare=False)
 
     @classmethod
     @lru_cache(maxsize=1)
@@ -177,17 +186,16 @@ class Human:
         to_slot = sparse.csr_matrix((np.ones(len(data.bone_names)), ([slot_of[n] for n in data.bone_names],
                                      np.arange(len(data.bone_names)))), shape=(len(slots), len(data.bone_names)))
         slot_weights = (data.weights @ to_slot.T).tocsr().astype(np.float32)
+        slot_weights.sum_duplicates()  # canonical now: scipy would otherwise sort it in place later
         heads = np.array([np.zeros(3) if b is None else data.bones[b].head for b, *_ in slots])
         directions = np.array([[0.0, 1.0, 0.0] if b is None else _unit(data.bones[b].tail - data.bones[b].head)
                                for b, *_ in slots])
 
-        faces = data.faces
-        vertices = data.vertices.astype(np.float32)
-        normals = _vertex_normals(vertices, faces)
-
         subtree = _descendants(data.bones, "head")
         head_share = np.asarray(data.weights[:, [data.bone_names.index(n) for n in subtree]].sum(axis=1)).ravel()
         head_rows = np.flatnonzero(head_share > 0.5)
+        vertices, faces, normals = _masked(data, head_rows)
+        vertices = vertices.astype(np.float32)
         hand_bones = set()
         for side in SIDES:
             hand_bones |= _descendants(data.bones, f"wrist.{RIG_SIDE[side]}")
@@ -196,9 +204,14 @@ class Human:
         rest_keypoints = np.array([_bone_point(data, name) for name in JOINT_NAMES])[None]
         chin = float(data.vertices[head_rows, 1].min())
         still_rows = np.flatnonzero(np.asarray(slot_weights[:, 1:].sum(axis=1)).ravel() < 1e-6)
-        return cls(vertices, normals, faces, _colors(data), head_rows, _outline(head_rows, vertices, slot_weights),
-                   hand_rows, still_rows, chin,
-                   retarget(rest_keypoints), slot_weights, tuple(slots), heads, directions, slot_of)
+        human = cls(vertices, normals, faces, _colors(data), head_rows, _outline(head_rows, vertices, slot_weights),
+                    hand_rows, still_rows, chin,
+                    retarget(rest_keypoints), slot_weights, tuple(slots), heads, directions, slot_of)
+        for array in (human.vertices, human.normals, human.faces, human.colors, human.head_rows,
+                      human.head_outline_rows, human.hand_rows, human.still_rows, heads, directions,
+                      slot_weights.data, slot_weights.indices, slot_weights.indptr):
+            array.flags.writeable = False
+        return human
 
     @property
     def triangle_count(self) -> int:
@@ -208,11 +221,17 @@ class Human:
     def chin_margin(self) -> float:
         return CHIN_MARGIN
 
-    def visible_faces(self, lowest: float) -> np.ndarray:
+    @property
+    def head_top(self) -> float:
+        return float(self.vertices[self.head_rows, 1].max())
+
+    def visible_faces(self, lowest: float, head: bool) -> np.ndarray:
         """(G, 3) the faces that can be in a picture whose bottom edge is above ``lowest`` (m) everywhere:
-        not the head (kept above the top edge, checked every frame), nor still legs below ``lowest``."""
+        not still legs below ``lowest``, nor, without ``head``, the head (then kept above the top edge,
+        checked every frame)."""
         hidden = np.zeros(len(self.vertices), bool)
-        hidden[self.head_rows] = True
+        if not head:
+            hidden[self.head_rows] = True
         low = np.zeros(len(self.vertices), bool)
         low[self.still_rows] = self.vertices[self.still_rows, 1] < lowest
         return self.faces[~(hidden | low)[self.faces].all(axis=1)]
@@ -222,9 +241,9 @@ class Human:
 
         Computed once per pose for all its frames (the last few poses are kept).
         """
-        cached = self._palettes.get(id(pose))
-        if cached is not None and cached[0] is pose:
-            return cached[1]
+        cached = next((palettes for key, palettes in self._palettes if key is pose), None)
+        if cached is not None:
+            return cached
         n = pose.frame_count
         rotations = np.empty((n, len(self.slot_bones), 3, 3))
         translations = np.empty((n, len(self.slot_bones), 3))
@@ -242,9 +261,8 @@ class Human:
             rotations[:, slot] = rotation
             translations[:, slot] = head - rotation @ rest_head
         palettes = np.concatenate([rotations, translations[..., None]], axis=3).astype(np.float32)
-        if len(self._palettes) >= 4:
-            self._palettes.pop(next(iter(self._palettes)))
-        self._palettes[id(pose)] = (pose, palettes)
+        palettes.flags.writeable = False
+        self._palettes[:] = self._palettes[-3:] + [(pose, palettes)]
         return palettes
 
     def pose(self, pose: AvatarPose, frame: int, offset: np.ndarray,
@@ -269,13 +287,11 @@ class Human:
         """Weights, vertices and normals of those rows (all for None); the last few subsets are kept."""
         if rows is None:
             return self.slot_weights, self.vertices, self.normals
-        cached = self._subsets.get(id(rows))
-        if cached is not None and cached[0] is rows:
-            return cached[1]
+        cached = next((subset for key, subset in self._subsets if key is rows), None)
+        if cached is not None:
+            return cached
         subset = (self.slot_weights[rows], self.vertices[rows], self.normals[rows])
-        if len(self._subsets) >= 8:
-            self._subsets.pop(next(iter(self._subsets)))
-        self._subsets[id(rows)] = (rows, subset)
+        self._subsets[:] = self._subsets[-7:] + [(rows, subset)]
         return subset
 
     def joints(self, pose: AvatarPose, frame: int, offset: np.ndarray | None = None) -> np.ndarray:
@@ -292,8 +308,47 @@ class Human:
         return np.array(points)
 
 
+def _masked(data, head_rows):
+    """Vertices (V, 3), faces (F, 3) and vertex normals (V, 3) of the body with a smooth mask for a face.
+
+    The front of the head, inner walls too, is laid onto an ellipsoid through the nose's tip (eye sockets,
+    nose and lips gone), blended into the head towards the ears, so that the head shows its outline and
+    turn but no face, eyes or mouth that could look alive, or dead."""
+    head = data.vertices[head_rows]
+    low, high = head.min(axis=0), head.max(axis=0)
+    centre = np.array([0.0, (low[1] + high[1]) / 2, low[2] + MASK_CENTRE * (high[2] - low[2])])
+    radii = np.array([high[0], (high[1] - low[1]) / 2, high[2] - centre[2]])
+    direction = (head - centre) / radii
+    scale = 1.0 / np.linalg.norm(direction, axis=1)
+    weight = _smoothstep(MASK_EDGE[0], MASK_EDGE[1], direction[:, 2] * scale)
+    # Inner walls well inside the head (sockets, the mouth) go onto the mask whole: half-way, they would show
+    # through the gaps of the mask's surface (between the lips).
+    weight = np.where((scale > MASK_INSIDE) & (weight > 0), 1.0, weight)
+    vertices = data.vertices.copy()
+    vertices[head_rows] = centre + (head - centre) * (1.0 + weight * (scale - 1.0))[:, None]
+    vertices = makehuman.smoothed(vertices, data.faces, head_rows[weight > 0], MASK_SMOOTHING)
+    # The sockets' and the mouth's inner walls now lie folded on the mask, some facing inwards (culled, they
+    # would leave a slit between the lips): turned outwards and lit as the mask is there, they don't show.
+    on_mask = np.zeros(len(vertices), bool)
+    on_mask[head_rows[weight > 0]] = True
+    corners = vertices[data.faces]
+    facing = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    inwards = on_mask[data.faces].all(axis=1) & (
+        np.einsum("ij,ij->i", facing, corners.mean(axis=1) - centre) < 0)
+    faces = np.where(inwards[:, None], data.faces[:, ::-1], data.faces)
+    normals = _vertex_normals(vertices, faces)
+    rows = head_rows[weight > 0]
+    shell = _unit_rows((vertices[rows] - centre) / radii ** 2)
+    normals[rows] = _unit_rows(normals[rows] + weight[weight > 0, None] * (shell - normals[rows]))
+    return vertices, faces, normals
+
+
 def _unit(v):
     return v / np.linalg.norm(v)
+
+
+def _unit_rows(v):
+    return (v / np.linalg.norm(v, axis=1, keepdims=True)).astype(np.float32)
 
 
 def _descendants(bones, root):

@@ -90,7 +90,7 @@ class Bone:
 
 @dataclass(frozen=True)
 class HumanData:
-    """The neutral body at rest.
+    """The neutral body at rest; its arrays are read-only (``load`` reads it once, shared by every caller).
 
     vertices : (V, 3) float, metres
     faces : (F, 3) int, triangles of the body group
@@ -107,7 +107,9 @@ class HumanData:
 
 
 def _parse_obj(text):
-    vertices, groups, group = [], {}, None
+    vertices: list[list[str]] = []
+    groups: dict[str, list[list[int]]] = {}
+    group: list[list[int]] = []  # faces before any group line belong to none
     for line in text.splitlines():
         if line.startswith("v "):
             vertices.append(line.split()[1:4])
@@ -178,11 +180,17 @@ def load() -> HumanData:
     weights = sparse.diags(1.0 / np.asarray(weights.sum(axis=1)).ravel()) @ weights
     faces = np.stack([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]], axis=1).reshape(-1, 3)  # neighbours stay near
     chest = np.unique(read_target(FLAT_NIPPLES)[0])
-    body = _smoothed(vertices[:body_count], faces, chest[chest < body_count])
-    return HumanData(to_metres(body), faces, bones, weights.tocsr(), names)
+    body = smoothed(vertices[:body_count], faces, chest[chest < body_count])
+    weights = weights.tocsr()
+    weights.sum_duplicates()  # canonical (sorted, summed) now: scipy would otherwise sort it in place later
+    data = HumanData(to_metres(body), faces, bones, weights, names)
+    for array in (data.vertices, data.faces, data.weights.data, data.weights.indices, data.weights.indptr,
+                  *(point for bone in bones.values() for point in (bone.head, bone.tail))):
+        array.flags.writeable = False
+    return data
 
 
-def _smoothed(vertices, faces, rows, iterations=SMOOTHING):
+def smoothed(vertices: np.ndarray, faces: np.ndarray, rows: np.ndarray, iterations: int = SMOOTHING) -> np.ndarray:
     """(V, 3) the vertices with those rows moved, step by step, halfway to their neighbours' mean."""
     from scipy import sparse
 

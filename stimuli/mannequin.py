@@ -14,6 +14,7 @@ from . import body
 from .retarget import AvatarPose
 from .skeleton import FINGERS, SIDES
 
+CLAY = (0.80, 0.77, 0.73, 1.0)  # RGBA, linear-ish before the shader's gamma
 Z_TO_Y = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, -1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
 
 
@@ -132,20 +133,25 @@ HEAD_PART = "chest"
 
 @dataclass(frozen=True)
 class Mannequin:
-    """All parts in one array: vertices and normals in part frames, faces, and each part's rows."""
+    """All parts in one array: vertices and normals in part frames, faces, each part's rows, one clay colour.
+
+    The arrays are shared by every caller (``build`` makes one per process), so they are read-only.
+    """
 
     vertices: np.ndarray
     normals: np.ndarray
     faces: np.ndarray
+    colors: np.ndarray
     parts: tuple
-    head_rows: slice
+    head_rows: np.ndarray
+    hand_rows: np.ndarray
 
     @classmethod
     @lru_cache(maxsize=1)
     def build(cls) -> "Mannequin":
         meshes = part_meshes()
         vertices, normals, faces, parts, start = [], [], [], [], 0
-        head_rows = slice(0)
+        head_rows = np.zeros(0, np.int64)
         for name, mesh in meshes.items():
             faces.append(mesh.faces + start)
             vertices.append(np.asarray(mesh.vertices))
@@ -154,15 +160,26 @@ class Mannequin:
             if name == HEAD_PART:
                 head_rows = _head_rows(mesh, start)
             start += len(mesh.vertices)
-        return cls(np.concatenate(vertices).astype(np.float32), np.concatenate(normals).astype(np.float32),
-                   np.concatenate(faces), tuple(parts), head_rows)
+        hand_rows = np.concatenate([np.arange(lo, hi) for name, lo, hi in parts
+                                    if name.split("_")[1:2] in (["hand"],) + tuple([f] for f in FINGERS)])
+        colors = np.tile(np.array(CLAY, np.float32), (start, 1))
+        mannequin = cls(np.concatenate(vertices).astype(np.float32), np.concatenate(normals).astype(np.float32),
+                        np.concatenate(faces), colors, tuple(parts), head_rows, hand_rows)
+        for array in (mannequin.vertices, mannequin.normals, mannequin.faces, colors, head_rows, hand_rows):
+            array.flags.writeable = False
+        return mannequin
 
     @property
     def triangle_count(self) -> int:
         return len(self.faces)
 
-    def visible_faces(self, lowest: float) -> np.ndarray:
+    def visible_faces(self, lowest: float, head: bool) -> np.ndarray:
+        """All faces: the head, above a chin crop's top edge, is hidden by it."""
         return self.faces
+
+    @property
+    def head_top(self) -> float:
+        return float(body.HEAD_CENTRE[1] + body.HEAD_RADII[1])
 
     @property
     def chin_height(self) -> float:
@@ -173,15 +190,9 @@ class Mannequin:
         return 0.02
 
     @property
-    def hand_rows(self) -> np.ndarray:
-        """(K,) int: the vertices of both hands and their fingers."""
-        return np.concatenate([np.arange(lo, hi) for name, lo, hi in self.parts
-                               if name.split("_")[1:2] in (["hand"],) + tuple([f] for f in FINGERS)])
-
-    @property
     def head_outline_rows(self) -> np.ndarray:
         """(K,) int: all the head's vertices (few, on one rigid part)."""
-        return np.arange(len(self.vertices))[self.head_rows]
+        return self.head_rows
 
     @property
     def still_rows(self) -> np.ndarray:
@@ -204,7 +215,7 @@ class Mannequin:
 
 
 def _head_rows(chest_mesh, start):
-    """The head is the last mesh concatenated into the chest; its vertices are the chest's last ones."""
+    """(K,) int: the head is the last mesh concatenated into the chest; its vertices are the chest's last ones."""
     count = len(trimesh.creation.icosphere(subdivisions=2).vertices)
     end = start + len(chest_mesh.vertices)
-    return slice(end - count, end)
+    return np.arange(end - count, end)

@@ -1,44 +1,37 @@
 """The stimulus scene: two identical avatars 1.5 m apart facing a camera 3 m in front.
 
-The camera looks straight ahead from just below the chin, with its principal point on
-the picture's top row (a shift lens). The top edge of the picture is then the
-horizontal plane at that height, so no part of the head can enter the frame at any
-depth, while hands can rise to chin level and stay in view. Verticals stay vertical.
+Two framings. ``head`` (the default) shows the whole gesture: the camera looks straight
+ahead from chest height, the picture's top edge a little above the head, so that raised
+hands stay in view; the head shows, still relative to the chest, its face a smooth mask.
+``chin`` is the paper's crop: the camera looks straight ahead from just below the chin,
+with its principal point on the picture's top row (a shift lens), so the top edge is the
+horizontal plane at that height and no part of the head can enter the frame at any depth
+(checked every frame). Verticals stay vertical in both.
 """
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import gl
-from .human import Human
-from .mannequin import Mannequin
+from .avatars import AVATARS, Body, build_body, check_avatar
 from .retarget import AvatarPose
 
 pyrender = gl.pyrender
 
-AVATARS = ("human", "mannequin")
+FRAMINGS = ("head", "chin")
 DEEPEST = 0.5  # m behind the avatars' plane: their still legs reach no further back
 BACKGROUND = (0.56, 0.58, 0.60)
 SKIN = (0.80, 0.77, 0.73, 1.0)
 KEY_LIGHT = np.array([-0.35, 0.55, 1.0])
 FILL_LIGHT = np.array([0.6, 0.1, 1.0])
 
-
-def check_avatar(avatar: str) -> str:
-    if avatar not in AVATARS:
-        raise ValueError(f"avatar must be one of {', '.join(AVATARS)}, not {avatar!r}")
-    return avatar
+__all__ = ["AVATARS", "FRAMINGS", "Framing", "FrameCheck", "Stage", "check_avatar", "top_down_rgb"]
 
 
-def build_body(avatar: str) -> Human | Mannequin:
-    """The chosen body, in one vertex array per avatar: Human (the default) or the old Mannequin."""
-    return Human.build() if check_avatar(avatar) == "human" else Mannequin.build()
-
-
-def top_edge(avatar: str) -> float:
-    """Height (m) of the picture's top edge for that body: just below its chin."""
-    body = build_body(avatar)
-    return body.chin_height - body.chin_margin
+def check_framing(framing: str) -> str:
+    if framing not in FRAMINGS:
+        raise ValueError(f"framing must be one of {', '.join(FRAMINGS)}, not {framing!r}")
+    return framing
 
 
 @dataclass(frozen=True)
@@ -50,23 +43,46 @@ class Framing:
     min_view_width: float = 3.0
     min_view_height: float = 0.85
     avatar: str = "human"
+    crop: str = "head"  # one of FRAMINGS
+    # The head crop's top edge, at the avatars' plane, this far above the head (m): room for a hand raised
+    # above it (bench/framing.py measures how often a hand still leaves the picture).
+    headroom: float = 0.10
 
     def __post_init__(self):
         check_avatar(self.avatar)
+        check_framing(self.crop)
+
+    @property
+    def shows_head(self) -> bool:
+        return self.crop == "head"
 
     @property
     def top(self) -> float:
-        """Height of the picture's top edge (m): just below the avatar's chin."""
-        return top_edge(self.avatar)
+        """Height (m) of the picture's top edge at the avatars' plane: above the head, or just below the chin."""
+        body = build_body(self.avatar)
+        return body.head_top + self.headroom if self.shows_head else body.chin_height - body.chin_margin
+
+    @property
+    def camera_height(self) -> float:
+        """Height of the camera (m): the picture's middle at the avatars' plane, or the chin crop's top edge."""
+        if not self.shows_head:
+            return self.top
+        return self.top - self.height / 2 / self.focal * self.camera_distance
+
+    @property
+    def principal_row(self) -> float:
+        """The picture row (from the top) the camera looks at level: the middle, or the top row for the chin."""
+        return self.focal * (self.top - self.camera_height) / self.camera_distance
 
     @property
     def lowest_visible(self) -> float:
         """Height (m) below which nothing up to ``DEEPEST`` behind the avatars can be in the picture."""
-        return self.top - self.height / self.focal * (self.camera_distance + DEEPEST)
+        below = (self.height - self.principal_row) / self.focal
+        return self.camera_height - below * (self.camera_distance + DEEPEST)
 
     @property
     def focal(self) -> float:
-        """Pixels per metre-at-1-m: wide enough for both avatars' reach, tall enough for the hips."""
+        """Pixels per metre-at-1-m: wide enough for both avatars' reach, tall enough for the hips (chin crop)."""
         return min(self.width * self.camera_distance / self.min_view_width,
                    self.height * self.camera_distance / self.min_view_height)
 
@@ -77,14 +93,14 @@ class Framing:
 
     @property
     def camera_position(self) -> np.ndarray:
-        return np.array([0.0, self.top, self.camera_distance])
+        return np.array([0.0, self.camera_height, self.camera_distance])
 
     def project(self, points: np.ndarray) -> np.ndarray:
         """(N, 3) world points -> (N, 2) pixel columns and rows (row 0 at the top)."""
         relative = points - self.camera_position
         depth = -relative[:, 2]
         column = self.width / 2 + self.focal * relative[:, 0] / depth
-        row = -self.focal * relative[:, 1] / depth
+        row = self.principal_row - self.focal * relative[:, 1] / depth
         return np.stack([column, row], axis=1)
 
 
@@ -110,7 +126,7 @@ class Stage:
         self.scene = pyrender.Scene(bg_color=list(BACKGROUND) + [1.0], ambient_light=[0, 0, 0])
         self.avatars = tuple(_AvatarRows.build(self.body, framing, offset) for offset in framing.offsets)
         # One vertex buffer: both avatars' moving vertices first (rewritten every frame), then their still ones.
-        moving, still, colors = [], [], getattr(self.body, "colors", None)
+        moving, still, colors = [], [], self.body.colors
         start = [0, sum(len(a.moving) for a in self.avatars)]
         faces = []
         for avatar in self.avatars:
@@ -125,10 +141,11 @@ class Stage:
         offsets = np.concatenate([np.repeat([o], len(r), axis=0) for o, r in zip(framing.offsets * 2, moving + still)])
         self.primitive = pyrender.Primitive(
             positions=self.body.vertices[rows] + offsets.astype(np.float32), normals=self.body.normals[rows],
-            color_0=None if colors is None else colors[rows], indices=np.concatenate(faces), mode=4)
+            color_0=colors[rows], indices=np.concatenate(faces), mode=4)
         self.scene.add(pyrender.Mesh([self.primitive]))
         f = framing.focal * self.renderer.scale
-        camera = pyrender.IntrinsicsCamera(fx=f, fy=f, cx=framing.width * self.renderer.scale / 2, cy=0.0,
+        camera = pyrender.IntrinsicsCamera(fx=f, fy=f, cx=framing.width * self.renderer.scale / 2,
+                                           cy=framing.principal_row * self.renderer.scale,
                                            znear=0.5, zfar=20.0)
         pose = np.eye(4)
         pose[:3, 3] = framing.camera_position
@@ -192,7 +209,8 @@ class _AvatarRows:
         from the camera (GL would cull them every frame anyway)
     moving, still : (K,) int, the drawn vertices that move and those that never do
     skinned : (M,) int, ``moving`` then the head's outline and hands' vertices (checked every frame)
-    head, hands : (H,) int, where the head's outline and hands' vertices are in ``skinned``
+    head, hands : (H,) int, where the head's outline (none when the framing shows the head) and hands' vertices
+        are in ``skinned``
     still_columns : the picture columns the still vertices span (lowest, highest), as floats
     """
 
@@ -205,8 +223,8 @@ class _AvatarRows:
     still_columns: tuple[float, float]
 
     @classmethod
-    def build(cls, body: Human | Mannequin, framing: Framing, offset: np.ndarray) -> "_AvatarRows":
-        faces = body.visible_faces(framing.lowest_visible)
+    def build(cls, body: Body, framing: Framing, offset: np.ndarray) -> "_AvatarRows":
+        faces = body.visible_faces(framing.lowest_visible, head=framing.shows_head)
         still = np.zeros(len(body.vertices), bool)
         still[body.still_rows] = True
         corners = body.vertices[faces].astype(float) + offset
@@ -215,7 +233,8 @@ class _AvatarRows:
         faces = faces[~(still[faces].all(axis=1) & away)]
         drawn = np.unique(faces)
         moving, still_drawn = drawn[~still[drawn]], drawn[still[drawn]]
-        head, hands = body.head_outline_rows, body.hand_rows
+        head = np.zeros(0, np.int64) if framing.shows_head else body.head_outline_rows
+        hands = body.hand_rows
         extra = np.setdiff1d(np.union1d(head, hands), moving)
         skinned = np.concatenate([moving, extra])
         where = np.empty(len(body.vertices), np.int64)

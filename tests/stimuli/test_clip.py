@@ -42,24 +42,28 @@ def turing_clip(tmp_path_factory, stage):
     out = tmp_path_factory.mktemp("clip")
     spec = ClipSpec(Excerpt(str(gt()), 2.0), Excerpt(str(prediction()), 2.0), Excerpt(str(speech()), 2.0))
     result = render_clip(stage, spec, SETTINGS, out / "clip.mp4", out / "clip.webm")
-    return result, decode_frames(result.mp4)
+    frames = decode_frames(result.mp4)
+    return result, frames, halves(frames)
 
 
 def halves(frames):
-    mask = np.abs(frames.astype(float) - BACKGROUND).sum(axis=3) > 30
+    """(left, right) (N, H, W/2) bool: the pixels of each half that are not background.
+
+    In int16, one frame at a time: the whole clip in float64 would be ~1 GB and ten times slower."""
+    background = np.round(BACKGROUND).astype(np.int16)
+    mask = np.stack([np.abs(frame.astype(np.int16) - background).sum(axis=2) > 30 for frame in frames])
     middle = frames.shape[2] // 2
     return mask[:, :, :middle], mask[:, :, middle:]
 
 
 def test_every_frame_shows_two_avatars(turing_clip):
-    result, frames = turing_clip
+    result, frames, (left, right) = turing_clip
     assert frames.shape == (120, 360, 1000, 3)
-    left, right = halves(frames)
     assert (left.mean(axis=(1, 2)) > 0.05).all() and (right.mean(axis=(1, 2)) > 0.05).all()
 
 
 def test_both_avatars_move(turing_clip):
-    _, frames = turing_clip
+    _, frames, _ = turing_clip
     middle = frames.shape[2] // 2
     change = np.abs(np.diff(frames.astype(np.int16), axis=0)).sum(axis=3) > 40
     assert (change[:, :, :middle].sum(axis=(1, 2)) > 0).mean() > 0.9
@@ -67,14 +71,13 @@ def test_both_avatars_move(turing_clip):
 
 
 def test_the_two_sides_of_a_task_1_clip_differ(turing_clip):
-    _, frames = turing_clip
-    left, right = halves(frames)
+    _, _, (left, right) = turing_clip
     differing = (left ^ right).mean(axis=(1, 2))
     assert (differing > 0.01).mean() > 0.9
 
 
 def test_the_clip_has_its_duration_in_both_formats_with_sound(turing_clip):
-    result, _ = turing_clip
+    result, _, _ = turing_clip
     for path in (result.mp4, result.webm):
         frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(path))
         assert frames == 120 and seconds == pytest.approx(4.0, abs=0.02)
@@ -83,7 +86,7 @@ def test_the_clip_has_its_duration_in_both_formats_with_sound(turing_clip):
 
 
 def test_the_mp4_is_h264_yuv420p_with_aac_and_starts_fast(turing_clip):
-    result, _ = turing_clip
+    result, _, _ = turing_clip
     tags = container_tags(result.mp4)
     assert "h264" in tags and "yuv420p" in tags and "aac" in tags
     data = result.mp4.read_bytes()
@@ -92,7 +95,7 @@ def test_the_mp4_is_h264_yuv420p_with_aac_and_starts_fast(turing_clip):
 
 
 def test_nothing_in_the_files_names_a_condition_speaker_or_side(turing_clip):
-    result, _ = turing_clip
+    result, _, _ = turing_clip
     for path in (result.mp4, result.webm):
         tags = container_tags(path).split("input #0", 1)[1]
         for word in ("gruber", "ground", "truth", "gan", "prediction", "interval", "1845", "left", "right", "title"):

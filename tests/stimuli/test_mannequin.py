@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from stimuli import body
 from stimuli.mannequin import Mannequin, part_meshes
@@ -30,3 +31,10 @@ def test_limbs_run_along_y_from_their_joint():
     forearm = meshes["right_forearm"].vertices
     assert forearm[:, 1].min() < 0 < body.FOREARM < forearm[:, 1].max()
     assert np.abs(forearm[:, [0, 2]]).max() < 0.05
+
+
+def test_its_shared_arrays_are_read_only():
+    mannequin = Mannequin.build()
+    for name in ("vertices", "normals", "faces", "colors", "head_rows", "hand_rows"):
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(mannequin, name)[0] = 0

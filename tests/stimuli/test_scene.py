@@ -8,7 +8,7 @@ from stimuli.readers import read_poses
 from stimuli.retarget import retarget, standing_still
 from stimuli.scene import FrameCheck, Framing, top_down_rgb
 from stimuli.skeleton import JOINT_INDEX
-from tests.conftest import all_sequences, gt
+from tests.conftest import FRAGMENTS, all_sequences, gt, prediction
 
 BACKGROUND = np.array(scene.BACKGROUND) * 255
 
@@ -23,10 +23,83 @@ def foreground(rgb):
     return np.abs(rgb.astype(float) - BACKGROUND).sum(axis=2) > 30
 
 
+@pytest.fixture(scope="module")
+def chin_stage():
+    stage = scene.Stage(Framing(crop="chin"))
+    yield stage
+    stage.close()
+
+
+@pytest.fixture(scope="module")
+def whole_poses():
+    """{condition: [AvatarPose of each fragment's whole file, at the video's 30 fps]} of the real data."""
+    return {"ground truth": [pose_of(gt(f)) for f in FRAGMENTS],
+            "prediction": [pose_of(prediction(f)) for f in FRAGMENTS]}
+
+
+def test_by_default_hands_stay_in_the_picture_in_95_percent_of_frames_for_every_condition(stage, whole_poses):
+    framing, body = stage.framing, stage.body
+    assert framing == Framing()
+    for condition, poses in whole_poses.items():
+        for side, offset in zip(("left", "right"), framing.offsets):
+            outside = []
+            for pose in poses:
+                for frame in range(pose.frame_count):
+                    hands = framing.project(body.pose(pose, frame, offset, body.hand_rows)[0].astype(float))
+                    outside.append(((hands < 0) | (hands >= [framing.width, framing.height])).any())
+            assert len(outside) > 1400 and np.mean(outside) <= 0.05, (condition, side, np.mean(outside))
+
+
+def test_the_paper_crop_loses_a_hand_far_more_often(chin_stage, whole_poses):
+    """What the default framing is for: at the chin, raised hands leave through the top edge."""
+    framing, body = chin_stage.framing, chin_stage.body
+    pose = whole_poses["ground truth"][1]
+    above = [(framing.project(body.pose(pose, frame, framing.offsets[0], body.hand_rows)[0].astype(float))[:, 1]
+              < 0).any() for frame in range(pose.frame_count)]
+    assert np.mean(above) > 0.2
+
+
+def test_by_default_the_head_shows_whole_and_moves_only_with_the_chest(stage, whole_poses):
+    """The data has no head points: the head is carried by the chest, rigidly (no nod, no facial animation),
+    its top inside the picture, on both sides alike (one body, posed the same way)."""
+    framing, body = stage.framing, stage.body
+    chest = body.bone_slots["spine01"]
+    rest = body.vertices[body.head_rows].astype(float)
+    for poses in whole_poses.values():
+        for pose in poses:
+            palettes = body.palettes(pose).astype(float)
+            for frame in range(0, pose.frame_count, 5):
+                for offset in framing.offsets:
+                    head = body.pose(pose, frame, offset, body.head_rows)[0].astype(float)
+                    rotation, translation = palettes[frame, chest, :, :3], palettes[frame, chest, :, 3] + offset
+                    assert np.abs((head - translation) @ rotation - rest).max() < 1e-3, frame  # 1 mm: float32
+                    rows = framing.project(head)[:, 1]
+                    assert 0 < rows.min() and rows.max() < framing.height / 2, frame
+    drawn = [avatar.faces[np.isin(avatar.faces, body.head_rows).all(axis=1)] for avatar in stage.avatars]
+    assert len(drawn[0]) > 1000 and np.array_equal(drawn[0], drawn[1])
+
+
+def test_the_face_is_a_smooth_mask_without_eye_sockets_or_a_mouth(stage):
+    """Seen straight on, the face is shaded as one smooth surface: no dark hollows where eyes or a mouth would be
+    (the bare MakeHuman face has steps of 47 levels from one pixel to the next there; the mask 6)."""
+    framing, body = stage.framing, stage.body
+    rgb = top_down_rgb(stage.render((standing_still(), standing_still()), 0)).astype(float)
+    head = framing.project(body.vertices[body.head_rows].astype(float) + framing.offsets[1])
+    chin, top = head[:, 1].max(), head[:, 1].min()
+    middle = head[:, 0].mean()
+    # The front of the face, from the brows to the mouth, the middle half of the head's width.
+    width = head[:, 0].max() - head[:, 0].min()
+    face = rgb[int(top + 0.3 * (chin - top)):int(top + 0.75 * (chin - top)),
+               int(middle - width / 4):int(middle + width / 4)].mean(axis=2)
+    assert face.size > 600
+    steps = np.abs(np.diff(face, axis=0)).max(), np.abs(np.diff(face, axis=1)).max()
+    assert max(steps) < 12, steps
+
+
 @pytest.mark.parametrize("path", all_sequences(), ids=lambda p: p.stem)
-def test_the_head_never_enters_the_picture(stage, path):
+def test_the_head_never_enters_the_chin_crop(chin_stage, path):
     pose = pose_of(path)
-    framing, avatar = stage.framing, stage.body
+    framing, avatar = chin_stage.framing, chin_stage.body
     for frame in range(pose.frame_count):
         for offset in framing.offsets:
             vertices, _ = avatar.pose(pose, frame, offset)
@@ -34,25 +107,34 @@ def test_the_head_never_enters_the_picture(stage, path):
             assert rows.max() < 0, f"head visible in frame {frame}"
 
 
-def test_the_heads_outline_holds_its_lowest_point_in_every_frame(stage):
-    # Each frame checks only the outline (the picture's top edge is a horizontal plane), so it must
-    # reach as low as the whole head does.
+def test_the_heads_outline_holds_its_lowest_point_in_every_frame(chin_stage):
+    # Each frame checks only the outline (the chin crop's top edge is a horizontal plane), so it must
+    # reach as low as the whole head does. The masked face lies on an ellipsoid, all of it on the hull.
     pose = pose_of(gt(), seconds=12.0)
-    avatar = stage.body
-    assert len(avatar.head_outline_rows) < len(np.arange(len(avatar.vertices))[avatar.head_rows]) / 4
+    avatar = chin_stage.body
+    assert len(avatar.head_outline_rows) < len(avatar.head_rows) / 2
     for frame in range(pose.frame_count):
         vertices, _ = avatar.pose(pose, frame, np.zeros(3))
         assert vertices[avatar.head_outline_rows, 1].min() == vertices[avatar.head_rows, 1].min(), frame
 
 
-def test_the_picture_shows_the_body_from_below_the_hips_to_the_neck(stage):
-    rgb = top_down_rgb(stage.render((standing_still(), standing_still()), 0))
+def test_the_chin_crop_shows_the_body_from_below_the_hips_to_the_neck(chin_stage):
+    rgb = top_down_rgb(chin_stage.render((standing_still(), standing_still()), 0))
     mask = foreground(rgb)
-    left = mask[:, : stage.framing.width // 2]
+    left = mask[:, : chin_stage.framing.width // 2]
     rows = np.flatnonzero(left.any(axis=1))
-    assert rows[0] == 0 and rows[-1] == stage.framing.height - 1  # the neck leaves at the top, legs at the bottom
-    hips_row = stage.framing.project(np.array([[-0.75, 0.90, 0.0]]))[0, 1]
-    assert 0 < hips_row < stage.framing.height * 0.75
+    assert rows[0] == 0 and rows[-1] == chin_stage.framing.height - 1  # the neck leaves at the top, legs at the bottom
+    hips_row = chin_stage.framing.project(np.array([[-0.75, 0.90, 0.0]]))[0, 1]
+    assert 0 < hips_row < chin_stage.framing.height * 0.75
+
+
+def test_by_default_the_picture_shows_the_head_and_little_of_the_legs(stage):
+    rgb = top_down_rgb(stage.render((standing_still(), standing_still()), 0))
+    left = foreground(rgb)[:, : stage.framing.width // 2]
+    rows = np.flatnonzero(left.any(axis=1))
+    assert 15 < rows[0] < 50 and rows[-1] == stage.framing.height - 1  # background above the head, legs leave
+    hips_row = stage.framing.project(np.array([[-0.75, 0.87, 0.0]]))[0, 1]
+    assert stage.framing.height * 0.75 < hips_row < stage.framing.height  # legs: under a quarter of the height
 
 
 def raise_right_arm(keypoints):
@@ -102,11 +184,25 @@ def test_memory_stays_flat_over_hundreds_of_frames(stage):
     assert stage.renderer.shaders.program_count == 1
 
 
-def test_the_framing_fits_both_avatars_reach_and_keeps_square_pixels():
-    framing = Framing()
+@pytest.mark.parametrize("crop", scene.FRAMINGS)
+def test_the_framing_fits_both_avatars_reach_and_keeps_square_pixels(crop):
+    framing = Framing(crop=crop)
     left, right = framing.project(np.array([[-1.5, 1.2, 0.0], [1.5, 1.2, 0.0]]))[:, 0]
     assert left == pytest.approx(0.0) and right == pytest.approx(framing.width)
-    assert framing.project(np.array([[0.0, framing.top, -5.0]]))[0, 1] == pytest.approx(0.0)
+    assert framing.project(np.array([[0.0, framing.top, 0.0]]))[0, 1] == pytest.approx(0.0)
+    metre = framing.project(np.array([[0.0, 1.0, 0.0], [0.0, 2.0, 0.0], [1.0, 1.0, 0.0]]))
+    assert metre[0, 1] - metre[1, 1] == pytest.approx(metre[2, 0] - metre[0, 0])
+
+
+def test_the_chin_crops_top_edge_is_a_horizontal_plane():
+    framing = Framing(crop="chin")
+    assert framing.project(np.array([[0.0, framing.top, -5.0], [0.0, framing.top, 1.0]]))[:, 1] == \
+        pytest.approx([0.0, 0.0])
+
+
+def test_an_unknown_framing_is_refused_by_name():
+    with pytest.raises(ValueError, match="framing must be one of head, chin, not 'waist'"):
+        Framing(crop="waist")
 
 
 def hand_in_front_of_chest(keypoints, side="right"):

@@ -1,0 +1,34 @@
+import numpy as np
+import pytest
+
+from stimuli import makehuman
+from stimuli.human import Human
+from stimuli.retarget import standing_still
+
+
+def test_the_shared_body_arrays_are_read_only():
+    human = Human.build()
+    for name in ("vertices", "normals", "faces", "colors", "head_rows", "head_outline_rows", "hand_rows",
+                 "still_rows", "slot_heads", "slot_directions"):
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(human, name)[0] = 0
+    with pytest.raises(ValueError, match="read-only"):
+        human.slot_weights.data[0] = 0
+    with pytest.raises(ValueError, match="read-only"):
+        human.palettes(standing_still())[0, 0, 0, 0] = 0
+
+
+def test_the_makehuman_data_is_read_only():
+    data = makehuman.load()
+    for array in (data.vertices, data.faces, data.weights.data, data.weights.indices, data.bones["head"].head):
+        with pytest.raises(ValueError, match="read-only"):
+            array[0] = 0
+
+
+def test_posing_hands_back_fresh_arrays_and_keeps_the_body_unchanged():
+    human = Human.build()
+    before = human.vertices.copy()
+    positions, normals = human.pose(standing_still(), 0, np.zeros(3))
+    positions += 1.0
+    again, _ = human.pose(standing_still(), 0, np.zeros(3))
+    assert np.array_equal(human.vertices, before) and not np.allclose(again, positions)
