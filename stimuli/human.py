@@ -24,6 +24,7 @@ RIG_FINGER = {"thumb": 1, "index": 2, "middle": 3, "ring": 4, "little": 5}
 
 # Colours (linear-ish RGB before the shader's gamma): a shirt, trousers, shoes and skin.
 SHIRT = (0.36, 0.45, 0.58)
+SLEEVE = (0.25, 0.32, 0.42)
 TROUSERS = (0.25, 0.26, 0.29)
 SHOES = (0.16, 0.15, 0.15)
 SKIN = (0.80, 0.66, 0.56)
@@ -144,6 +145,7 @@ class Human:
     colors : (V, 4) float32, RGBA
     head_rows, hand_rows : (K,) int, vertices of the head and of both hands
     head_outline_rows : (K,) int, the head's vertices that can be its lowest in the picture in any pose
+    sleeve_rows : (K,) int, the shirt's vertices on the arms
     still_rows : (K,) int, vertices that never move (the legs)
     """
 
@@ -154,6 +156,7 @@ class Human:
     head_rows: np.ndarray
     head_outline_rows: np.ndarray
     hand_rows: np.ndarray
+    sleeve_rows: np.ndarray
     still_rows: np.ndarray
     chin_height: float
     rest_pose: AvatarPose
@@ -204,11 +207,12 @@ class Human:
         rest_keypoints = np.array([_bone_point(data, name) for name in JOINT_NAMES])[None]
         chin = float(data.vertices[head_rows, 1].min())
         still_rows = np.flatnonzero(np.asarray(slot_weights[:, 1:].sum(axis=1)).ravel() < 1e-6)
-        human = cls(vertices, normals, faces, _colors(data), head_rows, _outline(head_rows, vertices, slot_weights),
-                    hand_rows, still_rows, chin,
+        colors, sleeve_rows = _colors(data)
+        human = cls(vertices, normals, faces, colors, head_rows, _outline(head_rows, vertices, slot_weights),
+                    hand_rows, sleeve_rows, still_rows, chin,
                     retarget(rest_keypoints), slot_weights, tuple(slots), heads, directions, slot_of)
         for array in (human.vertices, human.normals, human.faces, human.colors, human.head_rows,
-                      human.head_outline_rows, human.hand_rows, human.still_rows, heads, directions,
+                      human.head_outline_rows, human.hand_rows, sleeve_rows, human.still_rows, heads, directions,
                       slot_weights.data, slot_weights.indices, slot_weights.indptr):
             array.flags.writeable = False
         return human
@@ -398,7 +402,7 @@ def _smoothstep(edge0, edge1, x):
 
 
 def _colors(data):
-    """Per vertex: skin on the neck and hands, a long-sleeved shirt, trousers, shoes.
+    """Per vertex: skin on the neck and hands, a long-sleeved shirt, trousers, shoes; and the sleeves' rows.
 
     Each border is a smooth blend a few centimetres wide, across the mesh's own triangles.
     """
@@ -417,7 +421,9 @@ def _colors(data):
     waist = data.bones[WAIST_BONE].head[1]
     trousers = _smoothstep(waist + BORDER, waist - BORDER, y) * ~arm
     shoes = _smoothstep(SHOE_HEIGHT + BORDER, SHOE_HEIGHT - BORDER, y)
-    rgb = np.array(SHIRT)[None] * (1 - trousers)[:, None] + np.array(TROUSERS)[None] * trousers[:, None]
+    shirt = np.where(arm[:, None], np.array(SLEEVE)[None], np.array(SHIRT)[None])
+    rgb = shirt * (1 - trousers)[:, None] + np.array(TROUSERS)[None] * trousers[:, None]
     rgb = rgb * (1 - shoes)[:, None] + np.array(SHOES)[None] * shoes[:, None]
     rgb = rgb * (1 - skin)[:, None] + np.array(SKIN)[None] * skin[:, None]
-    return np.concatenate([rgb, np.ones((len(y), 1))], axis=1).astype(np.float32)
+    colors = np.concatenate([rgb, np.ones((len(y), 1))], axis=1).astype(np.float32)
+    return colors, np.flatnonzero(arm & (skin < 0.5))

@@ -253,3 +253,45 @@ def test_each_other_anti_aliasing_option_draws_the_same_figures_with_softer_edge
     assert (foreground(plain) != foreground(smooth)).mean() < 0.02
     changed = np.abs(plain - smooth).sum(axis=2) > 30
     assert 0 < changed.mean() < 0.05  # softened outline pixels, not a different picture
+
+
+def arm_across_chest(keypoints, side="right"):
+    """The first frame where the input's wrist is in front of the middle of the chest, the forearm across it."""
+    wrist = keypoints[:, JOINT_INDEX[f"{side}_wrist"]] - keypoints[:, JOINT_INDEX["neck"]]
+    inside = (wrist[:, 2] > 0.12) & (np.abs(wrist[:, 0]) < 0.08) & (wrist[:, 1] < -0.15) & (wrist[:, 1] > -0.45)
+    return int(np.flatnonzero(inside)[0])
+
+
+def test_a_sleeve_across_the_chest_stands_out_against_the_shirt(stage):
+    """Measured as the hand against the chest: the sleeve's pixels against the torso's just around them (one
+    shirt colour for both measured 15; the sleeves' own tone gives 30)."""
+    sequence = read_poses(gt())
+    keypoints = prepare(sequence.keypoints, sequence.fps, 0.0, 12.0, 30)
+    frame = arm_across_chest(keypoints)
+    pose = retarget(keypoints)
+    framing, body = stage.framing, stage.body
+    rgb = top_down_rgb(stage.render((pose, standing_still()), frame)).astype(float)
+    vertices, normals = body.pose(pose, frame, framing.offsets[0])
+    view = framing.camera_position - vertices
+    facing = np.einsum("ij,ij->i", normals, view / np.linalg.norm(view, axis=1, keepdims=True)) > 0.3
+
+    def pixels(rows):
+        points = np.round(framing.project(vertices[rows].astype(float))).astype(int)
+        points = points[(points[:, 1] >= 0) & (points[:, 1] < framing.height)]
+        mask = np.zeros(rgb.shape[:2], bool)
+        mask[points[:, 1], points[:, 0]] = True
+        return mask
+
+    sleeve = pixels(np.intersect1d(body.sleeve_rows, np.flatnonzero(facing & (vertices[:, 2] > 0.1))))
+    torso = pixels(np.setdiff1d(np.flatnonzero(facing & (vertices[:, 1] > 0.95)),
+                                np.union1d(body.sleeve_rows, body.hand_rows)))
+    grown, near = sleeve.copy(), sleeve.copy()
+    for axis in (0, 1):
+        for step in range(-8, 9):
+            near |= np.roll(sleeve, step, axis=axis)
+            if abs(step) <= 3:
+                grown |= np.roll(sleeve, step, axis=axis)
+    surround = near & ~grown & torso
+    assert sleeve.sum() > 150 and surround.sum() > 20
+    contrast = np.linalg.norm(rgb[sleeve].mean(axis=0) - rgb[surround].mean(axis=0))
+    assert contrast > 25, contrast
