@@ -1,7 +1,7 @@
-"""Renders one 12-s 1000×360 30-fps side-by-side clip with audio from the real data, for each avatar.
+"""Renders one 12-s 1000×360 30-fps side-by-side clip with audio from the real data, per avatar and framing.
 
-Prints, for the human body and the old mannequin (with and without anti-aliasing) side by side
-in one run, interleaved so that all see the same machine load, the wall time as a
+Prints, for the human body in the default head framing and in the paper's chin crop, and the
+mannequin, side by side in one run, interleaved so that all see the same machine load, the wall time as a
 ratio to the clip's 12 s (goal: <= 0.5), split into pose processing, skinning (posing the
 vertices), rendering and encoding (time spent waiting on ffmpeg), for the full stimulus
 (MP4 + WebM + poster) and for the MP4 alone, plus the process's peak memory. It also prints
@@ -13,6 +13,7 @@ Run: .venv/bin/python bench/render_clip.py [--antialias] [--runs N] [DATA_DIR]
 """
 import argparse
 import resource
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -20,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))  # this tree, whichever checkout the virtualenv was installed from
 
 from stimuli.clip import ClipSpec, Excerpt, RenderSettings, pose_for, render_clip  # noqa: E402
 from stimuli.gl import ANTIALIAS  # noqa: E402
@@ -49,10 +51,10 @@ def cpu_seconds():
 def speed(data, runs):
     spec = clip_spec(data)
     stages = {}
-    # The human and the mannequin as rendered now, and the mannequin as it was before anti-aliasing.
-    for name, avatar, antialias in (("human", "human", "edges"), ("mannequin", "mannequin", "edges"),
-                                    ("mannequin, no anti-aliasing", "mannequin", "none")):
-        settings = RenderSettings(avatar=avatar)
+    for name, avatar, crop in (("human, head framing", "human", "head"), ("human, chin crop", "human", "chin"),
+                               ("mannequin, head framing", "mannequin", "head")):
+        antialias = "edges"
+        settings = RenderSettings(avatar=avatar, crop=crop)
         started = time.perf_counter()
         stages[name] = (settings, Stage(settings.framing, antialias=antialias))
         print(f"{name:27s} set-up (GL context, body) {time.perf_counter() - started:.2f} s; "

@@ -26,6 +26,7 @@ class EncodeSettings:
     vp9_threads: int = 1
     aac_bitrate: str = "128k"
     opus_bitrate: str = "96k"
+    pixel_format: str = "yuv420p"  # what every browser's H.264 decoder plays (bench/encoding.py)
 
 
 class EncodeError(RuntimeError):
@@ -46,7 +47,7 @@ class ClipEncoder:
             command += ["-ss", f"{start:.6f}", "-i", str(path)]
         outputs = 2 if webm is not None else 1
         # One filter graph flips and converts each frame once, then feeds both encoders.
-        graph = "[0:v]vflip,format=yuv420p" + (",split=2[v0][v1]" if outputs == 2 else "[v0]")
+        graph = f"[0:v]vflip,format={settings.pixel_format}" + (",split=2[v0][v1]" if outputs == 2 else "[v0]")
         command += ["-filter_complex", graph]
         common = ["-map_metadata", "-1", "-map_chapters", "-1", "-fflags", "+bitexact",
                   "-flags:v", "+bitexact", "-flags:a", "+bitexact", "-t", f"{seconds:.6f}"]
