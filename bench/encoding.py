@@ -9,8 +9,8 @@ against the lossless frame; CPU is ffmpeg's user + system seconds; kb/s of the v
 Run: .venv/bin/python bench/encoding.py [--seconds S] [DATA_DIR]
 """
 import argparse
-import os
 import dataclasses
+import os
 import resource
 import sys
 import tempfile
@@ -28,20 +28,22 @@ from stimuli.encode import ClipEncoder, EncodeSettings  # noqa: E402
 from stimuli.scene import Stage, top_down_rgb  # noqa: E402
 
 DEFAULT = EncodeSettings()
+BEFORE = dataclasses.replace(DEFAULT, h264_crf=23, vp9_crf=34)  # the settings until this bench
 MP4 = {
-    "H.264 CRF 23 veryfast 4:2:0 (current)": DEFAULT,
-    "H.264 CRF 20 veryfast 4:2:0": dataclasses.replace(DEFAULT, h264_crf=20),
-    "H.264 CRF 18 veryfast 4:2:0": dataclasses.replace(DEFAULT, h264_crf=18),
-    "H.264 CRF 23 medium 4:2:0": dataclasses.replace(DEFAULT, h264_preset="medium"),
-    "H.264 CRF 20 medium 4:2:0": dataclasses.replace(DEFAULT, h264_crf=20, h264_preset="medium"),
-    "H.264 CRF 20 slow 4:2:0": dataclasses.replace(DEFAULT, h264_crf=20, h264_preset="slow"),
-    "H.264 CRF 23 veryfast 4:4:4": dataclasses.replace(DEFAULT, pixel_format="yuv444p"),
-    "H.264 CRF 20 veryfast 4:4:4": dataclasses.replace(DEFAULT, h264_crf=20, pixel_format="yuv444p"),
+    "H.264 CRF 23 veryfast 4:2:0 (before)": BEFORE,
+    "H.264 CRF 20 veryfast 4:2:0": dataclasses.replace(BEFORE, h264_crf=20),
+    "H.264 CRF 18 veryfast 4:2:0": dataclasses.replace(BEFORE, h264_crf=18),
+    "H.264 CRF 23 medium 4:2:0": dataclasses.replace(BEFORE, h264_preset="medium"),
+    "H.264 CRF 20 medium 4:2:0": dataclasses.replace(BEFORE, h264_crf=20, h264_preset="medium"),
+    "H.264 CRF 20 slow 4:2:0": dataclasses.replace(BEFORE, h264_crf=20, h264_preset="slow"),
+    "H.264 CRF 23 veryfast 4:4:4": dataclasses.replace(BEFORE, pixel_format="yuv444p"),
+    "H.264 CRF 20 veryfast 4:4:4": dataclasses.replace(BEFORE, h264_crf=20, pixel_format="yuv444p"),
+    f"H.264 CRF {DEFAULT.h264_crf} {DEFAULT.h264_preset} (default)": DEFAULT,
 }
 WEBM = {
-    "VP9 CRF 34 speed 8 4:2:0 (current)": DEFAULT,
-    "VP9 CRF 30 speed 8 4:2:0": dataclasses.replace(DEFAULT, vp9_crf=30),
-    "VP9 CRF 27 speed 8 4:2:0": dataclasses.replace(DEFAULT, vp9_crf=27),
+    "VP9 CRF 34 speed 8 4:2:0 (before)": BEFORE,
+    "VP9 CRF 30 speed 8 4:2:0": dataclasses.replace(BEFORE, vp9_crf=30),
+    f"VP9 CRF {DEFAULT.vp9_crf} speed {DEFAULT.vp9_speed} (default)": DEFAULT,
 }
 
 
@@ -108,7 +110,8 @@ def main():
     parser.add_argument("--seconds", type=float, default=6.0)
     args = parser.parse_args()
     frames, hands, settings = render(args.data, args.seconds)
-    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; {len(frames)} frames {frames.shape[2]}x{frames.shape[1]}; hand regions {hands.mean():.1%} of the pixels; "
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; {len(frames)} frames "
+          f"{frames.shape[2]}x{frames.shape[1]}; hand regions {hands.mean():.1%} of the pixels; "
           "the MP4 CPU includes the WebM's for WebM rows")
     with tempfile.TemporaryDirectory() as out:
         for rows, webm in ((MP4, False), (WEBM, True)):

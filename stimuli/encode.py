@@ -16,11 +16,16 @@ import numpy as np
 
 @dataclass(frozen=True)
 class EncodeSettings:
-    """One thread per encoder: the renderer needs the other core, and a set runs a worker per core."""
+    """One thread per encoder: the renderer needs the other core, and a set runs a worker per core.
 
-    h264_crf: int = 23
+    The CRFs keep the hands (where the study's detail is) at ~37 dB PSNR against the lossless frame, up from
+    ~35 at CRF 23 / 34, for ~290-310 kb/s and no more CPU; a slower preset bought the same for more CPU
+    (bench/encoding.py).
+    """
+
+    h264_crf: int = 18
     h264_preset: str = "veryfast"
-    vp9_crf: int = 34
+    vp9_crf: int = 27
     vp9_speed: int = 8
     h264_threads: int = 1
     vp9_threads: int = 1

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import gl
-from .avatars import AVATARS, Body, build_body, check_avatar
+from .avatars import Body, build_body, check_avatar
 from .retarget import AvatarPose
 
 pyrender = gl.pyrender
@@ -24,9 +24,6 @@ BACKGROUND = (0.56, 0.58, 0.60)
 SKIN = (0.80, 0.77, 0.73, 1.0)
 KEY_LIGHT = np.array([-0.35, 0.55, 1.0])
 FILL_LIGHT = np.array([0.6, 0.1, 1.0])
-
-__all__ = ["AVATARS", "FRAMINGS", "Framing", "FrameCheck", "Stage", "check_avatar", "top_down_rgb"]
-
 
 def check_framing(framing: str) -> str:
     if framing not in FRAMINGS:
