@@ -12,6 +12,7 @@ per frame and the error against a 4×4 supersampled reference.
 Run: .venv/bin/python bench/render_clip.py [--antialias] [--runs N] [DATA_DIR]
 """
 import argparse
+import os
 import resource
 import sys
 import tempfile
@@ -51,6 +52,7 @@ def cpu_seconds():
 def speed(data, runs):
     spec = clip_spec(data)
     stages = {}
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the start")
     for name, avatar, crop in (("human, head framing", "human", "head"), ("human, chin crop", "human", "chin"),
                                ("mannequin, head framing", "mannequin", "head")):
         antialias = "edges"
@@ -81,7 +83,7 @@ def speed(data, runs):
                       f"skinning {skin:.2f} s, GL render {best.render_s - skin:.2f} s, "
                       f"encode wait {best.encode_s:.2f} s; CPU {cpu[0]:.2f} s here + {cpu[1]:.2f} s ffmpeg")
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"peak memory of the rendering process: {peak:.0f} MB")
+    print(f"peak memory of the rendering process: {peak:.0f} MB; load average {os.getloadavg()[0]:.1f} at the end")
     for _, stage in stages.values():
         stage.close()
 
