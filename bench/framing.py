@@ -59,7 +59,8 @@ def main():
     print(f"{sum(len(h) for h in hands.values())} frames of {len(files)} pose files in {data}; "
           f"hip joints at {hips:.2f} m; head top at {human.head_top:.3f} m")
     for name, framing in FRAMINGS.items():
-        per_file, per_condition = {}, {}
+        per_file: dict[Path, float] = {}
+        per_condition: dict[str, list[np.ndarray]] = {}
         for path, points in hands.items():
             outside = np.any([hands_outside(framing, points + offset) for offset in framing.offsets], axis=0)
             per_file[path] = outside.mean()

@@ -93,8 +93,9 @@ def contact_sheet(data):
     stage = Stage(settings.framing)
     rows = []
     for fragment in FRAGMENTS:
-        poses = tuple(pose_for(Excerpt(str(data / "gruber" / f"{c}_interval_{fragment}.txt"), 2.0), settings)
-                      for c in ("gt", "prediction"))
+        left, right = (pose_for(Excerpt(str(data / "gruber" / f"{c}_interval_{fragment}.txt"), 2.0), settings)
+                       for c in ("gt", "prediction"))
+        poses = (left, right)
         frames = [top_down_rgb(stage.render(poses, f)).copy() for f in sample_frames(settings.frame_count)]
         rows.append(stimulus_row(frames, [f"gruber {fragment}, 2-14 s", "left: ground truth",
                                           "right: prediction", f"{Framing().crop} framing"]))

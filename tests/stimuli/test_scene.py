@@ -38,16 +38,18 @@ def whole_poses():
 
 
 def test_by_default_hands_stay_in_the_picture_in_95_percent_of_frames_for_every_condition(stage, whole_poses):
+    """Every fragment of each condition, on each side, over its whole file (the chin crop lost a hand in 4.6-41 %
+    of such frames)."""
     framing, body = stage.framing, stage.body
     assert framing == Framing()
     for condition, poses in whole_poses.items():
-        for side, offset in zip(("left", "right"), framing.offsets):
-            outside = []
-            for pose in poses:
+        for fragment, pose in zip(FRAGMENTS, poses):
+            for side, offset in zip(("left", "right"), framing.offsets):
+                outside = []
                 for frame in range(pose.frame_count):
                     hands = framing.project(body.pose(pose, frame, offset, body.hand_rows)[0].astype(float))
                     outside.append(((hands < 0) | (hands >= [framing.width, framing.height])).any())
-            assert len(outside) > 1400 and np.mean(outside) <= 0.05, (condition, side, np.mean(outside))
+                assert len(outside) > 400 and np.mean(outside) <= 0.05, (condition, fragment, side, np.mean(outside))
 
 
 def test_the_paper_crop_loses_a_hand_far_more_often(chin_stage, whole_poses):
