@@ -42,6 +42,7 @@ MASK_EDGE = (0.25, 0.55)
 MASK_INSIDE = 1.1  # a vertex this many times nearer the mask's centre than the mask is lies inside the head
 MASK_CENTRE = 0.35  # the mask's ellipsoid centre, from the back of the head to the nose's tip
 MASK_SMOOTHING = 8
+HEAD_CELL = 0.006  # m (2 pixels at the avatars' distance): the drawn head's vertices merged per cube this size
 SHRUG = (0.3, 60.0, 20.0)  # degrees of clavicle lift per degree of arm elevation above 60°, at most 20°
 
 
@@ -141,7 +142,7 @@ class Human:
     per process, shared by every caller).
 
     vertices, normals : (V, 3) float32, metres, rest pose
-    faces : (F, 3) int
+    faces : (F, 3) int, a closed surface; drawn_faces : (G, 3) int, what a picture draws (the head simpler)
     colors : (V, 4) float32, RGBA
     head_rows, hand_rows : (K,) int, vertices of the head and of both hands
     head_outline_rows : (K,) int, the head's vertices that can be its lowest in the picture in any pose
@@ -152,6 +153,7 @@ class Human:
     vertices: np.ndarray
     normals: np.ndarray
     faces: np.ndarray
+    drawn_faces: np.ndarray
     colors: np.ndarray
     head_rows: np.ndarray
     head_outline_rows: np.ndarray
@@ -197,7 +199,7 @@ class Human:
         subtree = _descendants(data.bones, "head")
         head_share = np.asarray(data.weights[:, [data.bone_names.index(n) for n in subtree]].sum(axis=1)).ravel()
         head_rows = np.flatnonzero(head_share > 0.5)
-        vertices, faces, normals = _masked(data, head_rows)
+        vertices, faces, drawn_faces, normals = _masked(data, head_rows)
         vertices = vertices.astype(np.float32)
         hand_bones = set()
         for side in SIDES:
@@ -208,10 +210,11 @@ class Human:
         chin = float(data.vertices[head_rows, 1].min())
         still_rows = np.flatnonzero(np.asarray(slot_weights[:, 1:].sum(axis=1)).ravel() < 1e-6)
         colors, sleeve_rows = _colors(data)
-        human = cls(vertices, normals, faces, colors, head_rows, _outline(head_rows, vertices, slot_weights),
+        human = cls(vertices, normals, faces, drawn_faces, colors, head_rows,
+                    _outline(head_rows, vertices, slot_weights),
                     hand_rows, sleeve_rows, still_rows, chin,
                     retarget(rest_keypoints), slot_weights, tuple(slots), heads, directions, slot_of)
-        for array in (human.vertices, human.normals, human.faces, human.colors, human.head_rows,
+        for array in (human.vertices, human.normals, human.faces, drawn_faces, human.colors, human.head_rows,
                       human.head_outline_rows, human.hand_rows, sleeve_rows, human.still_rows, heads, directions,
                       slot_weights.data, slot_weights.indices, slot_weights.indptr):
             array.flags.writeable = False
@@ -238,7 +241,7 @@ class Human:
             hidden[self.head_rows] = True
         low = np.zeros(len(self.vertices), bool)
         low[self.still_rows] = self.vertices[self.still_rows, 1] < lowest
-        return self.faces[~(hidden | low)[self.faces].all(axis=1)]
+        return self.drawn_faces[~(hidden | low)[self.drawn_faces].all(axis=1)]
 
     def palettes(self, pose: AvatarPose) -> np.ndarray:
         """(N, S, 3, 4) float32 per frame and driven slot: rotation and translation from rest to the pose.
@@ -313,7 +316,8 @@ class Human:
 
 
 def _masked(data, head_rows):
-    """Vertices (V, 3), faces (F, 3) and vertex normals (V, 3) of the body with a smooth mask for a face.
+    """Vertices (V, 3), faces (F, 3), the faces drawn (G, 3) and vertex normals (V, 3) of the body with a smooth
+    mask for a face.
 
     The front of the head, inner walls too, is laid onto an ellipsoid through the nose's tip (eye sockets,
     nose and lips gone), blended into the head towards the ears, so that the head shows its outline and
@@ -335,16 +339,39 @@ def _masked(data, head_rows):
     # would leave a slit between the lips): turned outwards and lit as the mask is there, they don't show.
     on_mask = np.zeros(len(vertices), bool)
     on_mask[head_rows[weight > 0]] = True
-    corners = vertices[data.faces]
-    facing = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
-    inwards = on_mask[data.faces].all(axis=1) & (
-        np.einsum("ij,ij->i", facing, corners.mean(axis=1) - centre) < 0)
-    faces = np.where(inwards[:, None], data.faces[:, ::-1], data.faces)
+
+    def outwards(faces):
+        corners = vertices[faces]
+        facing = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+        inwards = on_mask[faces].all(axis=1) & (np.einsum("ij,ij->i", facing, corners.mean(axis=1) - centre) < 0)
+        return np.where(inwards[:, None], faces[:, ::-1], faces)
+
+    faces = outwards(data.faces)
     normals = _vertex_normals(vertices, faces)
     rows = head_rows[weight > 0]
     shell = _unit_rows((vertices[rows] - centre) / radii ** 2)
     normals[rows] = _unit_rows(normals[rows] + weight[weight > 0, None] * (shell - normals[rows]))
-    return vertices, faces, normals
+    # Drawn, the head needs far fewer triangles than the closed surface has (the mask is smooth, the folded
+    # walls hidden): its vertices merged per small cube, the head draws 3,360 triangles instead of 8,090.
+    return vertices, faces, outwards(_merged(vertices, faces, head_rows, HEAD_CELL)), normals
+
+
+def _merged(vertices, faces, rows, cell):
+    """(G, 3) the faces with those rows' vertices merged per cube of that size (m), each cube's into the one
+    nearest their mean; faces left without area, or twice, go. Vertices keep their place and weights; the
+    surface is then no longer closed, which only drawing it allows."""
+    keys = np.floor(vertices[rows] / cell).astype(np.int64)
+    cluster = np.unique(keys, axis=0, return_inverse=True)[1].ravel()
+    means = np.stack([np.bincount(cluster, vertices[rows, k]) for k in range(3)], axis=1)
+    means /= np.bincount(cluster)[:, None]
+    order = np.lexsort((np.linalg.norm(vertices[rows] - means[cluster], axis=1), cluster))
+    nearest = order[np.r_[True, cluster[order][1:] != cluster[order][:-1]]]
+    remap = np.arange(len(vertices))
+    remap[rows] = rows[nearest][cluster]
+    merged = remap[faces]
+    merged = merged[(merged[:, 0] != merged[:, 1]) & (merged[:, 1] != merged[:, 2]) & (merged[:, 0] != merged[:, 2])]
+    first = np.unique(np.sort(merged, axis=1), axis=0, return_index=True)[1]
+    return merged[np.sort(first)]
 
 
 def _unit(v):

@@ -32,3 +32,17 @@ def test_posing_hands_back_fresh_arrays_and_keeps_the_body_unchanged():
     positions += 1.0
     again, _ = human.pose(standing_still(), 0, np.zeros(3))
     assert np.array_equal(human.vertices, before) and not np.allclose(again, positions)
+
+
+def test_the_drawn_head_is_simpler_but_covers_the_whole_head():
+    from scipy.spatial import cKDTree
+
+    human = Human.build()
+    in_head = np.isin(human.faces, human.head_rows).all(axis=1)
+    drawn_in_head = np.isin(human.drawn_faces, human.head_rows).all(axis=1)
+    assert drawn_in_head.sum() < in_head.sum() / 2
+    assert np.array_equal(human.drawn_faces[~drawn_in_head & ~np.isin(human.drawn_faces, human.head_rows).any(axis=1)],
+                          human.faces[~np.isin(human.faces, human.head_rows).any(axis=1)])  # the rest as it was
+    drawn = np.unique(human.drawn_faces[drawn_in_head])
+    distance, _ = cKDTree(human.vertices[drawn]).query(human.vertices[np.unique(human.faces[in_head])])
+    assert distance.max() < 0.006 * np.sqrt(3)  # within one merging cube
