@@ -207,7 +207,7 @@ class Human:
         hand_share = np.asarray(data.weights[:, [data.bone_names.index(n) for n in hand_bones]].sum(axis=1)).ravel()
         hand_rows = np.flatnonzero(hand_share > 0.5)
         rest_keypoints = np.array([_bone_point(data, name) for name in JOINT_NAMES])[None]
-        chin = float(data.vertices[head_rows, 1].min())
+        chin = float(data.vertices[head_rows, 1].min())  # unmasked (0.9 mm higher): the chin crop stays put
         still_rows = np.flatnonzero(np.asarray(slot_weights[:, 1:].sum(axis=1)).ravel() < 1e-6)
         colors, sleeve_rows = _colors(data)
         human = cls(vertices, normals, faces, drawn_faces, colors, head_rows,
