@@ -362,8 +362,8 @@ def _merged(vertices, faces, rows, cell):
     surface is then no longer closed, which only drawing it allows."""
     keys = np.floor(vertices[rows] / cell).astype(np.int64)
     cluster = np.unique(keys, axis=0, return_inverse=True)[1].ravel()
-    means = np.stack([np.bincount(cluster, vertices[rows, k]) for k in range(3)], axis=1)
-    means /= np.bincount(cluster)[:, None]
+    sums = np.stack([np.bincount(cluster, vertices[rows, k]) for k in range(3)], axis=1)
+    means = sums / np.bincount(cluster)[:, None]
     order = np.lexsort((np.linalg.norm(vertices[rows] - means[cluster], axis=1), cluster))
     nearest = order[np.r_[True, cluster[order][1:] != cluster[order][:-1]]]
     remap = np.arange(len(vertices))
