@@ -4,6 +4,8 @@
   avatar; the prediction on the right), in the paper's chin crop (top) and the default head framing.
 - arm-across-chest.jpg: a forearm across the chest (ground truth 1845), one shirt colour (top) and
   the sleeves' own tone, both in the head framing.
+- elbow-fold.jpg: the data's strongest elbow bend (prediction 1845, 148°), blended linearly (top)
+  and through the elbow's half-way turn, both in the head framing.
 - contact-sheet.jpg: each fragment's ground truth (left) against its prediction (right), the six
   frames a set's contact sheet samples from a 12-s clip starting at 2 s.
 Run: .venv/bin/python bench/pictures.py [DATA_DIR]
@@ -88,6 +90,29 @@ def arm_across(data):
         OUT / "arm-across-chest.jpg", quality=85)
 
 
+def elbow_fold(data):
+    settings = RenderSettings(seconds=12.0)
+    left = Excerpt(str(data / "gruber" / "prediction_interval_1845.txt"))
+    pose = pose_for(left, settings)
+    upper, fore = (pose.rotations[f"left_{part}"][:, :, 1] for part in ("upper_arm", "forearm"))
+    frame = int(np.argmax(np.sum(upper * fore, axis=1) * -1.0))
+    poses = (pose, pose_for(None, settings))
+    after = frame_of(settings, poses, frame)
+    shared = human._elbow_weights
+
+    def linear(weights, slots, driven_count):
+        return np.concatenate([weights, np.zeros((len(weights), len(slots) - driven_count))], axis=1)
+
+    human._elbow_weights = linear
+    human.Human.build.__func__.cache_clear()  # type: ignore[attr-defined]
+    before = frame_of(settings, poses, frame)
+    human._elbow_weights = shared
+    human.Human.build.__func__.cache_clear()  # type: ignore[attr-defined]
+    crop = (slice(60, 300), slice(90, 420))
+    labelled([before[crop], after[crop]], [f"linear blend, frame {frame}", "elbow's half-way turn"]).save(
+        OUT / "elbow-fold.jpg", quality=85)
+
+
 def contact_sheet(data):
     settings = RenderSettings(seconds=12.0)
     stage = Stage(settings.framing)
@@ -111,6 +136,7 @@ def main():
     OUT.mkdir(parents=True, exist_ok=True)
     raised_hand(data)
     arm_across(data)
+    elbow_fold(data)
     contact_sheet(data)
     for path in sorted(OUT.glob("*.jpg")):
         print(f"{path.relative_to(ROOT)}: {path.stat().st_size // 1000} KB")

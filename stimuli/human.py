@@ -188,9 +188,14 @@ class Human:
                 slots.append((name, parent_slot) + driven[name])
             else:
                 slot_of[name] = parent_slot
+        driven_count = len(slots)
+        for side in SIDES:  # after every driven slot: each half-way one needs its forearm's turn first
+            lower = slot_of[f"lowerarm01.{RIG_SIDE[side]}"]
+            slots.append((f"lowerarm01.{RIG_SIDE[side]}", slots[lower][1], f"{side}_forearm", ("half", lower)))
         to_slot = sparse.csr_matrix((np.ones(len(data.bone_names)), ([slot_of[n] for n in data.bone_names],
-                                     np.arange(len(data.bone_names)))), shape=(len(slots), len(data.bone_names)))
-        slot_weights = (data.weights @ to_slot.T).tocsr().astype(np.float32)
+                                     np.arange(len(data.bone_names)))), shape=(driven_count, len(data.bone_names)))
+        slot_weights = _elbow_weights((data.weights @ to_slot.T).toarray(), slots, driven_count)
+        slot_weights = sparse.csr_matrix(slot_weights.astype(np.float32))
         slot_weights.sum_duplicates()  # canonical now: scipy would otherwise sort it in place later
         heads = np.array([np.zeros(3) if b is None else data.bones[b].head for b, *_ in slots])
         directions = np.array([[0.0, 1.0, 0.0] if b is None else _unit(data.bones[b].tail - data.bones[b].head)
@@ -261,6 +266,9 @@ class Human:
                 rotation = _shrug(pose, part.removesuffix("_clavicle")) @ delta
             elif rule == "spread":
                 rotation = _spread(delta, fraction)
+            elif rule == "half":  # half-way between the upper arm's turn and the forearm's (slot ``fraction``)
+                upper = rotations[:, parent]
+                rotation = upper @ _spread(np.transpose(upper, (0, 2, 1)) @ rotations[:, fraction], 0.5)
             else:
                 rotation = _twist(delta, rotations[:, parent], self.slot_directions[slot], fraction)
             rest_head = self.slot_heads[slot]
@@ -372,6 +380,21 @@ def _merged(vertices, faces, rows, cell):
     merged = merged[(merged[:, 0] != merged[:, 1]) & (merged[:, 1] != merged[:, 2]) & (merged[:, 0] != merged[:, 2])]
     first = np.unique(np.sort(merged, axis=1), axis=0, return_index=True)[1]
     return merged[np.sort(first)]
+
+
+def _elbow_weights(weights, slots, driven_count):
+    """(V, S) the slot weights with each elbow's blend between upper arm and forearm moved to its half-way
+    slot (the last ones): linear blending of two turns ~150° apart pulls the inner elbow towards the joint
+    (the forearm sinks into the biceps); through a turn half-way, the elbow keeps its girth."""
+    weights = np.concatenate([weights, np.zeros((len(weights), len(slots) - driven_count))], axis=1)
+    for half in range(driven_count, len(slots)):
+        lower = slots[half][3][1]
+        upper = slots[lower][1]
+        shared = np.minimum(weights[:, upper], weights[:, lower])
+        weights[:, upper] -= shared
+        weights[:, lower] -= shared
+        weights[:, half] = 2 * shared
+    return weights
 
 
 def _unit(v):

@@ -46,3 +46,29 @@ def test_the_drawn_head_is_simpler_but_covers_the_whole_head():
     drawn = np.unique(human.drawn_faces[drawn_in_head])
     distance, _ = cKDTree(human.vertices[drawn]).query(human.vertices[np.unique(human.faces[in_head])])
     assert distance.max() < 0.006 * np.sqrt(3)  # within one merging cube
+
+
+def test_a_strongly_bent_elbow_keeps_its_girth():
+    """At the data's strongest bend (148°), the skin where upper arm and forearm blend stays near its rest distance
+    from the elbow joint (linear blending alone pulled it to 59 %: the forearm sank into the biceps)."""
+    from stimuli.human import RIG_SIDE
+    from stimuli.motion import prepare
+    from stimuli.readers import read_poses
+    from stimuli.retarget import retarget
+    from stimuli.skeleton import JOINT_INDEX
+    from tests.conftest import prediction
+
+    human, data = Human.build(), makehuman.load()
+    sequence = read_poses(prediction())
+    pose = retarget(prepare(sequence.keypoints, sequence.fps, 0.0, sequence.duration_s - 0.1, 30))
+    upper, fore = (pose.rotations[f"left_{part}"][:, :, 1] for part in ("upper_arm", "forearm"))
+    bend = np.degrees(np.arccos(np.clip((upper * fore).sum(axis=1), -1.0, 1.0)))
+    frame = int(np.argmax(bend))
+    assert bend[frame] > 140
+    columns = [data.bone_names.index(f"{bone}.{RIG_SIDE['left']}") for bone in ("upperarm02", "lowerarm01")]
+    weights = data.weights[:, columns].toarray()
+    ring = np.flatnonzero((weights > 0.2).all(axis=1))
+    rest = np.linalg.norm(human.vertices[ring] - human.joints(human.rest_pose, 0)[JOINT_INDEX["left_elbow"]], axis=1)
+    posed, _ = human.pose(pose, frame, np.zeros(3))
+    kept = np.linalg.norm(posed[ring] - human.joints(pose, frame)[JOINT_INDEX["left_elbow"]], axis=1) / rest
+    assert len(ring) > 30 and kept.min() > 0.85, kept.min()
