@@ -14,6 +14,7 @@ from tqdm import tqdm
 
 from .audio import check_audio_covers, read_audio_info
 from .audit import CUES, Audit, AuditError, audit_set
+from .avatars import AVATARS
 from .build import BuildSummary, build_stimulus_set
 from .clip import (
     AUDIO_TOLERANCE_S,
@@ -29,10 +30,9 @@ from .cluster import ClusterError
 from .encode import EncodeError
 from .errors import InputError, RenderError
 from .layout import LayoutError, scan_layout, write_source_csv
-from .scene import Stage
+from .scene import FRAMINGS, Stage
 from .tasks import GROUND_TRUTH
 
-AVATARS = ("human", "mannequin")
 RENDER_SET_HELP = ("Renders the study's stimulus set (task-1, task-2, training and attention-check clips, "
                    "each in both left/right orders) from a source CSV into OUT_DIR with its manifest.json.")
 RENDER_CLIP_HELP = "Renders one side-by-side clip (MP4 and a JPEG poster, optionally a WebM) from two pose files."
@@ -71,8 +71,11 @@ def add_render_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--height", type=int, default=defaults.height,
                         help=f"frame height in pixels (default {defaults.height})")
     parser.add_argument("--fps", type=int, default=defaults.fps, help=f"video frame rate (default {defaults.fps})")
-    parser.add_argument("--avatar", choices=AVATARS, default=defaults.avatar,
+    parser.add_argument("--avatar", choices=sorted(AVATARS), default=defaults.avatar,
                         help=f"the figure both sides show (default {defaults.avatar})")
+    parser.add_argument("--framing", choices=FRAMINGS, default=defaults.crop,
+                        help=f"head: the whole figure but the legs, the head shown with a smooth mask for a face; "
+                             f"chin: the paper's crop, the top edge below the chin (default {defaults.crop})")
 
 
 def add_render_set_arguments(parser: argparse.ArgumentParser) -> None:
@@ -132,7 +135,8 @@ def render_settings(options: Mapping[str, Any], webm: bool = True) -> RenderSett
         if options[name] % 2:
             raise OptionError(f"--{name} must be even for yuv420p video, not {options[name]}")
     return RenderSettings(width=options["width"], height=options["height"], fps=options["fps"],
-                          seconds=options["seconds"], webm=webm, avatar=options["avatar"])
+                          seconds=options["seconds"], webm=webm, avatar=options["avatar"],
+                          crop=options["framing"])
 
 
 def run_render_set(options: Mapping[str, Any], write: Callable[[str], object] = print,

@@ -16,16 +16,22 @@ import numpy as np
 
 @dataclass(frozen=True)
 class EncodeSettings:
-    """One thread per encoder: the renderer needs the other core, and a set runs a worker per core."""
+    """One thread per encoder: the renderer needs the other core, and a set runs a worker per core.
 
-    h264_crf: int = 23
+    The CRFs keep the hands (where the study's detail is) at ~37 dB PSNR against the lossless frame, up from
+    ~35 at CRF 23 / 34, for ~290-310 kb/s and no more CPU; a slower preset bought the same for more CPU
+    (bench/encoding.py).
+    """
+
+    h264_crf: int = 18
     h264_preset: str = "veryfast"
-    vp9_crf: int = 34
+    vp9_crf: int = 27
     vp9_speed: int = 8
     h264_threads: int = 1
     vp9_threads: int = 1
     aac_bitrate: str = "128k"
     opus_bitrate: str = "96k"
+    pixel_format: str = "yuv420p"  # what every browser's H.264 decoder plays (bench/encoding.py)
 
 
 class EncodeError(RuntimeError):
@@ -46,7 +52,7 @@ class ClipEncoder:
             command += ["-ss", f"{start:.6f}", "-i", str(path)]
         outputs = 2 if webm is not None else 1
         # One filter graph flips and converts each frame once, then feeds both encoders.
-        graph = "[0:v]vflip,format=yuv420p" + (",split=2[v0][v1]" if outputs == 2 else "[v0]")
+        graph = f"[0:v]vflip,format={settings.pixel_format}" + (",split=2[v0][v1]" if outputs == 2 else "[v0]")
         command += ["-filter_complex", graph]
         common = ["-map_metadata", "-1", "-map_chapters", "-1", "-fflags", "+bitexact",
                   "-flags:v", "+bitexact", "-flags:a", "+bitexact", "-t", f"{seconds:.6f}"]
