@@ -43,8 +43,9 @@ def test_the_audit_sums_each_conditions_sides(rendered):
         for key in FIGURES:
             assert getattr(condition, key) == sum(figures[key] for figures in shown), (name, key)
         assert condition.seconds == pytest.approx(len(shown) * SETTINGS.seconds)
-    outside = audit.conditions["gan"].hand_outside_frames + audit.conditions["ground_truth"].hand_outside_frames
-    assert outside > 0  # the set has something to compare
+    # The sums compare something: the head framing keeps the hands in, but both motions reach some limit.
+    for name in ("ground_truth", "gan"):
+        assert any(getattr(audit.conditions[name], cue.key) for cue in CUES), name
 
 
 @pytest.mark.renders_set
