@@ -58,7 +58,7 @@ def create_hit(mturk, study, url, reward, assignments, live=False, locales=("US"
     ]
     count = Hit.objects.filter(study=study, live=live).count()
     response = mturk.create_hit(
-        Title=study.title, Description=study.description, Keywords="video, gestures, perception, research",
+        Title=study.title, Description=study.summary(), Keywords="video, gestures, perception, research",
         Reward=reward, MaxAssignments=assignments, AssignmentDurationInSeconds=duration_s,
         LifetimeInSeconds=lifetime_s, AutoApprovalDelayInSeconds=3 * 24 * 3600,
         Question=external_question(url, frame_height), QualificationRequirements=requirements,

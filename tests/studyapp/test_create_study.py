@@ -117,3 +117,35 @@ def test_a_silent_set_gets_no_sound_check(db, tiny_manifest, settings, tmp_path)
     call_command("create_study", "with-sound", str(tiny_manifest), *arguments)
     call_command("create_study", "silent", str(silent), *arguments)
     assert Study.objects.get(slug="with-sound").sound_check and not Study.objects.get(slug="silent").sound_check
+
+
+def test_a_prolific_study_records_its_screened_out_code(db, tiny_manifest, settings, tmp_path, capsys):
+    settings.MEDIA_ROOT = tmp_path / "media"
+    call_command("create_study", "pro", str(tiny_manifest), *SMALL, "--turing", "2", "--match", "2",
+                 "--platform", "prolific", "--screened-out-code", "SCRN42")
+    assert Study.objects.get(slug="pro").prolific_screened_out_code == "SCRN42"
+    assert "screened-out" not in capsys.readouterr().out
+
+
+def test_a_prolific_study_without_a_screened_out_code_is_told_what_follows(db, tiny_manifest, settings, tmp_path,
+                                                                          capsys):
+    settings.MEDIA_ROOT = tmp_path / "media"
+    call_command("create_study", "pro", str(tiny_manifest), *SMALL, "--turing", "2", "--match", "2",
+                 "--platform", "prolific")
+    out = capsys.readouterr().out
+    assert "warning: no --screened-out-code: participants stopped by failed checks will be asked to return" in out
+    assert Study.objects.get(slug="pro").prolific_screened_out_code == ""
+    call_command("create_study", "mt", str(tiny_manifest), *SMALL, "--turing", "2", "--match", "2",
+                 "--platform", "mturk")
+    assert "screened-out" not in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (["--platform", "mturk", "--screened-out-code", "SCRN42"], "--screened-out-code is Prolific's"),
+    (["--platform", "prolific", "--screened-out-code", "SCR N42"], "must be letters and digits, at most 40"),
+])
+def test_it_refuses_a_screened_out_code_it_cannot_use(db, tiny_manifest, settings, tmp_path, arguments, message):
+    settings.MEDIA_ROOT = tmp_path / "media"
+    with pytest.raises(CommandError, match=message):
+        call_command("create_study", "x", str(tiny_manifest), *SMALL, "--turing", "2", "--match", "2", *arguments)
+    assert not Study.objects.exists()

@@ -36,7 +36,7 @@ def test_it_creates_a_sandbox_hit_with_an_external_question_and_qualifications(s
                          {"Name": "Took study demo", "Keywords": ANY, "QualificationTypeStatus": "Active",
                           "Description": ANY})
     expected = {
-        "Title": study.title, "Description": study.description, "Keywords": ANY, "Reward": "3.00",
+        "Title": study.title, "Description": study.summary(), "Keywords": ANY, "Reward": "3.00",
         "MaxAssignments": 100, "AssignmentDurationInSeconds": 3600, "LifetimeInSeconds": 7 * 86400,
         "AutoApprovalDelayInSeconds": ANY, "UniqueRequestToken": "demo-sandbox-1",
         "Question": ('<ExternalQuestion xmlns="http://mechanicalturk.amazonaws.com/AWSMechanicalTurkDataSchemas/'

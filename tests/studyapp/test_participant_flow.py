@@ -13,7 +13,8 @@ from tests.studyapp.conftest import Walker, attentive, inattentive
 def test_mturk_preview_shows_the_description_and_creates_nothing(study, client):
     response = client.get("/s/demo/", {"assignmentId": "ASSIGNMENT_ID_NOT_AVAILABLE", "hitId": "H1"})
     assert response.status_code == 200
-    assert study.description in response.content.decode()
+    html = response.content.decode()
+    assert study.summary() in html and f"About {study.minutes()} minutes" in html and "{minutes}" not in html
     assert b"<video" not in response.content and b"consent" not in response.content.lower()
     assert Participant.objects.count() == 0
 

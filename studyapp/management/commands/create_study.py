@@ -1,3 +1,5 @@
+import re
+
 from django.core.management.base import BaseCommand, CommandError
 
 from studyapp.blocks import COUNTS
@@ -18,6 +20,9 @@ class Command(BaseCommand):
                             help="task 1's equivalence margin, fixed before data collection (default 0.05: ±5 pp)")
         parser.add_argument("--margin-note", default="",
                             help="why this margin: recorded with the study and quoted in the analysis report")
+        parser.add_argument("--screened-out-code", default="",
+                            help="Prolific: the completion code, as set on Prolific, for participants the study stops "
+                                 "(failed sound or attention checks); without it they are asked to return the study")
         parser.add_argument("--link", action="store_true",
                             help="hard-link media instead of copying (copied where a hard link is impossible)")
 
@@ -31,12 +36,18 @@ class Command(BaseCommand):
             raise CommandError("counts must not be negative")
         if not 0 < options["margin"] < 0.5:
             raise CommandError(f"--margin must lie between 0 and 0.5, not {options['margin']}")
+        screened_out = options["screened_out_code"].strip()
+        if screened_out and options["platform"] != "prolific":
+            raise CommandError("--screened-out-code is Prolific's: give it with --platform prolific only")
+        if not re.fullmatch(r"[A-Za-z0-9]{0,40}", screened_out):
+            raise CommandError(f"--screened-out-code must be letters and digits, at most 40, not {screened_out!r}")
         try:
             study = import_study(options["name"], options["manifest"], counts, options["platform"], options["link"])
         except ManifestError as error:
             raise CommandError(str(error)) from None
         study.equivalence_margin, study.margin_justification = options["margin"], options["margin_note"].strip()
-        study.save(update_fields=["equivalence_margin", "margin_justification"])
+        study.prolific_screened_out_code = screened_out
+        study.save(update_fields=["equivalence_margin", "margin_justification", "prolific_screened_out_code"])
         self.stdout.write(f"study {study.slug}: {study.stimuli.count()} stimuli, {study.platform}; "
                           f"each participant gets {sum(counts.values())} trials")
         windows = check_windows(study)
@@ -46,4 +57,9 @@ class Command(BaseCommand):
                 f"to {windows.repeats} trials per participant repeat one (marked window_seen in the export); "
                 f"speaker {windows.speaker} has {windows.fewest} windows, and {windows.needed} windows per speaker "
                 f"would avoid it"))
+        if study.platform == "prolific" and not screened_out:
+            self.stdout.write(self.style.WARNING(
+                "warning: no --screened-out-code: participants stopped by failed checks will be asked to return the "
+                "study on Prolific instead of being given a code; set the study's screened-out completion code on "
+                "Prolific and give it here (or later in the admin, under Completion)"))
         self.stdout.write(f"participant URL: {study.participant_url()}")

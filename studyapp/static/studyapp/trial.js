@@ -17,7 +17,10 @@
   var open = false;  // the choices may be used
   var playing = false;  // between Play and the clip's end: leaving warns
   var stalledSince = null;
-  var hiddenSince = null;
+  var unseenSince = null;  // since when the playing clip has been out of sight: page hidden or covered by a prompt
+  var unseenCause = "";
+  var unseenMs = 0;  // in all, this clip
+  var notice = document.getElementById("notice");
 
   function log(type, extra) {
     var event = {type: type, t: Date.now()};
@@ -85,11 +88,46 @@
     send();
   });
 
+  function covered() { return !!(window.studyViewportCovered && window.studyViewportCovered()); }
+
+  function tell(text) {
+    notice.textContent = text;
+    notice.hidden = false;
+  }
+
+  // The clip plays on while the page is hidden (another tab) or covered (the rotate prompt): each such stretch
+  // during playback is logged as "hidden" with its length, and the participant is told once the clip is in view.
+  function trackSight() {
+    var now = Date.now();
+    var cause = document.visibilityState === "hidden" ? "hidden" : covered() ? "covered" : "";
+    if (cause && playing && unseenSince === null) { unseenSince = now; unseenCause = cause; }
+    else if (unseenSince !== null && (!cause || !playing)) {
+      var ms = now - unseenSince;
+      log("hidden", {ms: ms, cause: unseenCause});
+      unseenSince = null;
+      unseenMs += ms;
+      if (!cause) {
+        tell("The video was out of sight for " + (unseenMs / 1000).toFixed(1) + " s while it played (" +
+             (unseenCause === "covered" ? "the window was too small" : "the page was hidden") + "), and it cannot " +
+             "be replayed. Please keep this page in view until each video ends.");
+      }
+    }
+  }
+
   document.addEventListener("visibilitychange", function () {
     log("visibility", {state: document.visibilityState});
-    if (document.visibilityState === "hidden") { hiddenSince = Date.now(); }
-    else if (hiddenSince !== null) { log("hidden", {ms: Date.now() - hiddenSince}); hiddenSince = null; }
+    trackSight();
   });
+  window.addEventListener("viewportchange", function (e) {
+    if (playing) { log("visibility", {state: e.detail.covered ? "covered" : "uncovered"}); }
+    trackSight();
+  });
+  if (notice.dataset.failures) {  // the server's count of failed checks: said once per new failure in this tab
+    try {
+      if (sessionStorage.getItem("attention-failures-told") === notice.dataset.failures) { notice.hidden = true; }
+      sessionStorage.setItem("attention-failures-told", notice.dataset.failures);
+    } catch (ignored) { /* storage refused (a third-party frame): the notice stays */ }
+  }
 
   window.addEventListener("beforeunload", function (e) {
     if (playing) { e.preventDefault(); e.returnValue = ""; }
@@ -102,8 +140,7 @@
     var tick = function () {
       var left = Math.ceil((opensAt - Date.now()) / 1000);
       if (left > 0) {
-        countdown.textContent = "The page was reloaded while the video played, so the choices open when it would " +
-          "have ended: in " + left + " s.";
+        countdown.textContent = "The choices open when the video would have ended: in " + left + " s.";
         setTimeout(tick, 250);
       } else {
         countdown.textContent = "You can answer now.";
@@ -153,6 +190,7 @@
   video.addEventListener("ended", function () {
     endStall();
     playing = false;
+    trackSight();
     log("ended");
     post(video.dataset.events, {events: events.splice(0, events.length), ended: true});
     video.removeAttribute("poster");
@@ -177,11 +215,13 @@
     play.classList.add("gone");  // hidden but keeps its place, so nothing below moves
     video.focus();
     status.textContent = "";
+    if (notice.dataset.failures) { notice.hidden = true; }
     log("play");
     post(video.dataset.start, {}).then(function (response) {
       if (!response.ok) { throw new Error("refused"); }
       // The clip's bytes are served only after the start was recorded.
       playing = true;
+      trackSight();
       show("loading", true);
       video.addEventListener("canplaythrough", function () {
         show("loading", false);
