@@ -231,7 +231,7 @@ def test_a_participant_completes_the_study_in_chromium(live_server, live_study, 
         label = page.inner_text(".progress")
         assert " · Video " in label and (label.startswith("Practice") or label.startswith("Part "))
         if not trial.task.tested:
-            assert page.inner_text("legend") == "Follow the instruction in the video."
+            assert page.inner_text("#question") == "Follow the instruction in the video."
         assert_choice_disabled(page)
         if number == 4:
             throttled = trial.index
@@ -283,6 +283,11 @@ def test_a_participant_completes_the_study_in_chromium(live_server, live_study, 
         wait_until(page, f"!document.querySelector('#answer[data-trial=\"{trial.index}\"]')")
     page.wait_for_selector("text=Thank you!")
     snap(page, "done")
+    page.context.grant_permissions(["clipboard-read", "clipboard-write"])
+    page.click("#copy-code")
+    code = Participant.objects.get(worker_id="WB").code
+    page.wait_for_selector(f"text=Copied: {code}")
+    assert page.evaluate("navigator.clipboard.readText()") == code
     line.close()
     assert blocks == ["Practice for part 1", "Practice for part 2", "Part 1 of 2", "Part 2 of 2"]
     assert page.locator("form#mturk-submit").get_attribute("action") == \
@@ -347,9 +352,114 @@ def test_a_phone_held_upright_is_asked_to_rotate(live_server, live_study, browse
     page.set_viewport_size({"width": 390, "height": 844})
     enter(page, live_server.url, worker="WP")
     assert page.is_visible("text=Please rotate your device or use a computer")
+    assert page.is_visible(f".too-narrow >> text={live_study.title}")  # the prompt names the study
     assert page.locator("button[value=yes]").is_disabled()
     snap(page, "rotate")
     assert not Participant.objects.filter(worker_id="WP").exists()
     page.set_viewport_size({"width": 900, "height": 400})  # turned sideways
     wait_until(page, "!document.querySelector('button[value=yes]').disabled")
     assert not page.is_visible("text=Please rotate your device")
+
+
+SCREENS = {  # Playwright's context options: a laptop, a phone held sideways, a tablet held upright
+    "laptop": {"viewport": {"width": 1366, "height": 768}},
+    "phone": {"viewport": {"width": 844, "height": 390}, "has_touch": True, "is_mobile": True},
+    "tablet": {"viewport": {"width": 820, "height": 1180}, "has_touch": True, "is_mobile": True},
+}
+
+# Where the video, Play, the choices and Continue lie, and how tall the page is.
+LAYOUT = """(() => {
+  const box = selector => { const b = document.querySelector(selector).getBoundingClientRect();
+                            return [b.left, b.top, b.right, b.bottom]; };
+  return {width: innerWidth, height: innerHeight, page: document.scrollingElement.scrollHeight,
+          boxes: {video: box("#clip"), play: box("#play"), a: box(".side-a"), b: box(".side-b"),
+                  continue: box("#continue")},
+          parts: {head: box(".trial-head"), question: box("#question"), status: box("#status"), main: box("main")}};
+})()"""
+
+
+def assert_fits(layout):
+    assert layout["page"] <= layout["height"], f"the page scrolls: {layout}"
+    for name, (left, top, right, bottom) in layout["boxes"].items():
+        assert 0 <= left < right <= layout["width"] and 0 <= top < bottom <= layout["height"], \
+            f"{name} is not inside the {layout['width']}x{layout['height']} window: {layout}"
+
+
+def to_first_trial(page, url, worker):
+    enter(page, url, worker=worker)
+    page.click("text=I agree to take part")
+    page.click("button:has-text('Start')")
+    page.wait_for_selector("text=Sound check")
+    play_tones(page)
+    page.fill("#count", str(heard_tones(page, url)))
+    page.click("#send-count")
+    page.click("button:has-text('Begin')")
+    page.wait_for_selector("#clip")
+    return Participant.objects.get(worker_id=worker).current_trial()
+
+
+def watch_and_answer(page, trial):
+    wait_until(page, "document.getElementById('clip').ended", timeout=60)
+    wait_until(page, "!document.querySelector('input[name=choice]').disabled", timeout=20)
+    page.click(f"label.side-{choose_for(trial).lower()}")
+    page.click("#continue")
+    wait_until(page, f"!document.querySelector('#answer[data-trial=\"{trial.index}\"]')")
+
+
+def unseen_events(trial):
+    trial.refresh_from_db()
+    return [e for e in trial.client_events if e["type"] == "hidden"]
+
+
+@pytest.mark.parametrize("screen", SCREENS)
+def test_the_video_play_and_the_choices_fit_the_screen_while_the_clip_plays(live_server, live_study, browser,
+                                                                            snap, screen):
+    context = browser.new_context(**SCREENS[screen])
+    page = context.new_page()
+    try:
+        trial = to_first_trial(page, live_server.url, worker=f"W{screen}")
+        lengthen(trial.stimulus, 4)  # 4 s: time to measure and to turn the device while it plays
+        touch = screen != "laptop"
+        assert page.is_visible(".keys") is not touch  # no keyboard hint on a touch screen
+        total = Participant.objects.get(worker_id=f"W{screen}").trials_total
+        assert page.inner_text(".progress").endswith(f" · Trial 1 of {total}")
+        assert page.get_by_role("radio", name="A (left figure)").count() == 1
+        assert page.get_by_role("radio", name="B (right figure)").count() == 1
+        assert_fits(page.evaluate(LAYOUT))
+        page.click("#play")
+        wait_until(page, "document.getElementById('clip').currentTime > 0", timeout=60)
+        playing = page.evaluate(LAYOUT)
+        assert page.evaluate("!document.getElementById('clip').ended")
+        assert_fits(playing)
+        video = playing["boxes"]["video"]
+        snap(page, f"trial-{screen}")
+        if screen == "phone":  # turned upright mid-clip: the prompt covers the video, then sideways again
+            page.set_viewport_size({"width": 390, "height": 844})
+            page.wait_for_selector("text=Please rotate your device or use a computer")
+            snap(page, "rotated-mid-clip")
+            time.sleep(0.8)
+            page.set_viewport_size(SCREENS[screen]["viewport"])
+        else:  # another tab in front mid-clip. Headless Chromium never hides a page (not for another tab in
+            # front nor a minimised window), so the page is told what the browser would tell it.
+            page.evaluate("""(() => {
+                Object.defineProperty(document, "visibilityState", {configurable: true, get: () => "hidden"});
+                document.dispatchEvent(new Event("visibilitychange")); })()""")
+            time.sleep(0.8)
+            page.evaluate("""(() => {
+                Object.defineProperty(document, "visibilityState", {configurable: true, get: () => "visible"});
+                document.dispatchEvent(new Event("visibilitychange")); })()""")
+        page.wait_for_selector("#notice:has-text('out of sight')", timeout=5000)
+        assert page.evaluate("!document.getElementById('clip').ended")  # told while the clip still plays
+        assert_fits(page.evaluate(LAYOUT))
+        snap(page, f"told-{screen}")
+        watch_and_answer(page, trial)
+        cause = "covered" if screen == "phone" else "hidden"
+        assert [e["cause"] for e in unseen_events(trial)] == [cause]
+        assert unseen_events(trial)[0]["ms"] >= 700
+        pseudonym = Participant.objects.get(worker_id=f"W{screen}").pseudonym
+        row = next(r for r in response_rows(live_study)
+                   if r["participant"] == pseudonym and r["trial_index"] == trial.index)
+        assert row["hidden_ms"] >= 700
+    finally:
+        context.close()
+    print(screen, "video", round(video[2] - video[0]), "x", round(video[3] - video[1]), playing)

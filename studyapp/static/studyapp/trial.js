@@ -107,9 +107,8 @@
       unseenSince = null;
       unseenMs += ms;
       if (!cause) {
-        tell("The video was out of sight for " + (unseenMs / 1000).toFixed(1) + " s while it played (" +
-             (unseenCause === "covered" ? "the window was too small" : "the page was hidden") + "), and it cannot " +
-             "be replayed. Please keep this page in view until each video ends.");
+        tell("The video was out of sight for " + (unseenMs / 1000).toFixed(1) + " s while it played: keep this " +
+             "page in view.");
       }
     }
   }
