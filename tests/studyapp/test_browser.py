@@ -359,12 +359,19 @@ def test_a_phone_held_upright_is_asked_to_rotate(live_server, live_study, browse
     page.set_viewport_size({"width": 900, "height": 400})  # turned sideways
     wait_until(page, "!document.querySelector('button[value=yes]').disabled")
     assert not page.is_visible("text=Please rotate your device")
+    page.set_viewport_size({"width": 768, "height": 1024})  # an iPad held upright: the video fits its width
+    assert not page.is_visible(".too-narrow") and not page.locator("button[value=yes]").is_disabled()
+    page.set_viewport_size({"width": 900, "height": 300})  # too short for the video, even sized to the height
+    page.wait_for_selector("text=Please make the window taller")
+    assert page.locator("button[value=yes]").is_disabled()
+    assert not page.is_visible("text=Please rotate your device")
 
 
 SCREENS = {  # Playwright's context options: a laptop, a phone held sideways, a tablet held upright
     "laptop": {"viewport": {"width": 1366, "height": 768}},
     "phone": {"viewport": {"width": 844, "height": 390}, "has_touch": True, "is_mobile": True},
     "tablet": {"viewport": {"width": 820, "height": 1180}, "has_touch": True, "is_mobile": True},
+    "short-window": {"viewport": {"width": 1280, "height": 520}},  # the video sized to the height, with a mouse
 }
 
 # Where the video, Play, the choices and Continue lie, and how tall the page is.
@@ -419,7 +426,7 @@ def test_the_video_play_and_the_choices_fit_the_screen_while_the_clip_plays(live
     try:
         trial = to_first_trial(page, live_server.url, worker=f"W{screen}")
         lengthen(trial.stimulus, 4)  # 4 s: time to measure and to turn the device while it plays
-        touch = screen != "laptop"
+        touch = "has_touch" in SCREENS[screen]
         assert page.is_visible(".keys") is not touch  # no keyboard hint on a touch screen
         total = Participant.objects.get(worker_id=f"W{screen}").trials_total
         assert page.inner_text(".progress").endswith(f" · Trial 1 of {total}")
