@@ -438,7 +438,6 @@ def test_the_video_play_and_the_choices_fit_the_screen_while_the_clip_plays(live
         playing = page.evaluate(LAYOUT)
         assert page.evaluate("!document.getElementById('clip').ended")
         assert_fits(playing)
-        video = playing["boxes"]["video"]
         snap(page, f"trial-{screen}")
         if screen == "phone":  # turned upright mid-clip: the prompt covers the video, then sideways again
             page.set_viewport_size({"width": 390, "height": 844})
@@ -469,4 +468,3 @@ def test_the_video_play_and_the_choices_fit_the_screen_while_the_clip_plays(live
         assert row["hidden_ms"] >= 700
     finally:
         context.close()
-    print(screen, "video", round(video[2] - video[0]), "x", round(video[3] - video[1]), playing)

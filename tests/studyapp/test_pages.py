@@ -61,3 +61,30 @@ def test_a_prolific_participant_stopped_by_checks_gets_the_screened_out_code(stu
 def test_the_favicon_is_served(client):
     response = client.get("/favicon.ico")
     assert response.status_code == 301 and response.url.endswith("favicon.svg")
+
+
+def test_the_trial_after_a_failed_check_says_so_and_every_trial_shows_the_overall_place(study, walker):
+    walker.enter()
+    walker.consent()
+    walker.start()
+    trials = list(walker.participant.trials.order_by("index"))
+    told = []
+    for trial in trials:
+        walker.pass_screens()
+        html = walker.page().content.decode()
+        assert f"Trial {trial.index + 1} of {len(trials)}</span>" in html
+        told.append("did not follow the video&#x27;s instruction (1 of 2: at 2, the study ends)" in html)
+        walker.watch(trial.index)
+        wrong = "B" if trial.stimulus.target_side == "left" else "A"
+        walker.answer(trial.index, wrong if trial.stimulus.task == "attention" else "A")
+    check = next(t.index for t in trials if t.stimulus.task == "attention")
+    assert told == [index > check for index in range(len(trials))]
+
+
+def test_the_sound_check_says_how_many_tries_what_failing_means_and_what_to_try(study, walker):
+    walker.enter()
+    walker.consent()
+    walker.post(f"/p/{walker.token}/instructions")
+    html = walker.page().content.decode()
+    assert "You have 3 tries" in html and "the study ends here" in html
+    assert "turn the volume up" in html and "headphones" in html
