@@ -413,6 +413,14 @@ def watch_and_answer(page, trial):
     wait_until(page, f"!document.querySelector('#answer[data-trial=\"{trial.index}\"]')")
 
 
+def tell_visibility(page, state):
+    """Headless Chromium never hides a page (neither for another tab in front nor for a minimised window), so the
+    page is told what the browser would tell it on a tab switch."""
+    page.evaluate(f"""(() => {{
+        Object.defineProperty(document, "visibilityState", {{configurable: true, get: () => "{state}"}});
+        document.dispatchEvent(new Event("visibilitychange")); }})()""")
+
+
 def unseen_events(trial):
     trial.refresh_from_db()
     return [e for e in trial.client_events if e["type"] == "hidden"]
@@ -445,17 +453,16 @@ def test_the_video_play_and_the_choices_fit_the_screen_while_the_clip_plays(live
             snap(page, "rotated-mid-clip")
             time.sleep(0.8)
             page.set_viewport_size(SCREENS[screen]["viewport"])
-        else:  # another tab in front mid-clip. Headless Chromium never hides a page (not for another tab in
-            # front nor a minimised window), so the page is told what the browser would tell it.
-            page.evaluate("""(() => {
-                Object.defineProperty(document, "visibilityState", {configurable: true, get: () => "hidden"});
-                document.dispatchEvent(new Event("visibilitychange")); })()""")
+        else:  # another tab in front mid-clip
+            tell_visibility(page, "hidden")
             time.sleep(0.8)
-            page.evaluate("""(() => {
-                Object.defineProperty(document, "visibilityState", {configurable: true, get: () => "visible"});
-                document.dispatchEvent(new Event("visibilitychange")); })()""")
+            if screen == "tablet":  # back only after the clip ended unseen
+                wait_until(page, "document.getElementById('clip').ended", timeout=60)
+                assert page.is_hidden("#notice")
+            tell_visibility(page, "visible")
         page.wait_for_selector("#notice:has-text('out of sight')", timeout=5000)
-        assert page.evaluate("!document.getElementById('clip').ended")  # told while the clip still plays
+        if screen != "tablet":
+            assert page.evaluate("!document.getElementById('clip').ended")  # told while the clip still plays
         assert_fits(page.evaluate(LAYOUT))
         snap(page, f"told-{screen}")
         watch_and_answer(page, trial)

@@ -20,6 +20,7 @@
   var unseenSince = null;  // since when the playing clip has been out of sight: page hidden or covered by a prompt
   var unseenCause = "";
   var unseenMs = 0;  // in all, this clip
+  var toldMs = 0;  // how much of it the participant has been told
   var notice = document.getElementById("notice");
 
   function log(type, extra) {
@@ -55,7 +56,7 @@
   form.addEventListener("change", function () { next.disabled = !form.querySelector("input:checked"); });
 
   document.addEventListener("keydown", function (e) {
-    if (e.altKey || e.ctrlKey || e.metaKey) { return; }
+    if (e.altKey || e.ctrlKey || e.metaKey || covered()) { return; }  // nothing is chosen behind the prompt
     var key = e.key.length === 1 ? e.key.toUpperCase() : e.key;
     if (key === "ArrowLeft" || key === "A") { e.preventDefault(); choose("A"); }
     else if (key === "ArrowRight" || key === "B") { e.preventDefault(); choose("B"); }
@@ -100,16 +101,16 @@
   function trackSight() {
     var now = Date.now();
     var cause = document.visibilityState === "hidden" ? "hidden" : covered() ? "covered" : "";
-    if (cause && playing && unseenSince === null) { unseenSince = now; unseenCause = cause; }
-    else if (unseenSince !== null && (!cause || !playing)) {
-      var ms = now - unseenSince;
-      log("hidden", {ms: ms, cause: unseenCause});
+    if (unseenSince !== null && (!cause || !playing)) {
+      log("hidden", {ms: now - unseenSince, cause: unseenCause});
+      unseenMs += now - unseenSince;
       unseenSince = null;
-      unseenMs += ms;
-      if (!cause) {
-        tell("The video was out of sight for " + (unseenMs / 1000).toFixed(1) + " s while it played: keep this " +
-             "page in view.");
-      }
+    }
+    if (cause && playing && unseenSince === null) { unseenSince = now; unseenCause = cause; }
+    if (!cause && unseenMs > toldMs) {
+      toldMs = unseenMs;
+      tell("The video was out of sight for " + (unseenMs / 1000).toFixed(1) + " s while it played: keep this " +
+           "page in view.");
     }
   }
 
