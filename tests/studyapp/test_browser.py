@@ -370,6 +370,7 @@ def test_a_phone_held_upright_is_asked_to_rotate(live_server, live_study, browse
 SCREENS = {  # Playwright's context options: a laptop, a phone held sideways, a tablet held upright
     "laptop": {"viewport": {"width": 1366, "height": 768}},
     "phone": {"viewport": {"width": 844, "height": 390}, "has_touch": True, "is_mobile": True},
+    "phone-with-bars": {"viewport": {"width": 844, "height": 340}, "has_touch": True, "is_mobile": True},
     "tablet": {"viewport": {"width": 820, "height": 1180}, "has_touch": True, "is_mobile": True},
     "short-window": {"viewport": {"width": 1280, "height": 520}},  # the video sized to the height, with a mouse
 }
@@ -446,11 +447,13 @@ def test_the_video_play_and_the_choices_fit_the_screen_while_the_clip_plays(live
         playing = page.evaluate(LAYOUT)
         assert page.evaluate("!document.getElementById('clip').ended")
         assert_fits(playing)
+        left, top, right, bottom = playing["boxes"]["video"]
+        assert right - left >= 0.6 * (live_study.min_viewport_px - 32)  # the least a short window may show
         snap(page, f"trial-{screen}")
-        if screen == "phone":  # turned upright mid-clip: the prompt covers the video, then sideways again
+        if screen.startswith("phone"):  # turned upright mid-clip: the prompt covers the video, then sideways again
             page.set_viewport_size({"width": 390, "height": 844})
             page.wait_for_selector("text=Please rotate your device or use a computer")
-            snap(page, "rotated-mid-clip")
+            snap(page, f"rotated-mid-clip-{screen}")
             time.sleep(0.8)
             page.set_viewport_size(SCREENS[screen]["viewport"])
         else:  # another tab in front mid-clip
@@ -466,7 +469,7 @@ def test_the_video_play_and_the_choices_fit_the_screen_while_the_clip_plays(live
         assert_fits(page.evaluate(LAYOUT))
         snap(page, f"told-{screen}")
         watch_and_answer(page, trial)
-        cause = "covered" if screen == "phone" else "hidden"
+        cause = "covered" if screen.startswith("phone") else "hidden"
         assert [e["cause"] for e in unseen_events(trial)] == [cause]
         assert unseen_events(trial)[0]["ms"] >= 700
         pseudonym = Participant.objects.get(worker_id=f"W{screen}").pseudonym

@@ -7,7 +7,9 @@
   "use strict";
   var ASPECT = 1000 / 360;  // the clips' width over height, as in study.css
   var MAX_VIDEO = 1040;  // main's max-width in study.css
-  var SHORT_SHARE = 0.75;  // a short window may shrink the video to this share of the least width, no further
+  // A short window may shrink the video to this share of the least width, no further: enough for a phone held
+  // sideways with its browser's bars (about 340 px tall), which the width alone always let in.
+  var SHORT_SHARE = 0.6;
   var minVideo = parseInt(document.body.dataset.minVideo || "0", 10);
   var prompt = document.getElementById("too-narrow");
   var state = "";
