@@ -212,7 +212,7 @@
   play.addEventListener("click", function () {
     if (window.studyViewportTooNarrow && window.studyViewportTooNarrow()) { return; }
     play.disabled = true;
-    play.classList.add("gone");  // hidden but keeps its place, so nothing below moves
+    play.classList.add("gone");  // hidden, and Continue shows in its place: nothing moves
     video.focus();
     status.textContent = "";
     if (notice.dataset.failures) { notice.hidden = true; }
