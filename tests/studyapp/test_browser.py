@@ -288,6 +288,8 @@ def test_a_participant_completes_the_study_in_chromium(live_server, live_study, 
     code = Participant.objects.get(worker_id="WB").code
     page.wait_for_selector(f"text=Copied: {code}")
     assert page.evaluate("navigator.clipboard.readText()") == code
+    page.set_viewport_size({"width": 390, "height": 844})  # no video ahead: the code stays readable upright
+    assert page.inner_text("#code") == code and not page.is_visible(".too-narrow")
     line.close()
     assert blocks == ["Practice for part 1", "Practice for part 2", "Part 1 of 2", "Part 2 of 2"]
     assert page.locator("form#mturk-submit").get_attribute("action") == \
@@ -330,6 +332,9 @@ def test_a_muted_participant_fails_the_sound_check_and_is_told_to_return_the_hit
             page.wait_for_selector(f"text=attempt {attempt + 2} of 3")
     page.wait_for_selector("text=The study has ended")
     assert "return the HIT" in page.inner_text("main")
+    page.set_viewport_size({"width": 390, "height": 844})
+    assert page.is_visible("text=return the HIT") and not page.is_visible(".too-narrow")
+    page.set_viewport_size({"width": 1024, "height": 720})
     snap(page, "ended")
     participant = Participant.objects.get(worker_id="WM")
     assert participant.status == "flagged" and participant.sound_check_passed is False
