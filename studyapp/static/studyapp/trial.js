@@ -17,7 +17,11 @@
   var open = false;  // the choices may be used
   var playing = false;  // between Play and the clip's end: leaving warns
   var stalledSince = null;
-  var hiddenSince = null;
+  var unseenSince = null;  // since when the playing clip has been out of sight: page hidden or covered by a prompt
+  var unseenCause = "";
+  var unseenMs = 0;  // in all, this clip
+  var toldMs = 0;  // how much of it the participant has been told
+  var notice = document.getElementById("notice");
 
   function log(type, extra) {
     var event = {type: type, t: Date.now()};
@@ -52,7 +56,7 @@
   form.addEventListener("change", function () { next.disabled = !form.querySelector("input:checked"); });
 
   document.addEventListener("keydown", function (e) {
-    if (e.altKey || e.ctrlKey || e.metaKey) { return; }
+    if (e.altKey || e.ctrlKey || e.metaKey || covered()) { return; }  // nothing is chosen behind the prompt
     var key = e.key.length === 1 ? e.key.toUpperCase() : e.key;
     if (key === "ArrowLeft" || key === "A") { e.preventDefault(); choose("A"); }
     else if (key === "ArrowRight" || key === "B") { e.preventDefault(); choose("B"); }
@@ -85,11 +89,45 @@
     send();
   });
 
+  function covered() { return !!(window.studyViewportCovered && window.studyViewportCovered()); }
+
+  function tell(text) {
+    notice.textContent = text;
+    notice.hidden = false;
+  }
+
+  // The clip plays on while the page is hidden (another tab) or covered (the rotate prompt): each such stretch
+  // during playback is logged as "hidden" with its length, and the participant is told once the clip is in view.
+  function trackSight() {
+    var now = Date.now();
+    var cause = document.visibilityState === "hidden" ? "hidden" : covered() ? "covered" : "";
+    if (unseenSince !== null && (!cause || !playing)) {
+      log("hidden", {ms: now - unseenSince, cause: unseenCause});
+      unseenMs += now - unseenSince;
+      unseenSince = null;
+    }
+    if (cause && playing && unseenSince === null) { unseenSince = now; unseenCause = cause; }
+    if (!cause && unseenMs > toldMs) {
+      toldMs = unseenMs;
+      tell("The video was out of sight for " + (unseenMs / 1000).toFixed(1) + " s while it played: keep this " +
+           "page in view.");
+    }
+  }
+
   document.addEventListener("visibilitychange", function () {
     log("visibility", {state: document.visibilityState});
-    if (document.visibilityState === "hidden") { hiddenSince = Date.now(); }
-    else if (hiddenSince !== null) { log("hidden", {ms: Date.now() - hiddenSince}); hiddenSince = null; }
+    trackSight();
   });
+  window.addEventListener("viewportchange", function (e) {
+    if (playing) { log("visibility", {state: e.detail.covered ? "covered" : "uncovered"}); }
+    trackSight();
+  });
+  if (notice.dataset.failures) {  // the server's count of failed checks: said once per new failure in this tab
+    try {
+      if (sessionStorage.getItem("attention-failures-told") === notice.dataset.failures) { notice.hidden = true; }
+      sessionStorage.setItem("attention-failures-told", notice.dataset.failures);
+    } catch (ignored) { /* storage refused (a third-party frame): the notice stays */ }
+  }
 
   window.addEventListener("beforeunload", function (e) {
     if (playing) { e.preventDefault(); e.returnValue = ""; }
@@ -102,8 +140,7 @@
     var tick = function () {
       var left = Math.ceil((opensAt - Date.now()) / 1000);
       if (left > 0) {
-        countdown.textContent = "The page was reloaded while the video played, so the choices open when it would " +
-          "have ended: in " + left + " s.";
+        countdown.textContent = "The choices open when the video would have ended: in " + left + " s.";
         setTimeout(tick, 250);
       } else {
         countdown.textContent = "You can answer now.";
@@ -153,6 +190,7 @@
   video.addEventListener("ended", function () {
     endStall();
     playing = false;
+    trackSight();
     log("ended");
     post(video.dataset.events, {events: events.splice(0, events.length), ended: true});
     video.removeAttribute("poster");
@@ -174,14 +212,16 @@
   play.addEventListener("click", function () {
     if (window.studyViewportTooNarrow && window.studyViewportTooNarrow()) { return; }
     play.disabled = true;
-    play.classList.add("gone");  // hidden but keeps its place, so nothing below moves
+    play.classList.add("gone");  // hidden, and Continue shows in its place: nothing moves
     video.focus();
     status.textContent = "";
+    if (notice.dataset.failures) { notice.hidden = true; }
     log("play");
     post(video.dataset.start, {}).then(function (response) {
       if (!response.ok) { throw new Error("refused"); }
       // The clip's bytes are served only after the start was recorded.
       playing = true;
+      trackSight();
       show("loading", true);
       video.addEventListener("canplaythrough", function () {
         show("loading", false);
