@@ -18,7 +18,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from .clip import ClipSpec, Excerpt, RenderSettings
-from .pairs import PairOrder, Side, plan
+from .padding import pad_set
+from .pairs import PairOrder, Side, plan, practice_fields
 from .source import Fragment, Source, read_source
 from .stimulus import (
     PlannedStimulus,
@@ -178,6 +179,7 @@ def build_stimulus_set(source_csv: str | Path, out_dir: str | Path, settings: Re
     source, planned = plan_stimuli(source_csv, settings, stride, seed, training_windows, attention_pairs, silent)
     out_dir.mkdir(parents=True, exist_ok=True)
     rendered = render_missing(planned, out_dir, settings, workers, progress, scheduler, send_files)
+    pad_set(out_dir / "media", (s.id for s in planned), settings.webm)
     entries = [manifest_entry(s.order, s.id, settings, hand_outside_frames(out_dir, s.id)) for s in planned]
     sheets = write_contact_sheets(entries, out_dir, f"{source.path.name}: {len(entries)} stimuli")
     manifest = write_manifest(out_dir, {
@@ -185,7 +187,8 @@ def build_stimulus_set(source_csv: str | Path, out_dir: str | Path, settings: Re
         "source": str(source.path), "credit": CREDIT, "seed": seed, "stride_s": stride,
         "settings": asdict(settings), "renderer": renderer_fingerprint(),
         "speakers": source.speakers, "systems": source.systems,
-        "audio": any(s.spec.audio is not None for s in planned), "stimuli": entries,
+        "audio": any(s.spec.audio is not None for s in planned),
+        **practice_fields(s.order.pair for s in planned), "stimuli": entries,
     })
     remove_unlisted(out_dir, (s.id for s in planned))
     return BuildSummary(manifest=manifest, stimuli=len(entries), rendered=rendered, reused=len(entries) - rendered,

@@ -8,7 +8,10 @@ How a task's pairs are built follows its ``target`` in the registry (``stimuli.t
 - ``STILL`` (attention checks): one avatar standing still on the side the on-screen text
   names, the other moving, in a few test windows, so a participant who ignores the text and
   picks the livelier avatar fails them.
-Training pairs come from windows kept out of the test pairs. Every pair is planned in both
+Practice windows are kept apart: no test pair uses them, as either side or as a mismatch, and
+the training pairs, their mismatched partners and the attention checks' moving sides come only
+from them, so that nothing met in practice or in a check is met again in a test pair (a motion
+remembered from there would give its answer away). Every pair is planned in both
 left/right orders, a :class:`PairOrder` each, which is what one stimulus clip shows. Random
 choices depend only on the seed and the item they are made for, so adding a fragment leaves
 other choices alone.
@@ -17,6 +20,7 @@ import random
 from collections.abc import Iterator
 from dataclasses import dataclass
 
+from .errors import InputError
 from .source import Fragment, Source
 from .tasks import GROUND_TRUTH, STILL, TASKS, Task
 
@@ -82,27 +86,71 @@ def plan(source: Source, seconds: float, stride: float, seed: int, training_wind
          attention_pairs: int = 2) -> list[Pair]:
     """All pairs of the study set, in a fixed order: the registry's tasks in turn, each over every window.
 
-    ``attention_pairs``: how many test windows get a pair of each task whose target is ``STILL``.
+    ``training_windows``: how many windows are kept apart for practice and attention checks; ``attention_pairs``:
+    how many of them get a pair whose target is ``STILL``. Refuses (InputError) a set whose practice windows
+    cannot be kept apart with partners for their task-2 pairs.
     """
     fragments = source.fragments
     all_windows = [Window(f.speaker, f.fragment, start)
                    for f in fragments.values() for start in windows(f.duration_s, seconds, stride)]
-    training = _training_windows(all_windows, training_windows, seed)
+    practice = _training_windows(all_windows, training_windows, seed)
+    test = [w for w in all_windows if w not in practice]
+    _check_apart(source, all_windows, practice, training_windows, seed, stride)
     pairs: list[Pair] = []
     for task in TASKS:
         if task.target == STILL:
-            test_windows = [w for w in all_windows if w not in training]
-            chosen = random.Random(f"{seed}:{task.name}").sample(test_windows, min(attention_pairs, len(test_windows)))
+            kept = sorted(practice, key=lambda w: (w.speaker, w.fragment, w.start_s))
+            chosen = random.Random(f"{seed}:{task.name}").sample(kept, min(attention_pairs, len(kept)))
             sides = ((w, *_still(fragments[(w.speaker, w.fragment)], w)) for w in chosen)
         elif task.target is None:
             sides = ((w, target, other) for w in all_windows
-                     for target, other in _mismatched(fragments, source.systems, w, seconds, stride, seed, task))
+                     for target, other in _mismatched(fragments, source.systems, w, practice if w in practice
+                                                      else test, seed, task))
         else:
             sides = ((w, target, other) for w in all_windows
                      for target, other in _against(task.target, fragments[(w.speaker, w.fragment)], source.systems, w))
         for window, target, other in sides:
-            pairs.append(Pair(f"pair-{len(pairs) + 1:03d}", task, window in training, window, target, other))
+            training = window in practice and task.target != STILL
+            pairs.append(Pair(f"pair-{len(pairs) + 1:03d}", task, training, window, target, other))
     return pairs
+
+
+def practice_fields(pairs) -> dict:
+    """The manifest's word on the practice windows: kept apart from every test pair, and which they are."""
+    kept = sorted({p.window for p in pairs if p.training}, key=lambda w: (w.speaker, w.fragment, w.start_s))
+    return {"practice_windows_apart": True,
+            "practice_windows": [{"speaker": w.speaker, "fragment": w.fragment, "start_s": w.start_s} for w in kept]}
+
+
+def _check_apart(source: Source, all_windows: list[Window], practice: set[Window], count: int, seed: int,
+                 stride: float) -> None:
+    """Refuses practice windows that cannot be kept apart with a task-2 partner from another fragment on each side
+    of the divide, saying which --training would do."""
+    problem = _apart_problem(source, all_windows, practice)
+    if problem is None:
+        return
+    would = [n for n in sorted(range(0, 4 * count + 5), key=lambda n: (abs(n - count), n)) if n != count
+             and _apart_problem(source, all_windows, _training_windows(all_windows, n, seed)) is None][:1]
+    raise InputError(source.path, f"{problem}; use --training {would[0] if would else 0}, or render more "
+                                  f"fragments of the speaker (or use a shorter --stride than {stride:g})")
+
+
+def _apart_problem(source: Source, all_windows: list[Window], practice: set[Window]) -> str | None:
+    """Why these practice windows leave a speaker's task-2 pairs without partners, or None: practice windows and
+    test windows each need two fragments of the speaker (where the speaker has two)."""
+    if not any(task.target is None for task in TASKS):
+        return None
+    for speaker in source.speakers:
+        mine = [w for w in all_windows if w.speaker == speaker]
+        kept = {w.fragment for w in mine if w in practice}
+        tested = {w.fragment for w in mine if w not in practice}
+        if len({w.fragment for w in mine}) < 2 or ((not kept or len(kept) > 1) and len(tested) > 1):
+            continue
+        return (f"speaker {speaker} has {len(mine)} windows in {len({w.fragment for w in mine})} fragments: keeping "
+                f"{sum(w in practice for w in mine)} of them apart for practice and attention checks leaves practice "
+                f"windows in {len(kept)} fragment(s) and test windows in {len(tested)}, and each needs 2 so that "
+                f"every task-2 pair has a mismatched partner from another fragment on its own side")
+    return None
 
 
 def _against(condition: str, fragment: Fragment, systems: list[str], window: Window) -> Iterator[tuple[Side, Side]]:
@@ -113,22 +161,20 @@ def _against(condition: str, fragment: Fragment, systems: list[str], window: Win
                 yield Side(condition, window.fragment, window.start_s), Side(system, window.fragment, window.start_s)
 
 
-def _mismatched(fragments: dict[tuple, Fragment], systems: list[str], window: Window, seconds: float, stride: float,
+def _mismatched(fragments: dict[tuple, Fragment], systems: list[str], window: Window, partners: list[Window],
                 seed: int, task: Task) -> Iterator[tuple[Side, Side]]:
     """(target, other): each system's motion for this window vs its motion for a window of another fragment of the
-    same speaker, both chosen by the seed."""
+    same speaker among ``partners``, chosen by the seed."""
     fragment = fragments[(window.speaker, window.fragment)]
     for system in systems:
         if system not in fragment.motions:
             continue
-        others = [f for f in fragments.values() if f.speaker == window.speaker
-                  and f.fragment != window.fragment and system in f.motions]
+        others = [w for w in partners if w.speaker == window.speaker and w.fragment != window.fragment
+                  and system in fragments[(w.speaker, w.fragment)].motions]
         if not others:
             continue
-        rng = random.Random(f"{seed}:{task.name}:{window}:{system}")
-        other = rng.choice(others)
-        start = rng.choice(windows(other.duration_s, seconds, stride))
-        yield Side(system, window.fragment, window.start_s), Side(system, other.fragment, start)
+        other = random.Random(f"{seed}:{task.name}:{window}:{system}").choice(others)
+        yield Side(system, window.fragment, window.start_s), Side(system, other.fragment, other.start_s)
 
 
 def _still(fragment: Fragment, window: Window) -> tuple[Side, Side]:
@@ -138,16 +184,27 @@ def _still(fragment: Fragment, window: Window) -> tuple[Side, Side]:
 
 
 def _training_windows(all_windows: list[Window], count: int, seed: int) -> set[Window]:
-    """Windows kept for training: taken in turn from each speaker, chosen by the seed."""
+    """Windows kept apart for practice: taken in turn from each speaker, within a speaker from the fragment with
+    fewest kept so far (so that task-2 practice pairs find partners), chosen by the seed; a speaker keeps at least
+    one window of each fragment for tests."""
     rng = random.Random(f"{seed}:training")
-    by_speaker: dict[str, list[Window]] = {}
+    by_speaker: dict[str, dict[str, list[Window]]] = {}
     for window in all_windows:
-        by_speaker.setdefault(window.speaker, []).append(window)
+        by_speaker.setdefault(window.speaker, {}).setdefault(window.fragment, []).append(window)
     for group in by_speaker.values():
-        rng.shuffle(group)
+        for windows_of in group.values():
+            rng.shuffle(windows_of)
     chosen: list[Window] = []
-    while len(chosen) < count and any(len(g) > 1 for g in by_speaker.values()):
-        for group in by_speaker.values():
-            if len(chosen) < count and len(group) > 1:
-                chosen.append(group.pop())
+    taken: dict[tuple[str, str], int] = {}
+
+    def spare(speaker):
+        return sorted(f for f, group in by_speaker[speaker].items() if len(group) > 1)
+
+    while len(chosen) < count and any(spare(k) for k in by_speaker):
+        for speaker in by_speaker:
+            options = spare(speaker)
+            if len(chosen) < count and options:
+                fragment = min(options, key=lambda f: (taken.get((speaker, f), 0), rng.random()))
+                chosen.append(by_speaker[speaker][fragment].pop())
+                taken[(speaker, fragment)] = taken.get((speaker, fragment), 0) + 1
     return set(chosen)

@@ -7,20 +7,92 @@
   (:func:`check_balance`), a training block is split as evenly as its pairs allow;
 - within that, each block split evenly across speakers, the remainder given to speakers at random, and each
   system's share spread across the speakers;
-- within a system and speaker, pairs whose window (the speech heard) the participant has not met yet first:
-  task 2's matched side is the very motion and audio of task 1's generated side for that window, and with several
-  systems a window has a task-1 pair per system, whose shared ground truth would tell which side is real; then the
-  least-shown pairs (counts over participants still active), ties broken at random, so across participants every
-  pair of a system is shown about equally often;
+- within a system and speaker, pairs showing no motion the participant has met yet first (a motion: a condition's
+  movement over a time span of a fragment, on either side, in any block; spans overlapping in time are the same
+  motion): a motion met before can be recognised, and what the participant learnt about it then (a task-2 side is
+  generated, an attention check's moving side is real, a side heard with other speech is the mismatch) gives the
+  answer away; then, least harmful first, the pairs repeating fewest motions, then those whose window (the speech
+  heard) is new, then the least-shown pairs (counts over participants still active), ties broken at random, so
+  across participants every pair of a system is shown about equally often;
+- test blocks choose first, then the attention checks, then the practice, so that a set too small for fresh motions
+  throughout repeats them where they matter least;
 - the target on the left in half of each block's trials (±1), then the order shuffled;
-- attention checks at random positions in the two test blocks (not a system question: split across speakers only).
+- attention checks at random positions in the test blocks (not a system question: split across speakers only), the
+  first in the first half of the first test block, so that a participant who does not follow the text learns it
+  early.
 """
 import random
 from collections import Counter
 from dataclasses import dataclass
 from typing import Any
 
+from stimuli import tasks
+
 from .blocks import ATTENTION, BLOCKS, DRAWS_ON, TEST_BLOCKS
+
+TOLERANCE_S = 1e-6
+
+
+@dataclass(frozen=True)
+class Motion:
+    """One side's movement: a condition's motion for a span of a fragment (seconds)."""
+
+    condition: str
+    speaker: str
+    fragment: str
+    start_s: float
+    duration_s: float
+
+    def overlaps(self, other: "Motion") -> bool:
+        """The same condition over spans of one fragment that share some time: the same motion to a viewer."""
+        return ((self.condition, self.speaker, self.fragment) == (other.condition, other.speaker, other.fragment)
+                and self.start_s < other.start_s + other.duration_s - TOLERANCE_S
+                and other.start_s < self.start_s + self.duration_s - TOLERANCE_S)
+
+
+def motions_of(stimulus) -> tuple[Motion, ...]:
+    """The motions a Stimulus shows, from its sides as its task builds them (stimuli.pairs): both conditions over
+    the window (a condition as target), the system over the window and over the mismatch (the system's own motion
+    as target), the moving side over the window (standing still as target)."""
+    target = tasks.task(stimulus.task).target
+    duration = stimulus.duration_s
+
+    def over(condition, fragment, start):
+        return Motion(condition, stimulus.speaker, fragment, round(float(start), 3), duration)
+
+    window = (stimulus.fragment, stimulus.start_s)
+    if target is None:  # a study imported before mismatches had a start knows only the window's side
+        mismatch = () if stimulus.mismatch_start_s is None else (
+            over(stimulus.right, stimulus.mismatch_fragment, stimulus.mismatch_start_s),)
+        return (over(stimulus.left, *window), *mismatch)
+    return tuple(over(condition, *window) for condition in (stimulus.left, stimulus.right) if condition != tasks.STILL)
+
+
+class Shown:
+    """What one participant has been shown so far: windows (the speech heard) and motions."""
+
+    def __init__(self):
+        self.windows: set[Any] = set()
+        self._motions: dict[tuple[str, str, str], list[Motion]] = {}
+
+    def repeats(self, motions) -> int:
+        """How many of ``motions`` overlap one already shown."""
+        return sum(any(m.overlaps(seen) for seen in self._motions.get((m.condition, m.speaker, m.fragment), ()))
+                   for m in motions)
+
+    def add(self, window, motions):
+        self.windows.add(window)
+        for m in motions:
+            self._motions.setdefault((m.condition, m.speaker, m.fragment), []).append(m)
+
+
+def motion_seen(candidates) -> list[bool]:
+    """For each of one participant's trials in order: whether it shows a motion an earlier trial showed."""
+    shown, flags = Shown(), []
+    for candidate in candidates:
+        flags.append(shown.repeats(candidate.motions) > 0)
+        shown.add(candidate.window, candidate.motions)
+    return flags
 
 
 @dataclass(frozen=True)
@@ -35,12 +107,13 @@ class Candidate:
     stimulus: object
     window: tuple = ()  # the speech heard: (speaker, fragment, start_s)
     system: str = ""  # the generated condition judged (Stimulus.system); "" for attention checks
+    motions: tuple[Motion, ...] = ()  # what its two sides show
 
     @classmethod
     def of(cls, stimulus):
         """The candidate for a Stimulus (saved or not)."""
         return cls(stimulus.pair, stimulus.task, stimulus.training, stimulus.speaker, stimulus.target_side, stimulus,
-                   stimulus.window, stimulus.system)
+                   stimulus.window, stimulus.system, motions_of(stimulus))
 
 
 class Unbalanced(ValueError):
@@ -131,12 +204,12 @@ def _chain(cells, moves, over, under):
     return None
 
 
-def _pick_pairs(pairs, count, shown, rng, windows=None, used=None):
-    """count pairs split as evenly as they allow across systems, then speakers; pairs of windows not in ``used``
-    first, then least shown first. ``pairs`` are (pair, speaker, system); ``used`` (a set) gains the chosen pairs'
-    windows."""
-    windows = windows or {}
-    used = set() if used is None else used
+def _pick_pairs(pairs, count, shown, rng, windows=None, used=None, motions=None):
+    """count pairs split as evenly as they allow across systems, then speakers; pairs repeating fewest motions of
+    ``used`` first, then those of windows not in it, then least shown first. ``pairs`` are (pair, speaker, system);
+    ``used`` (a Shown) gains the chosen pairs' windows and motions."""
+    windows, motions = windows or {}, motions or {}
+    used = Shown() if used is None else used
     if not pairs or count <= 0:
         return []
     by_cell: dict[tuple[str, str], list[str]] = {}
@@ -154,10 +227,11 @@ def _pick_pairs(pairs, count, shown, rng, windows=None, used=None):
     rng.shuffle(turns)  # cells take turns, so that none is first to the windows not met yet
     chosen = []
     for cell in turns:
-        name = min(by_cell[cell], key=lambda n: (windows.get(n) in used, shown.get(n, 0), draws[n]))
+        name = min(by_cell[cell], key=lambda n: (used.repeats(motions.get(n, ())), windows.get(n) in used.windows,
+                                                 shown.get(n, 0), draws[n]))
         by_cell[cell].remove(name)
         chosen.append(name)
-        used.add(windows.get(name))
+        used.add(windows.get(name), motions.get(name, ()))
     return chosen
 
 
@@ -177,12 +251,12 @@ def _by_pair(stimuli):
 
 
 def _pairs_for(by_pair, count):
-    """[(pair, speaker, system)] of the pairs in both orders a count draws on, and {pair: window}."""
+    """[(pair, speaker, system)] of the pairs in both orders a count draws on, {pair: window} and {pair: motions}."""
     task, training = DRAWS_ON[count]
     chosen = {p: next(iter(sides.values())) for (t, tr, p), sides in by_pair.items()
               if t == task and tr == training and len(sides) == 2}
     pairs = sorted((p, c.speaker, "" if count == ATTENTION else c.system) for p, c in chosen.items())
-    return pairs, {p: c.window for p, c in chosen.items()}
+    return pairs, {p: c.window for p, c in chosen.items()}, {p: c.motions for p, c in chosen.items()}
 
 
 def check_balance(stimuli, counts):
@@ -192,7 +266,7 @@ def check_balance(stimuli, counts):
     for block in BLOCKS:
         if block.training:
             continue
-        pairs, _ = _pairs_for(by_pair, block.count_field)
+        pairs, _, _ = _pairs_for(by_pair, block.count_field)
         available = Counter(system for _, _, system in pairs)
         count = counts[block.count_field]
         if not available or count <= most_balanced(available):
@@ -223,21 +297,29 @@ def design(stimuli, counts, shown, seed):
     """
     rng = random.Random(seed)
     by_pair = _by_pair(stimuli)
-    used: set[Any] = set()
+    used = Shown()
     blocks: dict[str, list[Candidate]] = {}
-    for block in BLOCKS:
-        pairs, windows = _pairs_for(by_pair, block.count_field)
-        picked = _pick_pairs(pairs, counts[block.count_field], shown, rng, windows, used)
+
+    def pick(block):
+        pairs, windows, motions = _pairs_for(by_pair, block.count_field)
+        picked = _pick_pairs(pairs, counts[block.count_field], shown, rng, windows, used, motions)
         blocks[block.name] = [by_pair[(block.task.name, block.training, p)][side]
                               for p, side in zip(picked, _balanced_sides(len(picked), rng))]
         rng.shuffle(blocks[block.name])
-    test_blocks = list(TEST_BLOCKS)
-    rng.shuffle(test_blocks)
-    pairs, windows = _pairs_for(by_pair, ATTENTION)
-    for k, pair in enumerate(_pick_pairs(pairs, counts[ATTENTION], shown, rng, windows, used)):
-        into = blocks[test_blocks[k % len(test_blocks)]]
+
+    for block in BLOCKS:
+        if not block.training:
+            pick(block)
+    pairs, windows, motions = _pairs_for(by_pair, ATTENTION)
+    for k, pair in enumerate(_pick_pairs(pairs, counts[ATTENTION], shown, rng, windows, used, motions)):
+        into = blocks[TEST_BLOCKS[k % len(TEST_BLOCKS)]]
         lefts = sum(c.target_side == "left" for c in into)
         rights = len(into) - lefts
         side = "left" if lefts < rights else "right" if rights < lefts else rng.choice(["left", "right"])
-        into.insert(rng.randint(0, len(into)), by_pair[(*DRAWS_ON[ATTENTION], pair)][side])
+        # The first check in the first half of the first test block; a check placed before it is earlier still.
+        into.insert(rng.randint(0, len(into) // 2) if k == 0 else rng.randint(0, len(into)),
+                    by_pair[(*DRAWS_ON[ATTENTION], pair)][side])
+    for block in BLOCKS:
+        if block.training:
+            pick(block)
     return [(block.name, candidate.stimulus) for block in BLOCKS for candidate in blocks[block.name]]

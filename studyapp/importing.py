@@ -70,7 +70,7 @@ def _stimulus(entry, **fields):
                     speaker=entry["speaker"], fragment=entry["fragment"], start_s=entry["start_s"],
                     duration_s=entry["duration_s"], left=entry["left"], right=entry["right"],
                     target_side=entry["target_side"], mismatch_fragment=entry.get("mismatch_fragment") or "",
-                    **fields)
+                    mismatch_start_s=entry.get("mismatch_start_s"), **fields)
 
 
 def import_study(slug, manifest_path, counts, platform="pilot", link=False):

@@ -183,6 +183,7 @@ class Stimulus(models.Model):
     right = models.CharField(max_length=100)
     target_side = models.CharField(max_length=5, choices=SIDES)
     mismatch_fragment = models.CharField(max_length=100, blank=True, default="")
+    mismatch_start_s = models.FloatField(null=True, blank=True, help_text="Where the mismatched side starts.")
     mp4 = models.CharField(max_length=300, help_text="Path below MEDIA_ROOT.")
     webm = models.CharField(max_length=300, blank=True, default="")
     poster = models.CharField(max_length=300, blank=True, default="")
@@ -386,9 +387,11 @@ class Participant(models.Model):
                              self.seed)
         seen = set()
         trials = []
-        for i, (block, stimulus) in enumerate(plan):
+        repeats = design.motion_seen([design.Candidate.of(stimulus) for _, stimulus in plan])
+        for i, ((block, stimulus), motion_seen) in enumerate(zip(plan, repeats)):
             window = stimulus.window
-            trials.append(Trial(participant=self, index=i, block=block, stimulus=stimulus, window_seen=window in seen))
+            trials.append(Trial(participant=self, index=i, block=block, stimulus=stimulus, window_seen=window in seen,
+                                motion_seen=motion_seen))
             seen.add(window)
         Trial.objects.bulk_create(trials)
         self.trials_total = len(plan)

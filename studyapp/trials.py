@@ -40,6 +40,8 @@ class Trial(models.Model):
     media_bytes = models.BigIntegerField(default=0, help_text="Bytes of the clip served, all requests together.")
     window_seen = models.BooleanField(default=False, help_text="An earlier trial of this participant had the same "
                                                                "window (the set was too small to avoid it).")
+    motion_seen = models.BooleanField(default=False, help_text="An earlier trial of this participant showed a motion "
+                                                               "this one shows (the set was too small to avoid it).")
     started_at = models.DateTimeField(null=True, blank=True)
     ended_at = models.DateTimeField(null=True, blank=True)
     answered_at = models.DateTimeField(null=True, blank=True)
