@@ -14,8 +14,9 @@
   answer away; then, least harmful first, the pairs repeating fewest motions, then those whose window (the speech
   heard) is new, then the least-shown pairs (counts over participants still active), ties broken at random, so
   across participants every pair of a system is shown about equally often;
-- test blocks choose first, then the attention checks, then the practice, so that a set too small for fresh motions
-  throughout repeats them where they matter least;
+- test blocks choose first, then the practice, then the attention checks, so that a set too small for fresh motions
+  throughout repeats them where they matter least (a check is not analysed); of several draws, the first with no
+  repeat, else the one whose analysed trials repeat fewest;
 - the target on the left in half of each block's trials (±1), then the order shuffled;
 - attention checks at random positions in the test blocks (not a system question: split across speakers only), the
   first in the first half of the first test block, so that a participant who does not follow the text learns it
@@ -28,7 +29,7 @@ from typing import Any
 
 from stimuli import tasks
 
-from .blocks import ATTENTION, BLOCKS, DRAWS_ON, TEST_BLOCKS
+from .blocks import ATTENTION, BLOCKS, BY_NAME, DRAWS_ON, TEST_BLOCKS
 
 TOLERANCE_S = 1e-6
 
@@ -288,15 +289,33 @@ def check_balance(stimuli, counts):
             f"or fewer, or render more windows of {', '.join(short)} (more fragments, or a shorter --stride)")
 
 
+ATTEMPTS = 12  # draws of a design tried before settling for the one repeating fewest motions
+
+
 def design(stimuli, counts, shown, seed):
-    """[(block, stimulus)] for one participant.
+    """[(block, stimulus)] for one participant: of up to ATTEMPTS draws, the first that repeats no motion, else
+    the one whose test trials repeat fewest, then whose trials do (a greedy draw can miss a design with none).
 
     stimuli : [Candidate] every stimulus of the study (both orders of every pair)
     counts  : {count: n} for every count in blocks.COUNTS (Study.counts())
     shown   : {pair: how many active participants were given it}
     """
-    rng = random.Random(seed)
     by_pair = _by_pair(stimuli)
+    best, best_harm = None, None
+    for attempt in range(ATTEMPTS):
+        plan = _draw(by_pair, counts, shown, random.Random(seed if attempt == 0 else f"{seed}:{attempt}"))
+        flags = motion_seen([candidate for _, candidate in plan])
+        analysed = [f for (b, c), f in zip(plan, flags) if not BY_NAME[b].training and tasks.task(c.task).tested]
+        harm = (sum(analysed), sum(flags))
+        if best_harm is None or harm < best_harm:
+            best, best_harm = plan, harm
+        if not any(harm):
+            break
+    return [(block, candidate.stimulus) for block, candidate in best or []]
+
+
+def _draw(by_pair, counts, shown, rng):
+    """One greedy draw of the design: [(block, Candidate)]."""
     used = Shown()
     blocks: dict[str, list[Candidate]] = {}
 
@@ -307,9 +326,8 @@ def design(stimuli, counts, shown, seed):
                               for p, side in zip(picked, _balanced_sides(len(picked), rng))]
         rng.shuffle(blocks[block.name])
 
-    for block in BLOCKS:
-        if not block.training:
-            pick(block)
+    for block in sorted(BLOCKS, key=lambda b: b.training):
+        pick(block)
     pairs, windows, motions = _pairs_for(by_pair, ATTENTION)
     for k, pair in enumerate(_pick_pairs(pairs, counts[ATTENTION], shown, rng, windows, used, motions)):
         into = blocks[TEST_BLOCKS[k % len(TEST_BLOCKS)]]
@@ -319,7 +337,4 @@ def design(stimuli, counts, shown, seed):
         # The first check in the first half of the first test block; a check placed before it is earlier still.
         into.insert(rng.randint(0, len(into) // 2) if k == 0 else rng.randint(0, len(into)),
                     by_pair[(*DRAWS_ON[ATTENTION], pair)][side])
-    for block in BLOCKS:
-        if block.training:
-            pick(block)
-    return [(block.name, candidate.stimulus) for block in BLOCKS for candidate in blocks[block.name]]
+    return [(block.name, candidate) for block in BLOCKS for candidate in blocks[block.name]]

@@ -1,9 +1,11 @@
 from collections import Counter
 from datetime import timedelta
 
+import pytest
 from django.utils import timezone
 
 from studyapp.models import Identity, Participant, Trial
+from tests.studyapp.planned_set import planned_study, repeats
 
 
 def test_allocation_balances_pairs_across_participants(study):
@@ -62,3 +64,53 @@ def test_each_trial_records_whether_its_window_was_met_before(study):
         assert trial.window_seen == (trial.stimulus.window in seen)
         seen.add(trial.stimulus.window)
     assert any(flags)
+
+
+FRESH = {"training_turing": 3, "training_match": 3, "turing": 12, "match": 8, "attention": 2}
+
+
+@pytest.mark.montecarlo
+def test_no_participant_meets_a_motion_twice_when_the_set_allows_it(db, tmp_path):
+    """The real fragments in 1-s windows, two systems: every motion (a side's condition over a span of a fragment,
+    spans overlapping in time counted as one) is met once, over many participants enrolled through allocation."""
+    study, entries = planned_study(tmp_path, FRESH, systems=2)
+    now = timezone.now()
+    for k in range(40):
+        participant = Participant.objects.enroll(study, Identity("mturk", worker_id=f"W{k}", assignment_id=f"A{k}"),
+                                                 now)
+        assert participant.trials.count() == sum(FRESH.values())
+        assert not any(repeated for _, repeated in repeats(participant, entries)), k
+        assert not participant.trials.filter(motion_seen=True).exists()
+    judged = Counter(Trial.objects.filter(block="turing", stimulus__task="turing").values_list("stimulus__pair",
+                                                                                              flat=True))
+    assert max(judged.values()) - min(judged.values()) <= 1  # pairs still shown about equally across participants
+
+
+def test_a_set_too_small_for_fresh_motions_flags_every_repeat(db, tmp_path):
+    """Overlapping 1-s windows (0.5-s stride) of two fragments: motions must repeat, and every trial that shows one
+    met before is marked motion_seen, and no other."""
+    counts = {"training_turing": 2, "training_match": 2, "turing": 10, "match": 8, "attention": 2}
+    study, entries = planned_study(tmp_path, counts, stride=0.5, training=2, attention=1,
+                                   fragments=("1845", "3821"))
+    now = timezone.now()
+    flagged = 0
+    for k in range(10):
+        participant = Participant.objects.enroll(study, Identity("mturk", worker_id=f"W{k}", assignment_id=f"A{k}"),
+                                                 now)
+        stored = dict(participant.trials.values_list("index", "motion_seen"))
+        expected = dict(repeats(participant, entries))
+        assert stored == expected, k
+        flagged += sum(expected.values())
+    assert flagged >= 10
+
+
+def test_the_first_attention_check_falls_in_the_first_half_of_the_first_test_block(study):
+    study.attention = 2
+    study.save()
+    for k in range(12):
+        participant = Participant.objects.enroll(study, Identity("mturk", worker_id=f"W{k}", assignment_id=f"A{k}"),
+                                                 timezone.now())
+        trials = list(participant.trials.select_related("stimulus").order_by("index"))
+        first_block = [t for t in trials if t.block == "turing"]
+        checks = [i for i, t in enumerate(first_block) if t.stimulus.task == "attention"]
+        assert checks and checks[0] < len(first_block) / 2, (k, checks, len(first_block))

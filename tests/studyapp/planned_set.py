@@ -1,0 +1,57 @@
+"""A study from a set planned on the real data but not rendered (the design reads only the manifest's entries), and
+each trial's motions read from the manifest's sides: what the tests of motion repeats check against."""
+from pathlib import Path
+
+from stimuli.clip import RenderSettings
+from stimuli.pairs import plan
+from stimuli.source import read_source
+from stimuli.stimulus import manifest_entry
+from stimuli.tasks import STILL
+from studyapp.importing import _stimulus
+from studyapp.models import Study
+from tests.conftest import delayed, prediction, source_rows, write_source
+
+
+def planned_study(tmp_path: Path, counts, seconds=1.0, stride=1.0, training=8, attention=4, systems=1,
+                  fragments=("1845", "3821", "3838"), slug="planned"):
+    """(study, {stimulus key: manifest entry}) for the set planned over the real fragments; with ``systems=2`` a
+    second system, the first one delayed."""
+    rows = source_rows(fragments)
+    if systems == 2:
+        rows += [["gruber", f, "late", delayed(prediction(f), tmp_path / f"late_{f}.txt"), row[4]]
+                 for f in fragments for row in rows if row[1] == f and row[2] == "gan"]
+    source = read_source(write_source(tmp_path / "source.csv", rows), seconds=seconds)
+    settings = RenderSettings(seconds=seconds)
+    entries = [manifest_entry(order, f"s{k:04d}", settings, 0)
+               for k, order in enumerate(o for pair in plan(source, seconds, stride, 1, training, attention)
+                                         for o in pair.orders())]
+    study = Study.objects.create(slug=slug, sound_check=False, **counts)
+    for entry in entries:
+        _stimulus(entry, study=study, mp4=f"{entry['id']}.mp4", poster=f"{entry['id']}.jpg").save()
+    return study, {entry["id"]: entry for entry in entries}
+
+
+def motions(entry):
+    """The motions an entry's two sides show: (condition, speaker, fragment, start, end)."""
+    shown = []
+    for side in ("left", "right"):
+        if entry[side] != STILL:
+            start = entry[f"{side}_start_s"]
+            shown.append((entry[side], entry["speaker"], entry[f"{side}_fragment"], start,
+                          start + entry["duration_s"]))
+    return shown
+
+
+def same_motion(a, b):
+    """Spans of one condition's motion in one fragment that overlap in time."""
+    return a[:3] == b[:3] and a[3] < b[4] - 1e-6 and b[3] < a[4] - 1e-6
+
+
+def repeats(participant, entries):
+    """[(trial index, whether a motion of it was shown by an earlier trial)] in order, from the manifest alone."""
+    seen, out = [], []
+    for trial in participant.trials.select_related("stimulus").order_by("index"):
+        mine = motions(entries[trial.stimulus.key])
+        out.append((trial.index, any(same_motion(m, s) for m in mine for s in seen)))
+        seen += mine
+    return out
