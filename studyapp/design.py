@@ -289,7 +289,7 @@ def check_balance(stimuli, counts):
             f"or fewer, or render more windows of {', '.join(short)} (more fragments, or a shorter --stride)")
 
 
-ATTEMPTS = 12  # draws of a design tried before settling for the one repeating fewest motions
+ATTEMPTS = 24  # draws of a design tried before settling for the one repeating fewest motions
 
 
 def design(stimuli, counts, shown, seed):
@@ -326,7 +326,9 @@ def _draw(by_pair, counts, shown, rng):
                               for p, side in zip(picked, _balanced_sides(len(picked), rng))]
         rng.shuffle(blocks[block.name])
 
-    for block in sorted(BLOCKS, key=lambda b: b.training):
+    # Test blocks first, then practice; within each, a task whose two sides are one system's motions first: its
+    # pairs' fixed partners leave it fewer fresh choices than a task whose pairs share their window.
+    for block in sorted(BLOCKS, key=lambda b: (b.training, b.task.target is not None)):
         pick(block)
     pairs, windows, motions = _pairs_for(by_pair, ATTENTION)
     for k, pair in enumerate(_pick_pairs(pairs, counts[ATTENTION], shown, rng, windows, used, motions)):

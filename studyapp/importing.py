@@ -11,7 +11,7 @@ from django.conf import settings
 from django.db import transaction
 
 from . import design, media
-from .blocks import COUNTS, DRAWS_ON
+from .blocks import ATTENTION, BLOCKS, COUNTS, DRAWS_ON
 from .models import Stimulus, Study
 
 FIELDS = ("id", "pair", "task", "training", "speaker", "fragment", "start_s", "duration_s", "left", "right",
@@ -153,3 +153,76 @@ def check_windows(study, samples=20):
         repeats = max(repeats, repeated)
     speaker, fewest = min(speakers.items(), key=lambda item: item[1]) if speakers else ("", 0)
     return WindowCheck(repeats, needed, fewest, speaker)
+
+
+@dataclass(frozen=True)
+class MotionCheck:
+    """Whether every participant can be shown fresh motions (none met before): ``repeats`` is the most trials of one
+    participant showing a motion met before, over sample designs. Where some do: per speaker, the windows of the
+    clip's length that do not overlap (``practice``, ``test``: {speaker: n}), the windows each participant needs
+    per speaker (``practice_needed``, ``test_needed``), and ``fewer``: test counts the set allows fresh ({count: n},
+    empty where fewer test trials would not do)."""
+
+    repeats: int
+    practice: dict
+    test: dict
+    practice_needed: int
+    test_needed: int
+    fewer: dict
+
+
+def _most_repeats(candidates, counts, samples):
+    most = 0
+    for seed in range(samples):
+        plan = design.design(candidates, counts, {}, seed)
+        most = max(most, sum(design.motion_seen([design.Candidate.of(stimulus) for _, stimulus in plan])))
+    return most
+
+
+def _disjoint(candidates):
+    """{speaker: how many windows of the clip's length that do not overlap the candidates have}."""
+    spans: dict[tuple[str, str], list[tuple[float, float]]] = {}
+    for c in candidates:
+        for m in c.motions:
+            spans.setdefault((m.speaker, m.fragment), []).append((m.start_s, m.duration_s))
+    per_speaker: Counter[str] = Counter()
+    for (speaker, _), starts in spans.items():
+        end = -math.inf
+        for start, duration in sorted(set(starts)):
+            if start >= end - design.TOLERANCE_S:
+                per_speaker[speaker] += 1
+                end = start + duration
+    return per_speaker
+
+
+def check_motions(study, samples=12):
+    candidates = study.candidates()
+    counts = study.counts()
+    repeats = _most_repeats(candidates, counts, samples)
+    speakers = {c.speaker for c in candidates if c.task != ATTENTION}
+    systems = {c.system for c in candidates if c.system}
+    k, s = max(1, len(speakers)), max(1, len(systems))
+
+    def need(turing, match, checks=0):
+        """Windows per speaker for fresh motions: one per ground truth shown, and per system one per motion of it."""
+        return max(math.ceil((turing + checks) / k), math.ceil(turing / (k * s)) + 2 * math.ceil(match / (k * s)))
+
+    test_blocks = [b for b in BLOCKS if not b.training]
+    turing_of = {b.training: counts[b.count_field] for b in BLOCKS if b.task.target is not None}
+    match_of = {b.training: counts[b.count_field] for b in BLOCKS if b.task.target is None}
+    fewer: dict[str, int] = {}
+    if repeats:
+        practice_only = {**counts, **{b.count_field: 0 for b in test_blocks}}
+        if not _most_repeats(candidates, practice_only, 4):
+            trial = dict(counts)
+            for block in reversed(test_blocks):  # fewer of the later block first, then of the earlier
+                while trial[block.count_field] and _most_repeats(candidates, trial, 4):
+                    trial[block.count_field] -= 1
+                if not _most_repeats(candidates, trial, 4):
+                    fewer = {b.count_field: trial[b.count_field] for b in test_blocks}
+                    break
+    return MotionCheck(
+        repeats, dict(_disjoint([c for c in candidates if c.training or c.task == ATTENTION])),
+        dict(_disjoint([c for c in candidates if not c.training and c.task != ATTENTION])),
+        need(turing_of.get(True, 0), match_of.get(True, 0), counts[ATTENTION]),
+        need(turing_of.get(False, 0), match_of.get(False, 0)), fewer)

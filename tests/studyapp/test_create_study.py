@@ -45,16 +45,36 @@ def test_it_refuses_a_name_in_use_and_a_missing_manifest(db, tiny_manifest, sett
 
 
 SMALL = ["--training-turing", "1", "--training-match", "1", "--attention", "0"]
+FRESH = ["--training-turing", "1", "--training-match", "0", "--attention", "1"]
 
 
 def test_it_says_when_the_set_cannot_keep_windows_apart(db, tiny_manifest, settings, tmp_path, capsys):
     settings.MEDIA_ROOT = tmp_path / "media"
-    call_command("create_study", "apart", str(tiny_manifest), *SMALL, "--turing", "2", "--match", "2")
+    # A set that allows fresh motions as well: task 2's partners are test windows of task 1 too, so fewer trials.
+    call_command("create_study", "apart", str(tiny_manifest), *FRESH, "--turing", "2", "--match", "1")
     assert "window" not in capsys.readouterr().out
     call_command("create_study", "too-small", str(tiny_manifest), *SMALL, "--turing", "4", "--match", "4")
     out = capsys.readouterr().out
     assert "too small for each participant to meet every window" in out
     assert "speaker gruber has 6 windows, and 10 windows per speaker would avoid it" in out
+
+
+def test_it_warns_when_the_set_cannot_give_fresh_motions_and_what_would(db, tiny_manifest, settings, tmp_path,
+                                                                        capsys):
+    settings.MEDIA_ROOT = tmp_path / "media"
+    call_command("create_study", "repeats", str(tiny_manifest), *FRESH, "--turing", "4", "--match", "4")
+    out = capsys.readouterr().out
+    assert "warning: the set cannot give every participant fresh motions: up to " in out
+    assert "marked motion_seen in the export, left out of the analysis by default" in out
+    assert "12 such test windows of every system (the set has gruber 4)" in out  # 4 + 2 × 4 of the one system
+    fewer = out.split("or fewer test trials: ")[1].split()[:4]
+    assert fewer[0] == "--turing" and fewer[2] == "--match" and int(fewer[1]) + int(fewer[3]) < 8
+    call_command("create_study", "fewer", str(tiny_manifest), *FRESH, *fewer)
+    assert "fresh motions" not in capsys.readouterr().out  # what it said would do does
+    call_command("create_study", "practice", str(tiny_manifest), *SMALL, "--turing", "1", "--match", "0")
+    out = capsys.readouterr().out
+    assert "3 practice windows that do not overlap in time (render-set --training 3; the set has gruber 2)" in out
+    assert "or use fewer trials" in out  # the practice repeats a motion itself: fewer test trials would not do
 
 
 def test_link_copies_where_a_hard_link_is_impossible(db, tiny_manifest, settings, tmp_path, client):

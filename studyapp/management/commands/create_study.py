@@ -1,7 +1,7 @@
 from django.core.management.base import BaseCommand, CommandError
 
 from studyapp.blocks import COUNTS
-from studyapp.importing import ManifestError, check_windows, import_study
+from studyapp.importing import ManifestError, check_motions, check_windows, import_study
 from studyapp.models import Study
 
 
@@ -46,4 +46,21 @@ class Command(BaseCommand):
                 f"to {windows.repeats} trials per participant repeat one (marked window_seen in the export); "
                 f"speaker {windows.speaker} has {windows.fewest} windows, and {windows.needed} windows per speaker "
                 f"would avoid it"))
+        motions = check_motions(study)
+        if motions.repeats:
+            self.stdout.write(self.style.WARNING(_fresh_motions_warning(motions)))
         self.stdout.write(f"participant URL: {study.participant_url()}")
+
+
+def _fresh_motions_warning(check):
+    def listing(per_speaker):
+        return ", ".join(f"{speaker} {n}" for speaker, n in sorted(per_speaker.items())) or "none"
+
+    fewer = (" or fewer test trials: " + " ".join(f"--{name.replace('_', '-')} {n}" for name, n in check.fewer.items())
+             if check.fewer else "")
+    return (f"warning: the set cannot give every participant fresh motions: up to {check.repeats} trials per "
+            f"participant show a motion met in an earlier trial (marked motion_seen in the export, left out of the "
+            f"analysis by default). Fresh motions take, per speaker, {check.practice_needed} practice windows that "
+            f"do not overlap in time (render-set --training {check.practice_needed * max(1, len(check.test))}; the "
+            f"set has {listing(check.practice)}) and {check.test_needed} such test windows of every system (the set "
+            f"has {listing(check.test)}): render more fragments (or shorter clips),{fewer or ' or use fewer trials'}")
