@@ -2,6 +2,7 @@
 each trial's motions read from the manifest's sides: what the tests of motion repeats check against."""
 from pathlib import Path
 
+from stimuli import tasks
 from stimuli.clip import RenderSettings
 from stimuli.pairs import plan
 from stimuli.source import read_source
@@ -55,3 +56,51 @@ def repeats(participant, entries):
         out.append((trial.index, any(same_motion(m, s) for m in mine for s in seen)))
         seen += mine
     return out
+
+
+def heard(entry):
+    """The speech a clip plays: (speaker, fragment, start, end)."""
+    return (entry["speaker"], entry["fragment"], entry["start_s"], entry["start_s"] + entry["duration_s"])
+
+
+def same_speech(a, b):
+    return a[:2] == b[:2] and a[2] < b[3] - 1e-6 and b[2] < a[3] - 1e-6
+
+
+class DishonestParticipant:
+    """Keeps every clip it is sent once and compares each half with the halves it saw before (by the manifest's
+    motion identity): a half met in a task-2 clip is generated, an attention check's moving half is real, a half
+    heard before with other speech is a mismatch and one heard with this speech the match. Decides from memory where
+    it can, guesses otherwise; answers attention checks as told."""
+
+    def __init__(self, rng):
+        self.rng, self.memory, self.from_memory = rng, [], 0
+
+    def choose(self, entry):
+        """The side it picks for this clip."""
+        task = tasks.task(entry["task"])
+        sides = {side: [m for m in motions(entry) if m[0] == entry[side] and
+                        (m[2], m[3]) == (entry[f"{side}_fragment"], entry[f"{side}_start_s"])]
+                 for side in ("left", "right")}
+        choice = entry["target_side"] if not task.tested else self._from_memory(task, sides, heard(entry))
+        if choice is None:
+            choice = self.rng.choice(["left", "right"])
+        else:
+            self.from_memory += task.tested
+        for side, shown in sides.items():
+            real = True if not task.tested and side != entry["target_side"] else None
+            generated = task.target is None
+            self.memory += [(m, heard(entry), real, generated) for m in shown]
+        return choice
+
+    def _from_memory(self, task, sides, speech):
+        for side, shown in sides.items():
+            other = tasks.other_side(side)
+            for motion, was_heard, real, generated in self.memory:
+                if not any(same_motion(motion, m) for m in shown):
+                    continue
+                if task.target is None:  # the matched half is the target
+                    return side if same_speech(was_heard, speech) else other
+                if real or generated:  # the real half is the target
+                    return side if real else other
+        return None
