@@ -129,7 +129,7 @@ def _check_apart(source: Source, all_windows: list[Window], practice: set[Window
     problem = _apart_problem(source, all_windows, practice)
     if problem is None:
         return
-    would = [n for n in sorted(range(0, 4 * count + 5), key=lambda n: (abs(n - count), n)) if n != count
+    would = [n for n in sorted(range(0, 4 * count + 5), key=lambda n: (n == 0, abs(n - count), -n)) if n != count
              and _apart_problem(source, all_windows, _training_windows(all_windows, n, seed)) is None][:1]
     raise InputError(source.path, f"{problem}; use --training {would[0] if would else 0}, or render more "
                                   f"fragments of the speaker (or use a shorter --stride than {stride:g})")

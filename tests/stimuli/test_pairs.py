@@ -3,7 +3,8 @@ import dataclasses
 import pytest
 
 from stimuli import pairs as pairs_module
-from stimuli.pairs import plan, windows
+from stimuli.errors import InputError
+from stimuli.pairs import Window, plan, windows
 from stimuli.source import read_source
 from stimuli.tasks import ATTENTION, GROUND_TRUTH, MATCH, STILL, TURING
 from tests.conftest import source_rows, write_source
@@ -75,3 +76,44 @@ def test_a_new_task_gets_its_pairs_from_its_registry_fields_alone(source, monkey
     assert len(by_task[twin]) == 10 and [w for w, _ in by_task[twin]] == [w for w, _ in by_task[MATCH]]
     assert all(p.target.fragment != p.other.fragment for p in planned if p.task == twin)
     assert len({p.id for p in planned}) == len(planned)
+
+
+def _spans(pair):
+    return [(s.condition, pair.window.speaker, s.fragment, s.start_s) for s in (pair.target, pair.other) if s.fragment]
+
+
+def test_practice_and_checks_draw_only_on_windows_no_test_pair_uses(source):
+    planned = plan(source, 12.0, 2.0, seed=1, training_windows=3, attention_pairs=2)
+    kept = set(pairs_module.practice_fields(planned)["practice_windows"][k]["start_s"] for k in range(3))
+    practice = {p.window for p in planned if p.training}
+    assert len(practice) == 3 and len(kept) >= 1
+    tested = {(w.speaker, w.fragment, w.start_s) for p in planned if not p.training and p.task != ATTENTION
+              for w in [p.window] + [Window(p.window.speaker, s.fragment, s.start_s) for s in (p.target, p.other)
+                                     if s.fragment]}
+    for pair in planned:
+        if pair.training or pair.task == ATTENTION:
+            assert pair.window in practice
+            for _, speaker, fragment, start in _spans(pair):
+                assert Window(speaker, fragment, start) in practice and (speaker, fragment, start) not in tested
+        else:
+            assert pair.window not in practice
+    assert {p.task for p in planned if p.training} == {TURING, MATCH}
+    assert sum(p.task == ATTENTION for p in planned) == 2
+
+
+def test_the_manifest_says_the_practice_windows_are_kept_apart(source):
+    planned = plan(source, 12.0, 2.0, seed=1, training_windows=3)
+    fields = pairs_module.practice_fields(planned)
+    assert fields["practice_windows_apart"] is True
+    assert {(w["speaker"], w["fragment"], w["start_s"]) for w in fields["practice_windows"]} == {
+        (p.window.speaker, p.window.fragment, p.window.start_s) for p in planned if p.training}
+
+
+def test_a_set_too_small_to_keep_practice_apart_is_refused_with_the_training_that_would_do(tmp_path):
+    two = read_source(write_source(tmp_path / "source.csv", source_rows(("1845", "3821"))), seconds=12.0)
+    plan(two, 12.0, 2.0, seed=1, training_windows=2)
+    with pytest.raises(InputError, match=r"speaker gruber has 6 windows in 2 fragments: keeping 1 of them apart "
+                                         r"for practice and attention checks leaves practice windows in 1 "
+                                         r"fragment\(s\) and test windows in 2, and each needs 2 .*; "
+                                         r"use --training 2,"):
+        plan(two, 12.0, 2.0, seed=1, training_windows=1)
