@@ -14,13 +14,14 @@ from . import motion
 from .audio import AUDIO_TOLERANCE_S as AUDIO_TOLERANCE_S
 from .audio import read_audio_info
 from .contact import sample_frames
+from .cues import SideCues, side_cues
 from .encode import ClipEncoder, EncodeSettings
 from .errors import RenderError
 from .overlay import attention_overlay, blend
 from .readers import check_motion_covers as check_motion_covers
 from .readers import load_motion
 from .retarget import AvatarPose, retarget, standing_still
-from .scene import FrameCheck, Framing, Stage, check_avatar, top_down_rgb
+from .scene import FrameCheck, Framing, Stage, check_avatar, check_framing, top_down_rgb
 
 
 @dataclass(frozen=True)
@@ -48,9 +49,11 @@ class RenderSettings:
     webm: bool = True
     avatar: str = "human"
     encode: EncodeSettings = EncodeSettings()
+    crop: str = "head"  # scene.FRAMINGS: the head shown (the default) or the paper's chin crop
 
     def __post_init__(self):
         check_avatar(self.avatar)
+        check_framing(self.crop)
 
     @property
     def frame_count(self) -> int:
@@ -58,17 +61,19 @@ class RenderSettings:
 
     @property
     def framing(self) -> Framing:
-        """What a Stage for these settings is built with: picture size and avatar."""
-        return Framing(width=self.width, height=self.height, avatar=self.avatar)
+        """What a Stage for these settings is built with: picture size, avatar and crop."""
+        return Framing(width=self.width, height=self.height, avatar=self.avatar, crop=self.crop)
 
 
 @dataclass(frozen=True)
 class ClipResult:
+    """What a clip rendered; ``sides`` the left and right avatar's figures (``stimuli.cues``)."""
+
     mp4: Path
     webm: Path | None
     poster: Path
     frame_count: int
-    hand_outside_frames: int
+    sides: tuple[SideCues, SideCues]
     contact_frames: tuple = field(repr=False)
     pose_s: float = 0.0
     render_s: float = 0.0
@@ -83,7 +88,14 @@ def pose_for(side_motion: Excerpt | None, settings: RenderSettings) -> AvatarPos
     check_motion_covers(sequence, side_motion.start_s, settings.seconds)
     keypoints = motion.prepare(sequence.keypoints, sequence.fps, side_motion.start_s, settings.seconds,
                                settings.fps)
-    return retarget(keypoints)
+    return retarget(keypoints, settings.fps)
+
+
+def snap_step(side_motion: Excerpt | None, settings: RenderSettings) -> int:
+    """Video frames between samples at the side's source rate, over which ``stimuli.cues`` counts snaps."""
+    if side_motion is None:
+        return 1
+    return max(1, round(settings.fps / load_motion(side_motion.path).fps))
 
 
 def render_clip(stage: Stage, spec: ClipSpec, settings: RenderSettings, mp4: str | Path,
@@ -133,6 +145,8 @@ def render_clip(stage: Stage, spec: ClipSpec, settings: RenderSettings, mp4: str
         encode_s += time.perf_counter() - t1
         if check.head_visible:
             raise RenderError(f"the head entered the picture in frames {check.head_visible[:5]}")
+        sides = tuple(side_cues(pose, settings.frame_count, len(outside), snap_step(excerpt, settings))
+                      for pose, outside, excerpt in zip(poses, check.hand_outside, (spec.left, spec.right)))
         Image.fromarray(contact[0]).save(temps[-1], format="JPEG", quality=88)
         for temp, final in zip(temps, finals):
             os.replace(temp, final)
@@ -142,5 +156,5 @@ def render_clip(stage: Stage, spec: ClipSpec, settings: RenderSettings, mp4: str
             temp.unlink(missing_ok=True)
         raise
     return ClipResult(mp4=mp4, webm=webm, poster=poster, frame_count=settings.frame_count,
-                      hand_outside_frames=len(check.hand_outside), contact_frames=tuple(contact),
+                      sides=(sides[0], sides[1]), contact_frames=tuple(contact),
                       pose_s=pose_s, render_s=render_s, encode_s=encode_s)

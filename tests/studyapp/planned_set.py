@@ -23,7 +23,7 @@ def planned_study(tmp_path: Path, counts, seconds=1.0, stride=1.0, training=8, a
                  for f in fragments for row in rows if row[1] == f and row[2] == "gan"]
     source = read_source(write_source(tmp_path / "source.csv", rows), seconds=seconds)
     settings = RenderSettings(seconds=seconds)
-    entries = [manifest_entry(order, f"s{k:04d}", settings, 0)
+    entries = [manifest_entry(order, f"s{k:04d}", settings, None)
                for k, order in enumerate(o for pair in plan(source, seconds, stride, 1, training, attention)
                                          for o in pair.orders())]
     study = Study.objects.create(slug=slug, sound_check=False, **counts)
