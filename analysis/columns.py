@@ -53,6 +53,8 @@ RESPONSE = (
     Column("media_requested_at", TIME, optional=True),
     Column("media_bytes", COUNT, optional=True),
     Column("window_seen", BOOLEAN, optional=True, simulated="false"),
+    # Whether the trial showed a motion an earlier trial of the participant showed: excluded by default.
+    Column("motion_seen", BOOLEAN, optional=True, simulated="false"),
     # How the clip played, from the page's events (studyapp/playback.py): excluding stalled or hidden trials.
     Column("stalls", COUNT, optional=True),
     Column("stall_ms", COUNT, optional=True),

@@ -201,6 +201,8 @@ class Exclusions:
     unfetched: int = 0
     stalled: int = 0
     hidden: int = 0
+    motion_seen: int = 0
+    """Trials showing a motion the participant met in an earlier trial (a remembered motion can give the answer)."""
     completion: str = ""
     """How completion was known, or why it was not applied, in words."""
     not_applied: tuple[str, ...] = ()
@@ -281,10 +283,17 @@ def apply_exclusions(frame: pd.DataFrame, relaxed: bool = False, rules: Rules | 
     incomplete = test & ~by_failed & ~frame.participant.isin(finished) & strict
     unfetched = test & ~by_failed & ~incomplete & ~fetched & strict
     rest = test & ~by_failed & ~incomplete & ~unfetched
+    if "motion_seen" in frame.columns:
+        seen = frame.motion_seen.fillna(False).astype(bool)
+    else:
+        seen = pd.Series(False, index=frame.index)
+        not_applied.append("Trials showing a motion met in an earlier trial could not be excluded: the export has no "
+                           "motion_seen (it predates the server recording it).")
     interrupted = rest & frame.interrupted & strict
-    stalled = rest & ~interrupted & stall & strict
-    hidden = rest & ~interrupted & ~stalled & hide & strict
-    dropped = training | attention | by_failed | incomplete | unfetched | interrupted | stalled | hidden
+    repeated = rest & ~interrupted & seen & strict
+    stalled = rest & ~interrupted & ~repeated & stall & strict
+    hidden = rest & ~interrupted & ~repeated & ~stalled & hide & strict
+    dropped = training | attention | by_failed | incomplete | unfetched | interrupted | repeated | stalled | hidden
     kept = frame[~dropped].copy()
     kept["chose_left"] = kept.chosen_side == "left"
     # The outcome each hypothesis is about: choosing the target, or the other side (task 1: generated taken for real).
@@ -298,7 +307,7 @@ def apply_exclusions(frame: pd.DataFrame, relaxed: bool = False, rules: Rules | 
                             int(by_failed.sum()), int(interrupted.sum()), len(kept),
                             int(frame.participant.nunique()), int(kept.participant.nunique()),
                             len(unfinished), int(incomplete.sum()), int(unfetched.sum()), int(stalled.sum()),
-                            int(hidden.sum()), completion, tuple(not_applied))
+                            int(hidden.sum()), int(repeated.sum()), completion, tuple(not_applied))
 
 
 @dataclass(frozen=True)

@@ -109,7 +109,8 @@ def _flow(results: Results) -> list[str]:
               f"completion {e.completion})",
               f"- trials whose clip was never fetched: "
               f"{'kept (--keep-unfetched)' if rules.keep_unfetched else e.unfetched}",
-              f"- interrupted trials: {e.interrupted}"]
+              f"- interrupted trials: {e.interrupted}",
+              f"- trials showing a motion met in an earlier trial (motion_seen): {e.motion_seen}"]
     for count, limit, what in ((e.stalled, rules.max_stall_ms, "stalled"), (e.hidden, rules.max_hidden_ms,
                                                                            "hidden (tab in the background)")):
         lines.append(f"- trials {what} longer than {limit:g} ms: {count}" if limit is not None else

@@ -501,7 +501,7 @@ def _mixed(task: Task, system: str, frame: pd.DataFrame, alpha: float) -> MixedM
 
 
 RELAXED = ("exclusions relaxed (attention failures, participants who never finished, clips never fetched, "
-           "interrupted, stalled and hidden trials kept)")
+           "interrupted, motion_seen, stalled and hidden trials kept)")
 
 
 def _key(task: Task, system: str, systems: tuple[str, ...]) -> str:

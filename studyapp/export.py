@@ -40,7 +40,7 @@ def response_rows(study: Study) -> Iterator[Row]:
             "ended_at": _time(trial.ended_at), "answered_at": _time(trial.answered_at), "response_ms": response_ms,
             "interrupted": _flag(trial.interrupted), "attention_failed": _flag(p.attention_failures > 0),
             "media_requested_at": _time(trial.media_requested_at), "media_bytes": trial.media_bytes,
-            "window_seen": _flag(trial.window_seen),
+            "window_seen": _flag(trial.window_seen), "motion_seen": _flag(trial.motion_seen),
             **asdict(playback.summarize(trial.client_events)), "system": s.system,
         })
 
