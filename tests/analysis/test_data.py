@@ -117,10 +117,23 @@ def test_relaxed_exclusions_keep_attention_failures_and_interrupted_trials():
     assert not relaxed.training.any() and "attention" not in set(relaxed.task)
 
 
+def test_trials_showing_a_motion_met_before_are_excluded_unless_relaxed():
+    frame = simulate(20, 6, 0.5, 0.5, seed=4)
+    test = frame.index[(frame.training == "false") & (frame.task != "attention")]
+    frame.loc[test[::5], "motion_seen"] = "true"
+    frame = parse(frame)
+    kept, exclusions = apply_exclusions(frame)
+    assert exclusions.motion_seen == len(test[::5]) and not kept.motion_seen.any() and every_reason_adds_up(exclusions)
+    relaxed, _ = apply_exclusions(frame, relaxed=True)
+    assert relaxed.motion_seen.sum() == len(test[::5]) and len(relaxed) == len(kept) + exclusions.motion_seen
+    older, older_exclusions = apply_exclusions(parse(simulate(20, 6, 0.5, 0.5, seed=4).drop(columns=["motion_seen"])))
+    assert any("motion met in an earlier trial could not be excluded" in n for n in older_exclusions.not_applied)
+
+
 def every_reason_adds_up(exclusions):
     return exclusions.kept + exclusions.training + exclusions.attention_trials + \
         exclusions.failed_participant_responses + exclusions.incomplete_responses + exclusions.unfetched + \
-        exclusions.interrupted + exclusions.stalled + exclusions.hidden == exclusions.responses
+        exclusions.interrupted + exclusions.motion_seen + exclusions.stalled + exclusions.hidden == exclusions.responses
 
 
 def test_trials_whose_clip_was_never_fetched_are_excluded_unless_kept():

@@ -71,6 +71,9 @@ def test_it_exports_what_of_each_clip_was_sent(study, tmp_path):
     seen = {(t.participant.pseudonym, t.index): str(t.window_seen).lower()
             for t in Trial.objects.filter(answered_at__isnull=False).select_related("participant")}
     assert {(r["participant"], int(r["trial_index"])): r["window_seen"] for r in rows} == seen
+    repeated = {(t.participant.pseudonym, t.index): str(t.motion_seen).lower()
+                for t in Trial.objects.filter(answered_at__isnull=False).select_related("participant")}
+    assert {(r["participant"], int(r["trial_index"])): r["motion_seen"] for r in rows} == repeated
 
 
 @pytest.mark.parametrize("agent", ['=HYPERLINK("https://evil.example","x")', "@SUM(1+1)*cmd|' /C calc'!A0",
