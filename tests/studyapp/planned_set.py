@@ -13,19 +13,24 @@ from studyapp.models import Study
 from tests.conftest import delayed, prediction, source_rows, write_source
 
 
-def planned_study(tmp_path: Path, counts, seconds=1.0, stride=1.0, training=8, attention=4, systems=1,
-                  fragments=("1845", "3821", "3838"), slug="planned"):
-    """(study, {stimulus key: manifest entry}) for the set planned over the real fragments; with ``systems=2`` a
-    second system, the first one delayed."""
+def planned_entries(tmp_path: Path, seconds=1.0, stride=1.0, training=8, attention=4, systems=1,
+                    fragments=("1845", "3821", "3838")):
+    """The manifest entries of the set planned over the real fragments (not rendered); with ``systems=2`` a second
+    system, the first one delayed."""
     rows = source_rows(fragments)
     if systems == 2:
         rows += [["gruber", f, "late", delayed(prediction(f), tmp_path / f"late_{f}.txt"), row[4]]
                  for f in fragments for row in rows if row[1] == f and row[2] == "gan"]
     source = read_source(write_source(tmp_path / "source.csv", rows), seconds=seconds)
     settings = RenderSettings(seconds=seconds)
-    entries = [manifest_entry(order, f"s{k:04d}", settings, None)
-               for k, order in enumerate(o for pair in plan(source, seconds, stride, 1, training, attention)
-                                         for o in pair.orders())]
+    return [manifest_entry(order, f"s{k:04d}", settings, None)
+            for k, order in enumerate(o for pair in plan(source, seconds, stride, 1, training, attention)
+                                      for o in pair.orders())]
+
+
+def planned_study(tmp_path: Path, counts, slug="planned", **planning):
+    """(study, {stimulus key: manifest entry}) for the set ``planned_entries`` plans."""
+    entries = planned_entries(tmp_path, **planning)
     study = Study.objects.create(slug=slug, sound_check=False, **counts)
     for entry in entries:
         _stimulus(entry, study=study, mp4=f"{entry['id']}.mp4", poster=f"{entry['id']}.jpg").save()
