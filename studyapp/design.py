@@ -326,9 +326,7 @@ def _draw(by_pair, counts, shown, rng):
                               for p, side in zip(picked, _balanced_sides(len(picked), rng))]
         rng.shuffle(blocks[block.name])
 
-    # Test blocks first, then practice; within each, a task whose two sides are one system's motions first: its
-    # pairs' fixed partners leave it fewer fresh choices than a task whose pairs share their window.
-    for block in sorted(BLOCKS, key=lambda b: (b.training, b.task.target is not None)):
+    for block in sorted(BLOCKS, key=lambda b: b.training):  # test blocks first, in the registry's order
         pick(block)
     pairs, windows, motions = _pairs_for(by_pair, ATTENTION)
     for k, pair in enumerate(_pick_pairs(pairs, counts[ATTENTION], shown, rng, windows, used, motions)):

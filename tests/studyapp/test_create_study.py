@@ -51,7 +51,7 @@ FRESH = ["--training-turing", "1", "--training-match", "0", "--attention", "1"]
 def test_it_says_when_the_set_cannot_keep_windows_apart(db, tiny_manifest, settings, tmp_path, capsys):
     settings.MEDIA_ROOT = tmp_path / "media"
     # A set that allows fresh motions as well: task 2's partners are test windows of task 1 too, so fewer trials.
-    call_command("create_study", "apart", str(tiny_manifest), *FRESH, "--turing", "2", "--match", "1")
+    call_command("create_study", "apart", str(tiny_manifest), *FRESH, "--turing", "1", "--match", "1")
     assert "window" not in capsys.readouterr().out
     call_command("create_study", "too-small", str(tiny_manifest), *SMALL, "--turing", "4", "--match", "4")
     out = capsys.readouterr().out
