@@ -94,17 +94,17 @@ def plan(source: Source, seconds: float, stride: float, seed: int, training_wind
     all_windows = [Window(f.speaker, f.fragment, start)
                    for f in fragments.values() for start in windows(f.duration_s, seconds, stride)]
     practice = _training_windows(all_windows, training_windows, seed)
+    kept = [w for w in all_windows if w in practice]  # in the source's order: a set's would vary between runs
     test = [w for w in all_windows if w not in practice]
     _check_apart(source, all_windows, practice, training_windows, seed, stride)
     pairs: list[Pair] = []
     for task in TASKS:
         if task.target == STILL:
-            kept = sorted(practice, key=lambda w: (w.speaker, w.fragment, w.start_s))
             chosen = random.Random(f"{seed}:{task.name}").sample(kept, min(attention_pairs, len(kept)))
             sides = ((w, *_still(fragments[(w.speaker, w.fragment)], w)) for w in chosen)
         elif task.target is None:
             sides = ((w, target, other) for w in all_windows
-                     for target, other in _mismatched(fragments, source.systems, w, practice if w in practice
+                     for target, other in _mismatched(fragments, source.systems, w, kept if w in practice
                                                       else test, seed, task))
         else:
             sides = ((w, target, other) for w in all_windows

@@ -14,8 +14,8 @@
   answer away; then, least harmful first, the pairs repeating fewest motions, then those whose window (the speech
   heard) is new, then the least-shown pairs (counts over participants still active), ties broken at random, so
   across participants every pair of a system is shown about equally often;
-- test blocks choose first, then the practice, then the attention checks, so that a set too small for fresh motions
-  throughout repeats them where they matter least (a check is not analysed); of several draws, the first with no
+- test blocks choose first, then the attention checks, then the practice, so that a set too small for fresh motions
+  throughout repeats them where they matter least (neither is analysed); of several draws, the first with no
   repeat, else the one whose analysed trials repeat fewest;
 - the target on the left in half of each block's trials (±1), then the order shuffled;
 - attention checks at random positions in the test blocks (not a system question: split across speakers only), the
@@ -289,7 +289,7 @@ def check_balance(stimuli, counts):
             f"or fewer, or render more windows of {', '.join(short)} (more fragments, or a shorter --stride)")
 
 
-ATTEMPTS = 24  # draws of a design tried before settling for the one repeating fewest motions
+ATTEMPTS = 8  # draws of a design tried before settling for the one repeating fewest motions
 
 
 def design(stimuli, counts, shown, seed):
@@ -326,10 +326,12 @@ def _draw(by_pair, counts, shown, rng):
                               for p, side in zip(picked, _balanced_sides(len(picked), rng))]
         rng.shuffle(blocks[block.name])
 
-    for block in sorted(BLOCKS, key=lambda b: b.training):  # test blocks first, in the registry's order
-        pick(block)
+    for block in BLOCKS:  # test blocks first, in the registry's order
+        if not block.training:
+            pick(block)
+    # Checks' speech is not counted as heard: their motions are what a later trial could give away.
     pairs, windows, motions = _pairs_for(by_pair, ATTENTION)
-    for k, pair in enumerate(_pick_pairs(pairs, counts[ATTENTION], shown, rng, windows, used, motions)):
+    for k, pair in enumerate(_pick_pairs(pairs, counts[ATTENTION], shown, rng, {}, used, motions)):
         into = blocks[TEST_BLOCKS[k % len(TEST_BLOCKS)]]
         lefts = sum(c.target_side == "left" for c in into)
         rights = len(into) - lefts
@@ -337,4 +339,7 @@ def _draw(by_pair, counts, shown, rng):
         # The first check in the first half of the first test block; a check placed before it is earlier still.
         into.insert(rng.randint(0, len(into) // 2) if k == 0 else rng.randint(0, len(into)),
                     by_pair[(*DRAWS_ON[ATTENTION], pair)][side])
+    for block in BLOCKS:
+        if block.training:
+            pick(block)
     return [(block.name, candidate) for block in BLOCKS for candidate in blocks[block.name]]

@@ -1,4 +1,7 @@
 import dataclasses
+import os
+import subprocess
+import sys
 
 import pytest
 
@@ -117,3 +120,13 @@ def test_a_set_too_small_to_keep_practice_apart_is_refused_with_the_training_tha
                                          r"fragment\(s\) and test windows in 2, and each needs 2 .*; "
                                          r"use --training 2,"):
         plan(two, 12.0, 2.0, seed=1, training_windows=1)
+
+
+def test_the_plan_is_the_same_in_every_process(tmp_path):
+    """Nothing depends on the order of a set of windows (which Python's hash seed changes between processes)."""
+    path = write_source(tmp_path / "source.csv", source_rows())
+    script = ("import sys; from stimuli.pairs import plan; from stimuli.source import read_source; "
+              f"print(plan(read_source({str(path)!r}, seconds=12.0), 12.0, 2.0, 1))")
+    runs = {subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True,
+                           env={**os.environ, "PYTHONHASHSEED": str(seed)}).stdout for seed in (1, 2, 3)}
+    assert len(runs) == 1 and "pair-0" in runs.pop()
