@@ -216,8 +216,14 @@ def check_motions(study, samples=12):
         if not _most_repeats(candidates, practice_only, 4):
             trial = dict(counts)
             for block in reversed(test_blocks):  # fewer of the later block first, then of the earlier
-                while trial[block.count_field] and _most_repeats(candidates, trial, 4):
-                    trial[block.count_field] -= 1
+                low, high = 0, trial[block.count_field]  # the most that repeats nothing, by halving
+                while low < high:
+                    middle = (low + high + 1) // 2
+                    if _most_repeats(candidates, {**trial, block.count_field: middle}, 4):
+                        high = middle - 1
+                    else:
+                        low = middle
+                trial[block.count_field] = low
                 if not _most_repeats(candidates, trial, 4):
                     fewer = {b.count_field: trial[b.count_field] for b in test_blocks}
                     break
