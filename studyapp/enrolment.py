@@ -1,4 +1,6 @@
 """Enrolment: who may take part, who is sent back to their own participation, and a new participant's trials."""
+import hashlib
+import hmac
 import secrets
 from datetime import timedelta
 from typing import TYPE_CHECKING
@@ -8,10 +10,15 @@ from django.db import IntegrityError, models, transaction
 from django.db.models import Q
 
 from .identity import Identity
-from .refusals import AlreadyTookPart
+from .refusals import AlreadyTookPart, TooManyEnrolments
 
 if TYPE_CHECKING:
     from .models import Participant  # noqa: F401 - the queryset's model, for the type checker
+
+
+def address_key(address: str) -> str:
+    """A keyed hash of a client's address: enough to count its enrolments, not to tell where it is."""
+    return hmac.new(settings.SECRET_KEY.encode(), f"address:{address}".encode(), hashlib.sha256).hexdigest()[:16]
 
 
 class ParticipantQuerySet(models.QuerySet["Participant"]):
@@ -43,9 +50,11 @@ class ParticipantQuerySet(models.QuerySet["Participant"]):
             return existing
         raise AlreadyTookPart("you have already taken part in this study")
 
-    def enroll(self, study, identity: Identity, now, user_agent="", declined=False):
+    def enroll(self, study, identity: Identity, now, user_agent="", declined=False, address=""):
         """The participant for this identity: their existing one, or a new one with their trials allocated.
-        A decline made under another session is replaced, never kept as a lock-out."""
+        A decline made under another session is replaced, never kept as a lock-out. New participants from one
+        ``address`` (a client's, as address_key gives it) are limited to ENROLMENTS_PER_ADDRESS in
+        ENROLMENT_WINDOW_MINUTES (0: no limit): TooManyEnrolments beyond."""
         existing = self.returning(study, identity)
         if existing:
             return existing
@@ -53,6 +62,12 @@ class ParticipantQuerySet(models.QuerySet["Participant"]):
         try:
             with transaction.atomic():
                 type(study).objects.select_for_update().filter(pk=study.pk).first()
+                limit = settings.ENROLMENTS_PER_ADDRESS
+                if address and limit and self.filter(
+                        address=address,
+                        created_at__gte=now - timedelta(minutes=settings.ENROLMENT_WINDOW_MINUTES)).count() >= limit:
+                    raise TooManyEnrolments(f"at most {limit} people may start a study from one address in "
+                                            f"{settings.ENROLMENT_WINDOW_MINUTES} minutes")
                 if identity.worker_id:
                     self.filter(study=study, worker_id=identity.worker_id, status=statuses.DECLINED).delete()
                 participant = self.create(
@@ -60,7 +75,7 @@ class ParticipantQuerySet(models.QuerySet["Participant"]):
                     assignment_id=identity.assignment_id, hit_id=identity.hit_id, session_id=identity.session_id,
                     platform_study_id=identity.platform_study_id, turk_submit_to=identity.turk_submit_to,
                     status=statuses.DECLINED if declined else statuses.CONSENTED,
-                    seed=secrets.randbits(48), created_at=now, last_seen_at=now,
+                    seed=secrets.randbits(48), created_at=now, last_seen_at=now, address=address,
                     user_agent=user_agent[:500].replace("\x00", ""))
                 if not declined:
                     participant.allocate(now)

@@ -37,11 +37,15 @@ class Identity:
 
     @classmethod
     def from_parameters(cls, data: Mapping[str, str]) -> "Identity":
-        """The identity the platform's request parameters (GET or POST) give: MTurk's, Prolific's, or a pilot's."""
+        """The identity the platform's request parameters (GET or POST) give: MTurk's, Prolific's, or a pilot's.
+        A worker id comes with its platform session (MTurk's assignment and HIT, Prolific's session), or is refused:
+        the session is what lets a worker resume, never the worker id alone."""
         if data.get("workerId") or data.get("assignmentId"):
+            _require(data, ("workerId", "assignmentId", "hitId"), "MTurk")
             return cls("mturk", worker_id=data.get("workerId", ""), assignment_id=data.get("assignmentId", ""),
                        hit_id=data.get("hitId", ""), turk_submit_to=data.get("turkSubmitTo", ""))
-        if data.get("PROLIFIC_PID"):
+        if data.get("PROLIFIC_PID") or data.get("SESSION_ID"):
+            _require(data, ("PROLIFIC_PID", "SESSION_ID"), "Prolific")
             return cls("prolific", worker_id=data.get("PROLIFIC_PID", ""), session_id=data.get("SESSION_ID", ""),
                        platform_study_id=data.get("STUDY_ID", ""))
         return cls("pilot")
@@ -49,5 +53,12 @@ class Identity:
     def same_session(self, participant) -> bool:
         """Whether this arrival is the participant's own platform session (MTurk assignment, Prolific session)."""
         if self.platform == "mturk":
-            return self.assignment_id == participant.assignment_id
-        return self.session_id == participant.session_id
+            return bool(self.assignment_id) and self.assignment_id == participant.assignment_id
+        return bool(self.session_id) and self.session_id == participant.session_id
+
+
+def _require(data, names, platform):
+    missing = [name for name in names if not data.get(name)]
+    if missing:
+        raise BadIdentity(f"{' and '.join(missing)} {'is' if len(missing) == 1 else 'are'} missing: {platform} sends "
+                          f"{', '.join(names)} together")

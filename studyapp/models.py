@@ -37,11 +37,14 @@ from .refusals import (
     NoSuchTrial,
     NotCurrent,
     NotStarted,
+    OffPath,
     ParticipationEnded,
     Refused,
     TooEarly,
     TooLateToUndo,
+    TooManyEnrolments,
     TooManyEvents,
+    UnknownHit,
     UnknownParticipant,
     WrongToken,
 )
@@ -50,9 +53,9 @@ from .trials import CHOICES, MAX_EVENT_CHARS, MAX_EVENTS, SIDES, Trial
 __all__ = [
     "CHOICES", "MAX_EVENTS", "MAX_EVENT_CHARS", "MTURK_SUBMIT_HOSTS", "SIDES", "TASKS", "AlreadyAnswered",
     "AlreadyStarted", "AlreadyTookPart", "BadBody", "BadIdentity", "BodyTooLarge", "Hit", "Identity", "InvalidChoice",
-    "InvalidCount", "MediaRefused", "NoSoundCheck", "NoSuchTrial", "NotCurrent", "NotStarted", "Participant",
-    "ParticipationEnded", "Refused", "Stimulus", "Study", "TooEarly", "TooLateToUndo", "TooManyEvents", "Trial",
-    "UnknownParticipant", "WrongToken",
+    "InvalidCount", "MediaRefused", "NoSoundCheck", "NoSuchTrial", "NotCurrent", "NotStarted", "OffPath", "Participant",
+    "ParticipationEnded", "Refused", "Stimulus", "Study", "TooEarly", "TooLateToUndo", "TooManyEnrolments",
+    "TooManyEvents", "Trial", "UnknownHit", "UnknownParticipant", "WrongToken",
 ]
 
 TASKS = [(task.name, task.title) for task in tasks.TASKS]
@@ -248,6 +251,8 @@ class Participant(models.Model):
     trials_answered = models.PositiveIntegerField(
         default=0, help_text="Answers come in order, so this is also the index of the trial to answer next.")
     user_agent = models.TextField(blank=True, default="")
+    address = models.CharField(max_length=16, blank=True, default="", db_index=True, help_text=(
+        "A keyed hash of the address the participant enrolled from: counts enrolments per address; never exported."))
     block_seen = models.CharField(max_length=20, blank=True, default="",
                                   help_text="The block whose screen the participant last read.")
     sound_check_tones = models.PositiveSmallIntegerField(null=True, blank=True,
@@ -314,6 +319,16 @@ class Participant(models.Model):
         if self.status in self.STOPPED:
             raise ParticipationEnded("this participation has ended")
 
+    def check_reached(self, trial):
+        """Refuses a trial's start until the pages before it were done: the instructions, the sound check (when the
+        study has one) and the screen of the trial's block."""
+        if self.status != self.STARTED:
+            raise OffPath("the instructions come before the first video")
+        if self.needs_sound_check():
+            raise OffPath("the sound check comes before the first video")
+        if self.block_seen != trial.block:
+            raise OffPath("the screen before this part comes before its first video")
+
     @property
     def code(self):
         """The completion code this participant is shown: their own, or the study's for a row that has none."""
@@ -343,15 +358,23 @@ class Participant(models.Model):
             heard = int(answer)
         except (TypeError, ValueError):
             raise InvalidCount("the count must be a whole number") from None
-        self.sound_check_attempts += 1
-        update = ["sound_check_attempts", "sound_check_tones", "sound_check_passed"]
-        if heard == self.sound_check_tones:
-            self.sound_check_passed = True
-        elif self.sound_check_attempts >= soundcheck.ATTEMPTS:
-            self.sound_check_passed, self.status, self.completed_at = False, self.FLAGGED, now
-            update += ["status", "completed_at"]
-        self.sound_check_tones = None
-        self.save(update_fields=update)
+        with transaction.atomic():  # under the row's lock: each drawn count takes one guess, however many race
+            current = Participant.objects.select_for_update().only(
+                "status", "sound_check_tones", "sound_check_attempts", "sound_check_passed").get(pk=self.pk)
+            self.status, self.sound_check_tones = current.status, current.sound_check_tones
+            self.sound_check_attempts, self.sound_check_passed = (current.sound_check_attempts,
+                                                                  current.sound_check_passed)
+            if self.status != self.STARTED or not self.needs_sound_check() or self.sound_check_tones is None:
+                raise NoSoundCheck("there is no sound check to answer")
+            self.sound_check_attempts += 1
+            update = ["sound_check_attempts", "sound_check_tones", "sound_check_passed"]
+            if heard == self.sound_check_tones:
+                self.sound_check_passed = True
+            elif self.sound_check_attempts >= soundcheck.ATTEMPTS:
+                self.sound_check_passed, self.status, self.completed_at = False, self.FLAGGED, now
+                update += ["status", "completed_at"]
+            self.sound_check_tones = None
+            self.save(update_fields=update)
         return bool(self.sound_check_passed)
 
     def block_screen(self, trial):
@@ -368,6 +391,9 @@ class Participant(models.Model):
             raise TooLateToUndo("this decline can no longer be undone")
         with transaction.atomic():
             Study.objects.select_for_update().filter(pk=self.study_id).first()
+            if Participant.objects.select_for_update().filter(pk=self.pk).values_list("status", flat=True).get() \
+                    != self.DECLINED:
+                return  # undone by a request that took the lock first (a double click, two tabs)
             self.status, self.last_seen_at = self.CONSENTED, now
             self.save(update_fields=["status", "last_seen_at"])
             self.allocate(now)

@@ -79,6 +79,9 @@ class Reconciliation:
     unfinished: tuple = ()  # (assignment id, status here, answers): submitted at MTurk, never finished here
     wrong_codes: tuple = ()  # submitted at MTurk with a completion code other than the participant's
     released: tuple = ()  # assignments that expired unsubmitted: their workers may come back with a new one
+    # (assignment id, HIT id) of participants whose HIT is none of the study's: MTurk never gave that assignment
+    unknown_hits: tuple = ()
+    released_unknown: tuple = ()  # those of them released (release_unknown): the real worker may now take part
 
 
 def submitted_code(assignment):
@@ -110,9 +113,10 @@ def assignments(mturk, hit_id):
             return
 
 
-def reconcile(mturk, study, live=False, now=None):
+def reconcile(mturk, study, live=False, now=None, release_unknown=False):
     """Brings the database in line with MTurk, grants the 'took this study' qualification, and reports what
-    disagrees: assignments unknown here, submitted without finishing, or with another completion code."""
+    disagrees: assignments unknown here, submitted without finishing, or with another completion code, and
+    participants whose HIT is none of the study's (a made-up entry), released when ``release_unknown``."""
     now = now or timezone.now()
     seen, marked, unknown, unfinished, wrong_codes = 0, 0, [], [], []
     remote = set()
@@ -142,6 +146,7 @@ def reconcile(mturk, study, live=False, now=None):
             created_at__lt=now - timedelta(seconds=hit.assignment_duration_s)).exclude(assignment_id__in=remote)
         released += list(expired.values_list("assignment_id", flat=True))
         expired.update(assignment_released=True)
+    unknown_hits, released_unknown = _unknown_hits(study, release_unknown)
     qualified = 0
     qualification = Hit.objects.filter(study=study, live=live).exclude(qualification_type_id="").first()
     finished = Participant.objects.filter(study=study, platform="mturk", status__in=Participant.REACHED_THE_END)
@@ -154,7 +159,22 @@ def reconcile(mturk, study, live=False, now=None):
     missing = tuple(p.assignment_id for p in finished.filter(status=Participant.COMPLETED)
                     if p.assignment_id and p.assignment_id not in remote)
     return Reconciliation(seen, marked, qualified, tuple(unknown), missing, tuple(unfinished), tuple(wrong_codes),
-                          tuple(released))
+                          tuple(released), unknown_hits, released_unknown)
+
+
+def _unknown_hits(study, release):
+    """MTurk participants still under way whose HIT the study never recorded (mturk_create_hit records every one):
+    their assignment is not MTurk's, and the worker id may be someone else's, locked out by it."""
+    hits = Hit.objects.filter(study=study).values_list("hit_id", flat=True)
+    if not hits.exists():
+        return (), ()
+    made_up = Participant.objects.filter(study=study, platform="mturk", assignment_released=False).exclude(
+        hit_id__in=hits).exclude(status__in=Participant.REACHED_THE_END).order_by("created_at", "pk")
+    found = tuple(made_up.values_list("assignment_id", "hit_id"))
+    if not release:
+        return found, ()
+    made_up.update(assignment_released=True)
+    return found, tuple(assignment for assignment, _ in found)
 
 
 def _already(error, words):

@@ -30,6 +30,8 @@ def summarize(events):
         if not isinstance(event, dict):
             continue
         kind = event.get("type")
+        if not isinstance(kind, str):  # stored before events were checked on the way in: a list is unhashable
+            continue
         if kind in counts:
             counts[kind] += 1
         if kind == "stall":

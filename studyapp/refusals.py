@@ -89,6 +89,24 @@ class NoSoundCheck(Refused):
     status = 409
 
 
+class OffPath(Refused):
+    """A trial started before the pages that come first (instructions, sound check, the block's screen) were done."""
+
+    status = 409
+
+
+class UnknownHit(Refused):
+    """An MTurk hitId that is not one of the study's HITs."""
+
+    status = 400
+
+
+class TooManyEnrolments(Refused):
+    """More new participants from one address than any real batch sends."""
+
+    status = 429
+
+
 class TooLateToUndo(Refused):
     status = 409
 

@@ -14,13 +14,16 @@ def envlist(name, default):
     return [v.strip() for v in os.getenv(name, default).split(",") if v.strip()]
 
 
-DEBUG = envbool("DEBUG", True)
+# Off unless set: a deployment that forgets it must not show Django's debug pages. Development sets DEBUG=1
+# (bin/demo, the tests).
+DEBUG = envbool("DEBUG", False)
 DEV_SECRET_KEY = "dev-only-insecure-key-change-me"
 SECRET_KEY = os.getenv("SECRET_KEY", DEV_SECRET_KEY)
 if not DEBUG and SECRET_KEY == DEV_SECRET_KEY:
     from django.core.exceptions import ImproperlyConfigured
 
-    raise ImproperlyConfigured("DEBUG is off but SECRET_KEY is the development default: set SECRET_KEY")
+    raise ImproperlyConfigured("DEBUG is off but SECRET_KEY is the development default: set SECRET_KEY "
+                               "(or DEBUG=1 for development)")
 ALLOWED_HOSTS = envlist("ALLOWED_HOSTS", "localhost,127.0.0.1,[::1]")
 
 INSTALLED_APPS = [
@@ -130,6 +133,12 @@ ABANDON_AFTER_MINUTES = int(os.getenv("ABANDON_AFTER_MINUTES", "60"))
 ANSWER_TOLERANCE_S = float(os.getenv("ANSWER_TOLERANCE_S", "0.25"))
 # How much of its clip a trial may be sent, in files' worth: room for a browser's re-requests, not a second viewing.
 MEDIA_ALLOWANCE = float(os.getenv("MEDIA_ALLOWANCE", "1.25"))
+# New participants from one address in a window: far above what a real batch sends (each worker has their own
+# address; a lab behind one NAT sends a few), far below a script's forged enrolments. 0 turns the limit off.
+ENROLMENTS_PER_ADDRESS = int(os.getenv("ENROLMENTS_PER_ADDRESS", "30"))
+ENROLMENT_WINDOW_MINUTES = int(os.getenv("ENROLMENT_WINDOW_MINUTES", "10"))
+# The request header a proxy in front (deploy/nginx.conf) puts the client's address in; empty: the connection's.
+CLIENT_ADDRESS_HEADER = os.getenv("CLIENT_ADDRESS_HEADER", "")
 MTURK_FRAME_ANCESTORS = "https://worker.mturk.com https://workersandbox.mturk.com https://www.mturk.com"
 
 # Behind an HTTPS proxy (e.g. nginx setting X-Forwarded-Proto), for real deployments.

@@ -6,9 +6,11 @@ participant. Nothing sent before an answer names a condition.
 """
 import json
 import logging
+import math
 from functools import wraps
 
 from django.conf import settings
+from django.db import OperationalError
 from django.http import Http404, HttpResponse, JsonResponse
 from django.shortcuts import get_object_or_404, redirect, render
 from django.templatetags.static import static
@@ -19,7 +21,8 @@ from django.views.decorators.clickjacking import xframe_options_exempt
 from django.views.decorators.csrf import csrf_exempt
 from django.views.decorators.http import require_GET, require_http_methods, require_POST
 
-from . import media, path, soundcheck
+from . import clock, media, path, soundcheck
+from .enrolment import address_key
 from .identity import PARAMETERS, Identity
 from .models import Participant, Study, Trial
 from .refusals import (
@@ -34,11 +37,12 @@ from .refusals import (
     Refused,
     TooEarly,
     TooLateToUndo,
-    TooManyEvents,
+    TooManyEnrolments,
+    UnknownHit,
     UnknownParticipant,
     WrongToken,
 )
-from .trials import MAX_EVENT_CHARS
+from .trials import event_batches
 
 log = logging.getLogger("studyapp")
 
@@ -77,6 +81,11 @@ def entry(request, slug):
         if study.platform != "pilot" and identity.platform != study.platform:
             return _message(request, study, "incomplete", "This link is incomplete",
                             "Please open the study from the platform that sent you here.", status=400)
+        if identity.platform == "mturk" and study.hits.exists() and not study.hits.filter(
+                hit_id=identity.hit_id).exists():
+            return _message(request, study, "unknown-hit", "This HIT is not part of this study",
+                            "The link names a HIT this study was not published under. Please open the study from "
+                            "its HIT on Mechanical Turk.", status=UnknownHit.status)
         participant = Participant.objects.returning(study, identity)
     except BadIdentity as error:
         return _message(request, study, "incomplete", "This link is incomplete", f"{error}.", status=400)
@@ -93,10 +102,22 @@ def entry(request, slug):
     declined = data.get("consent") != "yes"
     try:
         participant = Participant.objects.enroll(study, identity, timezone.now(),
-                                                 request.headers.get("User-Agent", ""), declined)
+                                                 request.headers.get("User-Agent", ""), declined,
+                                                 address_key(_client_address(request)))
     except AlreadyTookPart:  # the same worker enrolling under another session at the same moment
         return _taken_part(request, study)
+    except TooManyEnrolments as error:
+        return _message(request, study, "busy", "Too many people are starting from your network",
+                        f"Our limit is {error}. Please try again in a few minutes.", status=TooManyEnrolments.status)
     return redirect("participant", token=participant.token)
+
+
+def _client_address(request):
+    """The client's address: the proxy's header when one is configured in front (it overwrites any the client
+    sent), the connection's otherwise."""
+    if settings.CLIENT_ADDRESS_HEADER:
+        return request.headers.get(settings.CLIENT_ADDRESS_HEADER, "").strip()[:64]
+    return request.META.get("REMOTE_ADDR", "")
 
 
 def _taken_part(request, study):
@@ -138,21 +159,22 @@ def participant(request, token):
             "study": study, "token": token, "screen": block, "part": path.part(block),
             "text": study.block_text(block.name), "question": study.question(block.task.name),
             "example": path.example_poster(participant, block)})
-    trial.serve(now)
+    reading = clock.read()
+    trial.serve(now, reading)
     return render(request, "studyapp/trial.html", {
         "study": study, "token": token, "trial": trial, "position": path.position(participant, trial),
         "question": study.question(trial.task.name),
         "training": trial.training,
         "playable": trial.may_stream() and trial.started_at is None,
         "resumed": trial.started_at is not None,
-        "config": {"token": token, "wait_ms": _remaining_ms(trial, now)},
+        "config": {"token": token, "wait_ms": _remaining_ms(trial, now, reading)},
     })
 
 
-def _remaining_ms(trial, now):
+def _remaining_ms(trial, now, reading):
     if trial.started_at is None:
         return None
-    return max(0, int((trial.answerable_from() - now).total_seconds() * 1000))
+    return max(0, int((trial.answerable_from(reading) - now).total_seconds() * 1000))
 
 
 def _finished(request, participant, token):
@@ -221,9 +243,11 @@ def undo_decline(request, token):
 
 # What the trial API reads, and no more: compiling a four-table query's columns is most of these requests' cost.
 TRIAL_API_FIELDS = (
-    "index", "participant_id", "stimulus_id", "started_at", "ended_at", "answered_at", "chosen_side", "media_closed",
-    "client_events", "stimulus__task", "stimulus__duration_s", "stimulus__target_side", "participant__status",
-    "participant__trials_answered", "participant__study_id", "participant__study__max_attention_failures")
+    "index", "block", "participant_id", "stimulus_id", "started_at", "ended_at", "answered_at", "chosen_side", "media_closed",
+    "started_boot", "started_offset_s", "stimulus__task", "stimulus__duration_s", "stimulus__target_side",
+    "participant__status", "participant__trials_answered", "participant__block_seen",
+    "participant__sound_check_passed", "participant__study_id", "participant__study__max_attention_failures",
+    "participant__study__sound_check")
 
 
 def _trial(token, index):
@@ -245,9 +269,9 @@ def _body(request):
     if len(request.body) > MAX_BODY:
         raise BodyTooLarge("request body too large")
     if not request.body:
-        return {}
+        return {}, []
     try:
-        body = json.loads(request.body)
+        body = json.loads(request.body, parse_constant=_no_constant)
     except (ValueError, UnicodeDecodeError):
         raise BadBody("request body is not JSON") from None
     except RecursionError:
@@ -255,17 +279,16 @@ def _body(request):
     if not isinstance(body, dict):
         raise BadBody("request body must be a JSON object")
     _check_json(body)
-    events = body.get("events", [])
-    if not isinstance(events, list):
-        raise BadBody("events must be a list")
-    if any(len(json.dumps(event)) > MAX_EVENT_CHARS for event in events):
-        raise TooManyEvents(f"an event is at most {MAX_EVENT_CHARS} characters")
-    return body
+    return body, event_batches(body)
+
+
+def _no_constant(name):
+    raise BadBody(f"request body contains {name}, which is not a JSON number")
 
 
 def _check_json(value):
     """Refuses what no database can store or a serialiser walk safely: deep nesting, NUL characters, lone
-    surrogates."""
+    surrogates, numbers too large to be finite (1e999)."""
     pending = [(value, 1)]
     while pending:
         item, depth = pending.pop()
@@ -276,6 +299,8 @@ def _check_json(value):
             pending.extend((v, depth + 1) for v in item.values())
         elif isinstance(item, list):
             pending.extend((v, depth + 1) for v in item)
+        elif isinstance(item, float) and not math.isfinite(item):
+            raise BadBody("request body contains a number too large to store")
         elif isinstance(item, str):
             if "\x00" in item:
                 raise BadBody("request body contains a NUL character")
@@ -289,7 +314,7 @@ def trial_api(view):
     @wraps(view)
     def wrapped(request, token, index):
         try:
-            return view(request, _trial(token, index), _body(request))
+            return view(request, _trial(token, index), *_body(request))
         except Refused as error:
             log.warning("refused %s of trial %s: %s (%s)", request.resolver_match.url_name, index, error,
                         type(error).__name__)
@@ -297,27 +322,31 @@ def trial_api(view):
             if isinstance(error, TooEarly):
                 payload["retry_after_ms"] = error.retry_after_ms
             return JsonResponse(payload, status=error.status)
+        except OperationalError as error:  # the database locked past its timeout: nothing was stored, so try again
+            log.error("database busy on %s of trial %s: %s", request.resolver_match.url_name, index, error)
+            return JsonResponse({"error": "the server is busy; please try again", "retry_after_ms": 2000},
+                                status=503, headers={"Retry-After": "2"})
     return participant_page(require_POST(wrapped))
 
 
 @trial_api
-def trial_start(request, trial, body):
-    trial.start(timezone.now())
+def trial_start(request, trial, body, batches):
+    trial.start(timezone.now(), clock.read())
     return JsonResponse({"ok": True})
 
 
 @trial_api
-def trial_events(request, trial, body):
-    trial.record_events(body.get("events", []), timezone.now(), ended=bool(body.get("ended")))
-    return JsonResponse({"ok": True})
+def trial_events(request, trial, body, batches):
+    trial.record_events(batches, timezone.now(), ended=bool(body.get("ended")))
+    return JsonResponse({"ok": True, "stored": [batch.id for batch in batches if batch.id]})
 
 
 @trial_api
-def trial_answer(request, trial, body):
+def trial_answer(request, trial, body, batches):
     token = request.resolver_match.kwargs["token"]
     if body.get("token") != token:
         raise WrongToken("the participant token in the body does not match")
-    trial.answer(body.get("choice"), timezone.now(), body.get("events", []), request.headers.get("User-Agent", ""))
+    trial.answer(body.get("choice"), timezone.now(), batches, request.headers.get("User-Agent", ""), clock.read())
     return JsonResponse({"ok": True, "next": reverse("participant", args=[token])})
 
 
@@ -355,11 +384,13 @@ def trial_media(request, media_token, name):
         raise Http404("no such media")
     if name == "poster.jpg":
         return media.serve(request, files[name])
+    # One allowance for the trial across its files: a WebM then an MP4 is still about one viewing in all.
     size = media.file_size(files[name])
+    largest = max(media.file_size(files[clip]) for clip in ("clip.mp4", "clip.webm") if files[clip])
     try:
-        trial.check_media(size)
+        trial.check_media(largest)
     except MediaRefused as error:
         log.warning("refused %s: %s", name, error)
         return JsonResponse({"error": str(error)}, status=MediaRefused.status)
     trial.media_requested(timezone.now())
-    return media.serve(request, files[name], allow=lambda count: trial.take_media_bytes(count, size))
+    return media.serve(request, files[name], allow=lambda count: trial.take_media_bytes(count, size, largest))

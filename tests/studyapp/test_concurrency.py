@@ -8,8 +8,10 @@ from django.db import connection
 from django.test import Client
 from django.utils import timezone
 
+from studyapp import soundcheck
 from studyapp.importing import import_study
 from studyapp.models import Identity, Participant, Trial
+from studyapp.refusals import NoSoundCheck
 from tests.studyapp.conftest import COUNTS, Walker
 
 
@@ -96,11 +98,11 @@ def test_events_racing_with_answers_on_one_trial_are_all_kept(race_study):
             return lambda: Client().post(url, json.dumps({"token": walker.token, **body}),
                                          content_type="application/json")
 
-        answers = [post(f"{base}/answer", {"choice": "A", "events": [{"type": "answer-event", "k": k}]})
+        answers = [post(f"{base}/answer", {"choice": "A", "events": [{"type": "pause", "k": k}]})
                    for k in range(4)]
         responses = together(*answers, post(f"{base}/events", {"events": [{"type": "visibility"}]}))
         stored = Trial.objects.get(pk=trial.pk)
-        answers = [e for e in stored.client_events if e["type"] == "answer-event"]
+        answers = [e for e in stored.client_events if e["type"] == "pause"]
         assert len(answers) == 1, stored.client_events  # the winning answer's events, once
         # The events POST either came first (kept) or after the answer (refused: nothing lost silently).
         kept = any(e["type"] == "visibility" for e in stored.client_events)
@@ -123,3 +125,42 @@ def test_tabs_fetching_one_clip_at_once_get_about_one_files_worth_in_all(race_st
     stored = Trial.objects.get(pk=trial.pk)
     assert sum(map(len, received)) == stored.media_bytes <= int(size * settings.MEDIA_ALLOWANCE)
     assert size in map(len, received)  # one tab got the whole clip
+
+
+def test_parallel_undos_of_a_decline_restore_one_participation(race_study):
+    walker = Walker(race_study, worker="UNDO")
+    walker.enter()
+    walker.consent(agree=False)
+    url = f"/p/{walker.token}/undo-decline"
+    statuses = together(*[lambda: Client().post(url).status_code for _ in range(6)])
+    assert all(status in (302, 409) for status in statuses), statuses
+    participant = walker.participant
+    assert participant.status == Participant.CONSENTED
+    assert participant.trials.count() == participant.trials_total > 0
+
+
+def test_parallel_guesses_at_the_sound_check_count_as_one_attempt_each(race_study):
+    walker = Walker(race_study, worker="GUESS")
+    walker.enter()
+    walker.consent()
+    walker.post(f"/p/{walker.token}/instructions")
+    for attempt in range(1, soundcheck.ATTEMPTS + 1):
+        walker.page()  # draws this attempt's count
+        guessers = [Participant.objects.get(worker_id="GUESS") for _ in range(5)]
+
+        def guess(participant, heard):
+            def job():
+                try:
+                    return participant.answer_sound_check(str(heard), timezone.now())
+                except NoSoundCheck:
+                    return None
+            return job
+
+        # Every count the audio can hold, guessed at once: only one guess may meet this attempt's tones.
+        results = together(*[guess(p, heard) for p, heard in zip(guessers, range(soundcheck.FEWEST,
+                                                                                soundcheck.MOST + 1))])
+        stored = Participant.objects.get(worker_id="GUESS")
+        assert sum(result is not None for result in results) == 1, results
+        assert stored.sound_check_attempts == attempt
+        if stored.sound_check_passed:
+            break

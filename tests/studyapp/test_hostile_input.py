@@ -5,6 +5,7 @@ import logging
 from datetime import timedelta
 
 import pytest
+from django.core.management import call_command
 from django.test import Client
 from django.utils import timezone
 from hypothesis import HealthCheck, given, settings
@@ -188,7 +189,7 @@ def test_events_for_an_answered_trial_are_refused(victim):
     Trial.objects.filter(pk=trial.pk).update(started_at=timezone.now() - timedelta(seconds=9))
     assert victim.answer(trial.index, "A").status_code == 200
     before = snapshot()
-    response = victim.post_json(f"/p/{victim.token}/trial/{trial.index}/events", {"events": [{"type": "x"}]})
+    response = victim.post_json(f"/p/{victim.token}/trial/{trial.index}/events", {"events": [{"type": "pause"}]})
     check(response)
     assert response.status_code == 409 and snapshot() == before
 
@@ -324,3 +325,48 @@ def test_any_platform_parameters_are_stored_or_refused_with_a_400(study, worker,
                                                                         "https://workersandbox.mturk.com"))
     if not storable and (worker or assignment) and assignment != "ASSIGNMENT_ID_NOT_AVAILABLE" and worker:
         assert response.status_code == 400 and Participant.objects.count() == before
+
+
+# Events are checked on the way in: a known type, finite numbers, bounded fields.
+
+@pytest.mark.parametrize("event", [
+    {"type": ["stall"]}, {"type": {"stall": 1}}, {"type": "no-such-type"}, {"t": 1}, "stall", None, 3,
+    {"type": "stall", "ms": [1]}, {"type": "stall", "ms": {"x": 1}}, {"type": "stall", "note": "x" * 101},
+    {"type": "stall", "k" * 21: 1}, {"type": "stall", **{f"f{k}": k for k in range(12)}},
+])
+def test_events_that_the_page_never_sends_are_refused(victim, event):
+    trial = victim.participant.current_trial()
+    before = snapshot()
+    for endpoint, body in (("events", {"events": [event]}),
+                           ("events", {"batches": [{"id": "b1", "events": [event]}]}),
+                           ("answer", {"token": victim.token, "choice": "A", "events": [event]})):
+        response = victim.post_json(f"/p/{victim.token}/trial/{trial.index}/{endpoint}", body)
+        check(response)
+        assert response.status_code == 400, (endpoint, event)
+    assert snapshot() == before
+
+
+@pytest.mark.parametrize("number", ["NaN", "Infinity", "-Infinity", "1e999", "-1e999"])
+@pytest.mark.parametrize("endpoint", ["events", "answer"])
+def test_numbers_no_database_can_store_are_refused(victim, number, endpoint):
+    trial = victim.participant.current_trial()
+    victim.post_json(f"/p/{victim.token}/trial/{trial.index}/start", {})
+    Trial.objects.filter(pk=trial.pk).update(started_at=timezone.now() - timedelta(seconds=9))
+    before = snapshot()
+    raw = f'{{"token": "{victim.token}", "choice": "A", "events": [{{"type": "stall", "ms": {number}}}]}}'
+    response = post_raw(victim, endpoint, raw)
+    check(response)
+    assert response.status_code == 400
+    assert snapshot() == before
+    raw = f'{{"token": "{victim.token}", "choice": "A", "extra": {number}}}'
+    check(post_raw(victim, endpoint, raw))
+
+
+def test_an_export_reads_events_stored_before_they_were_checked(victim, study, tmp_path):
+    trial = victim.participant.current_trial()
+    victim.post_json(f"/p/{victim.token}/trial/{trial.index}/start", {})
+    Trial.objects.filter(pk=trial.pk).update(started_at=timezone.now() - timedelta(seconds=9))
+    assert victim.answer(trial.index, "A").status_code == 200
+    Trial.objects.filter(pk=trial.pk).update(client_events=[{"type": ["stall"]}, {"type": "stall", "ms": 5}])
+    call_command("export_responses", study.slug, "--out", str(tmp_path / "responses.csv"))
+    assert len((tmp_path / "responses.csv").read_text().splitlines()) == 2  # the header and the answered trial

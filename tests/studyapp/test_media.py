@@ -160,3 +160,23 @@ def test_the_clip_is_not_sent_after_the_answer(media_url):
     Trial.objects.filter(pk=trial.pk).update(started_at=trial.started_at - timedelta(seconds=5))
     assert walker.answer(trial.index, "A").status_code == 200
     assert walker.client.get(url, HTTP_RANGE="bytes=0-1").status_code == 410
+
+
+@pytest.mark.parametrize("order", [("clip.webm", "clip.mp4"), ("clip.mp4", "clip.webm")])
+def test_one_allowance_covers_both_files_of_a_trial(study, order):
+    walker = Walker(study, worker="BOTH")
+    walker.enter()
+    walker.consent()
+    walker.start()
+    html = walker.page().content.decode()
+    walker.post_json(f"/p/{walker.token}/trial/0/start", {})
+    urls = {u.rsplit("/", 1)[1]: u for u in walker.media_urls(html)}
+    assert {"clip.mp4", "clip.webm"} <= set(urls), "the rendered set has both files"
+    trial = Trial.objects.get(media_token=urls["clip.mp4"].split("/")[2])
+    sizes = {"clip.mp4": media.file_size(trial.stimulus.mp4), "clip.webm": media.file_size(trial.stimulus.webm)}
+    assert sizes["clip.mp4"] != sizes["clip.webm"]
+    viewings = 0.0
+    for name in order:  # a whole viewing of one, then of the other
+        response = walker.client.get(urls[name])
+        viewings += len(_body(response)) / sizes[name] if response.status_code == 200 else 0
+    assert 1.0 <= viewings <= 1.25 + 1e-3, viewings

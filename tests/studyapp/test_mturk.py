@@ -8,7 +8,7 @@ from django.core.management import CommandError, call_command
 from django.utils import timezone
 
 from studyapp import mturk
-from studyapp.models import Hit, Participant, Trial
+from studyapp.models import Hit, Identity, Participant, Trial
 from tests.studyapp.conftest import Walker, attentive
 
 
@@ -50,12 +50,12 @@ def test_it_creates_a_sandbox_hit_with_an_external_question_and_qualifications(s
             {"QualificationTypeId": "QTOOK", "Comparator": "DoesNotExist",
              "ActionsGuarded": "DiscoverPreviewAndAccept"}],
     }
-    stubber.add_response("create_hit", {"HIT": {"HITId": "HIT1", "HITTypeId": "T1"}}, expected)
+    stubber.add_response("create_hit", {"HIT": {"HITId": "H1", "HITTypeId": "T1"}}, expected)
     call_command("mturk_create_hit", "demo", "--url", "https://study.example.org/s/demo/")
     assert "created sandbox HIT HIT1" in capsys.readouterr().out
     assert calls == [False]
     hit = Hit.objects.get()
-    assert hit.hit_id == "HIT1" and not hit.live and hit.qualification_type_id == "QTOOK"
+    assert hit.hit_id == "H1" and not hit.live and hit.qualification_type_id == "QTOOK"
 
 
 def test_it_refuses_a_plain_http_url(study, stubbed):
@@ -66,12 +66,13 @@ def test_it_refuses_a_plain_http_url(study, stubbed):
 
 
 def hit(study):
-    return Hit.objects.create(study=study, hit_id="HIT1", url="https://x/s/demo/", reward="3.00", assignments=10,
+    """The HIT the Walker's entries name, as mturk_create_hit records it."""
+    return Hit.objects.create(study=study, hit_id="H1", url="https://x/s/demo/", reward="3.00", assignments=10,
                               qualification_type_id="QTOOK")
 
 
 def assignment(worker, assignment_id):
-    return {"AssignmentId": assignment_id, "WorkerId": worker, "HITId": "HIT1", "AssignmentStatus": "Submitted"}
+    return {"AssignmentId": assignment_id, "WorkerId": worker, "HITId": "H1", "AssignmentStatus": "Submitted"}
 
 
 def test_reconcile_pages_through_assignments_marks_submitted_and_qualifies(study, stubbed, capsys):
@@ -81,9 +82,9 @@ def test_reconcile_pages_through_assignments_marks_submitted_and_qualifies(study
     Walker(study, worker="W2", assignment="A2").run(attentive)
     statuses = ["Submitted", "Approved", "Rejected"]
     stubber.add_response("list_assignments_for_hit", {"Assignments": [assignment("W1", "A1")], "NextToken": "n2"},
-                         {"HITId": "HIT1", "MaxResults": 100, "AssignmentStatuses": statuses})
+                         {"HITId": "H1", "MaxResults": 100, "AssignmentStatuses": statuses})
     stubber.add_response("list_assignments_for_hit", {"Assignments": [assignment("W-stranger", "A9")]},
-                         {"HITId": "HIT1", "MaxResults": 100, "AssignmentStatuses": statuses, "NextToken": "n2"})
+                         {"HITId": "H1", "MaxResults": 100, "AssignmentStatuses": statuses, "NextToken": "n2"})
     for worker in ("W1", "W2"):
         stubber.add_response("associate_qualification_with_worker", {},
                              {"QualificationTypeId": "QTOOK", "WorkerId": worker, "IntegerValue": 1,
@@ -258,7 +259,7 @@ def test_reconcile_reports_submitted_assignments_whose_participant_never_finishe
     Walker(study, worker="W1", assignment="A1").consent(agree=False)
     stubber.add_response("list_assignments_for_hit", {"Assignments": [
         assignment("W0", "A0"), assignment("W1", "A1"), assignment("W2", "A-unknown")]},
-        {"HITId": "HIT1", "MaxResults": 100, "AssignmentStatuses": ANY})
+        {"HITId": "H1", "MaxResults": 100, "AssignmentStatuses": ANY})
     call_command("mturk_reconcile", "demo")
     out = capsys.readouterr().out
     assert "assignment A0 was submitted but never finished here (consented, 0 answers)" in out
@@ -282,7 +283,7 @@ def test_each_participant_gets_their_own_completion_code_and_reconcile_checks_it
     stubber.add_response("list_assignments_for_hit", {"Assignments": [
         {**assignment("W1", "A1"), "Answer": _answer_xml(codes[0])},
         {**assignment("W2", "A2"), "Answer": _answer_xml(codes[0])}]},  # W2 posted W1's code
-        {"HITId": "HIT1", "MaxResults": 100, "AssignmentStatuses": ANY})
+        {"HITId": "H1", "MaxResults": 100, "AssignmentStatuses": ANY})
     for worker in ("W1", "W2"):
         stubber.add_response("associate_qualification_with_worker", {}, {
             "QualificationTypeId": "QTOOK", "WorkerId": worker, "IntegerValue": 1, "SendNotification": False})
@@ -299,3 +300,94 @@ def test_the_done_page_shows_the_participants_own_code(study):
     page = walker.run(attentive)
     assert walker.participant.code.encode() in page.content
     assert study.completion_code.encode() not in page.content
+
+
+@pytest.mark.parametrize("missing", ["assignmentId", "hitId", "workerId"])
+def test_an_mturk_entry_needs_the_worker_the_assignment_and_the_hit(study, missing):
+    walker = Walker(study, worker="W-PART", assignment="A-PART")
+    del walker.params[missing]
+    if missing == "workerId":  # an assignment without a worker is MTurk's preview
+        assert b"consent" not in walker.enter().content.lower()
+    else:
+        for response in (walker.enter(), walker.post(f"/s/{study.slug}/", {**walker.params, "consent": "yes"})):
+            assert response.status_code == 400 and f"{missing} is missing".encode() in response.content
+    assert not Participant.objects.exists()
+
+
+def test_a_prolific_entry_needs_its_session(study):
+    study.platform = "prolific"
+    study.save()
+    walker = Walker(study, worker="P-NOSESSION", platform="prolific")
+    del walker.params["SESSION_ID"]
+    for response in (walker.enter(), walker.post(f"/s/{study.slug}/", {**walker.params, "consent": "yes"})):
+        assert response.status_code == 400 and b"SESSION_ID is missing" in response.content
+    assert not Participant.objects.exists()
+
+
+def test_a_worker_id_alone_never_resumes_a_participant_stored_without_a_session(study):
+    study.platform = "prolific"
+    study.save()
+    walker = Walker(study, worker="P-OLD", platform="prolific")
+    walker.enter()
+    walker.consent()
+    Participant.objects.filter(worker_id="P-OLD").update(session_id="")  # stored before sessions were required
+    assert not Identity("prolific", worker_id="P-OLD").same_session(Participant.objects.get(worker_id="P-OLD"))
+    alone = Walker(study, worker="P-OLD", platform="prolific")
+    alone.params["SESSION_ID"] = ""
+    assert alone.enter().status_code == 400
+
+
+def test_once_a_study_has_hits_an_unknown_hit_is_refused(study):
+    assert Walker(study, worker="W-EARLY", assignment="A-EARLY").enter().status_code == 200  # no HITs yet: a pilot
+    hit(study)
+    forged = Walker(study, worker="W-REAL", assignment="A-FORGED")
+    forged.params["hitId"] = "MADE-UP"
+    for response in (forged.enter(), forged.post(f"/s/{study.slug}/", {**forged.params, "consent": "yes"})):
+        assert response.status_code == 400 and b"This HIT is not part of this study" in response.content
+    assert not Participant.objects.exists()
+    real = Walker(study, worker="W-REAL", assignment="A-REAL")
+    assert real.enter().status_code == 200
+    assert real.consent().status_code == 302
+
+
+def test_reconcile_reports_and_releases_participants_of_a_hit_mturk_never_gave(study, stubbed, capsys):
+    stubber, _ = stubbed
+    forged = Walker(study, worker="W-VICTIM", assignment="A-FORGED")
+    forged.params["hitId"] = "MADE-UP"
+    forged.enter()
+    forged.consent()  # before the study's HIT was recorded
+    hit(study)
+    real = Walker(study, worker="W-VICTIM", assignment="A-REAL")
+    assert real.enter().status_code == 409
+    for _ in range(2):
+        stubber.add_response("list_assignments_for_hit", {"Assignments": []},
+                             {"HITId": "H1", "MaxResults": 100, "AssignmentStatuses": ANY})
+    call_command("mturk_reconcile", "demo")
+    assert "assignment A-FORGED names HIT MADE-UP, none of this study's" in capsys.readouterr().out
+    assert real.enter().status_code == 409  # reported, not yet released
+    call_command("mturk_reconcile", "demo", "--release-unknown")
+    assert "assignment A-FORGED of unknown HIT MADE-UP released" in capsys.readouterr().out
+    response = real.enter()
+    assert response.status_code == 302
+    participant = Participant.objects.get(worker_id="W-VICTIM")
+    assert (participant.assignment_id, participant.hit_id) == ("A-REAL", "H1")
+
+
+def test_enrolments_from_one_address_are_limited(study, settings):
+    settings.ENROLMENTS_PER_ADDRESS = 3
+    for k in range(3):
+        assert Walker(study, worker=f"W-RATE{k}", assignment=f"A{k}").consent().status_code == 302
+    over = Walker(study, worker="W-RATE3", assignment="A3")
+    response = over.post(f"/s/{study.slug}/", {**over.params, "consent": "yes"})
+    assert response.status_code == 429 and b"Please try again in a few minutes" in response.content
+    assert not Participant.objects.filter(worker_id="W-RATE3").exists()
+    elsewhere = over.client.post(f"/s/{study.slug}/", {**over.params, "consent": "yes"}, REMOTE_ADDR="10.0.0.9")
+    assert elsewhere.status_code == 302
+
+
+def test_behind_the_proxy_the_limit_counts_the_address_it_forwards(study, settings):
+    settings.ENROLMENTS_PER_ADDRESS, settings.CLIENT_ADDRESS_HEADER = 2, "X-Real-IP"
+    statuses = [Walker(study, worker=f"W-PROXY{k}", assignment=f"A{k}").client.post(
+        f"/s/{study.slug}/", {"workerId": f"W-PROXY{k}", "assignmentId": f"A{k}", "hitId": "H1", "consent": "yes"},
+        HTTP_X_REAL_IP=f"192.0.2.{k % 2}").status_code for k in range(5)]
+    assert statuses == [302, 302, 302, 302, 429]

@@ -259,3 +259,93 @@ def test_a_flagged_participants_page_says_ended(study):
     study.max_attention_failures = 1
     study.save()
     assert read_page(Walker(study, worker="W9").run(inattentive).content.decode()).kind == "ended"
+
+
+# The trial API follows the path: the pages before a trial come first.
+
+def _start(walker, index=0):
+    return walker.post_json(f"/p/{walker.token}/trial/{index}/start", {})
+
+
+def test_a_trial_cannot_start_before_the_pages_that_come_first(walker):
+    walker.enter()
+    walker.consent()
+    response = _start(walker)  # straight after consent
+    assert response.status_code == 409 and "instructions" in response.json()["error"]
+    walker.post(f"/p/{walker.token}/instructions")
+    page = read_page(walker.page().content.decode())
+    assert page.kind == "soundcheck"
+    response = _start(walker)
+    assert response.status_code == 409 and "sound check" in response.json()["error"]
+    walker.pass_screens()  # the sound check, then the first block's screen
+    trial = walker.participant.current_trial()
+    assert _start(walker, trial.index).status_code == 200
+    assert Trial.objects.get(pk=trial.pk).started_at is not None
+
+
+def test_a_trial_of_a_new_block_cannot_start_before_its_screen(walker):
+    walker.enter()
+    walker.consent()
+    walker.start()
+    first = walker.participant.current_trial()
+    following = walker.participant.trials.exclude(block=first.block).order_by("index").first()
+    # Every trial of the first block answered, as the real path does.
+    for trial in walker.participant.trials.filter(block=first.block).order_by("index"):
+        walker.watch(trial.index)
+        assert walker.answer(trial.index, "A").status_code == 200
+    response = _start(walker, following.index)
+    assert response.status_code == 409 and "screen" in response.json()["error"]
+    assert Trial.objects.get(pk=following.pk).started_at is None
+    assert read_page(walker.page().content.decode()).kind == "block"
+
+
+def test_a_study_without_a_sound_check_needs_none_before_the_first_trial(walker, study):
+    study.sound_check = False
+    study.save()
+    walker.enter()
+    walker.consent()
+    walker.post(f"/p/{walker.token}/instructions")
+    page = walker.pass_screens()
+    assert page.kind == "block"
+    assert _start(walker, walker.participant.current_trial().index).status_code == 200
+
+
+# Events are never lost: a batch sent again (its acknowledgement lost) is stored once, and the answer carries what
+# was not acknowledged.
+
+def test_a_batch_of_events_sent_again_is_stored_once(walker):
+    trial = started_trial(walker)
+    url = f"/p/{walker.token}/trial/{trial.index}/events"
+    first = {"id": "batch-1", "events": [{"type": "play", "t": 1}, {"type": "stall", "ms": 40}]}
+    for _ in range(3):
+        response = walker.post_json(url, {"batches": [first], "ended": True})
+        assert response.status_code == 200 and response.json()["stored"] == ["batch-1"]
+    second = {"id": "batch-2", "events": [{"type": "ended", "t": 2}]}
+    Trial.objects.filter(pk=trial.pk).update(started_at=timezone.now() - timedelta(seconds=5))
+    response = walker.post_json(f"/p/{walker.token}/trial/{trial.index}/answer",
+                                {"token": walker.token, "choice": "A", "batches": [first, second]})
+    assert response.status_code == 200
+    types = [e["type"] for e in Trial.objects.get(pk=trial.pk).client_events]
+    assert types == ["play", "stall", "ended-posted", "ended"]
+
+
+def test_a_batch_refused_as_too_early_goes_again_with_the_answer(walker):
+    trial = started_trial(walker)
+    url = f"/p/{walker.token}/trial/{trial.index}/answer"
+    batch = {"id": "b-early", "events": [{"type": "visibility", "state": "hidden"}, {"type": "hidden", "ms": 900}]}
+    Trial.objects.filter(pk=trial.pk).update(started_at=timezone.now())
+    assert walker.post_json(url, {"token": walker.token, "choice": "A", "batches": [batch]}).status_code == 425
+    Trial.objects.filter(pk=trial.pk).update(started_at=timezone.now() - timedelta(seconds=5))
+    assert walker.post_json(url, {"token": walker.token, "choice": "A", "batches": [batch]}).status_code == 200
+    assert Trial.objects.get(pk=trial.pk).client_events == batch["events"]
+
+
+@pytest.mark.parametrize("batches", [
+    "b1", [{"events": []}], [{"id": "", "events": []}], [{"id": "x" * 41, "events": []}], [{"id": "a b"}],
+    [{"id": "b1", "events": "stall"}], [{"id": f"b{k}", "events": []} for k in range(51)],
+])
+def test_malformed_batches_are_refused(walker, batches):
+    trial = started_trial(walker)
+    response = walker.post_json(f"/p/{walker.token}/trial/{trial.index}/events", {"batches": batches})
+    assert response.status_code == 400 and response.json()["error"]
+    assert Trial.objects.get(pk=trial.pk).client_events == []

@@ -15,3 +15,9 @@ def test_malformed_events_count_for_nothing():
               {"type": "hidden", "ms": 10 ** 12}, {"type": "hidden", "ms": True}]
     assert summarize(events) == Playback(stalls=2)
     assert summarize("not a list") == Playback()
+
+
+def test_events_stored_with_a_type_that_is_not_a_string_count_for_nothing():
+    # Rows stored before events were checked on the way in: a list or a dict as the type must not break the export.
+    events = [{"type": ["stall"], "ms": 100}, {"type": {"a": 1}}, {"type": 7}, {"type": "stall", "ms": 200}]
+    assert summarize(events) == Playback(stalls=1, stall_ms=200)

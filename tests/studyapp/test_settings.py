@@ -45,3 +45,32 @@ def test_the_sqlite_folder_is_created_on_first_connection(tmp_path):
     result = manage("migrate", "--noinput", SQLITE_PATH=str(tmp_path / "new" / "db.sqlite3"))
     assert result.returncode == 0, result.stderr
     assert (tmp_path / "new" / "db.sqlite3").is_file()
+
+
+def test_debug_is_off_unless_set():
+    env = {k: v for k, v in PRODUCTION.items() if k != "DEBUG"}
+    code = "from django.conf import settings; print(settings.DEBUG)"
+    base = {k: v for k, v in os.environ.items() if k not in ("DEBUG", "DATABASE_URL", "DJANGO_SETTINGS_MODULE")}
+    result = subprocess.run([sys.executable, "manage.py", "shell", "-c", code], cwd=ROOT, capture_output=True,
+                            text=True, env={**base, "SQLITE_PATH": "/tmp/settings-test.sqlite3", **env})
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip().splitlines()[-1] == "False"
+
+
+def test_without_debug_set_the_development_secret_is_refused():
+    base = {k: v for k, v in os.environ.items()
+            if k not in ("DEBUG", "SECRET_KEY", "DATABASE_URL", "DJANGO_SETTINGS_MODULE")}
+    result = subprocess.run([sys.executable, "manage.py", "check"], cwd=ROOT, capture_output=True, text=True,
+                            env={**base, "SQLITE_PATH": "/tmp/settings-test.sqlite3"})
+    assert result.returncode != 0 and "SECRET_KEY is the development default" in result.stderr
+
+
+def test_a_404_without_debug_set_lists_no_urls():
+    code = ("from django.test import Client; r = Client().get('/no-such-page/', HTTP_HOST='study.example.org', "
+            "secure=True); print(r.status_code, b'admin/' in r.content, b'URLconf' in r.content)")
+    env = {k: v for k, v in PRODUCTION.items() if k != "DEBUG"}
+    base = {k: v for k, v in os.environ.items() if k not in ("DEBUG", "DATABASE_URL", "DJANGO_SETTINGS_MODULE")}
+    result = subprocess.run([sys.executable, "manage.py", "shell", "-c", code], cwd=ROOT, capture_output=True,
+                            text=True, env={**base, "SQLITE_PATH": "/tmp/settings-test.sqlite3", **env})
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip().splitlines()[-1].split() == ["404", "False", "False"]

@@ -11,10 +11,13 @@ class Command(BaseCommand):
 
     def add_arguments(self, parser):
         add_common(parser)
+        parser.add_argument("--release-unknown", action="store_true", help=(
+            "release participants whose HIT is none of the study's, so that the worker whose id they carry may "
+            "take part with a real assignment"))
 
     def handle(self, *args, **options):
         study, client = study_and_client(options)
-        result = mturk.reconcile(client, study, live=options["live"])
+        result = mturk.reconcile(client, study, live=options["live"], release_unknown=options["release_unknown"])
         self.stdout.write(f"{result.assignments} assignments at MTurk; {result.marked_submitted} marked submitted; "
                           f"{result.qualified} workers qualified as having taken the study")
         for assignment in result.unknown_assignments:
@@ -31,3 +34,10 @@ class Command(BaseCommand):
                 f"assignment {assignment} was submitted with a completion code other than its participant's"))
         for assignment in result.released:
             self.stdout.write(f"assignment {assignment} expired unsubmitted: its worker may return with a new one")
+        for assignment, hit in result.unknown_hits:
+            if assignment in result.released_unknown:
+                self.stdout.write(f"assignment {assignment} of unknown HIT {hit} released: its worker may take part")
+            else:
+                self.stdout.write(self.style.WARNING(
+                    f"assignment {assignment} names HIT {hit}, none of this study's: MTurk never gave it; "
+                    f"--release-unknown lets its worker take part"))

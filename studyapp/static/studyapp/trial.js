@@ -12,7 +12,8 @@
   var choices = document.getElementById("choices");
   var radios = form.querySelectorAll("input[name=choice]");
   var next = document.getElementById("continue");
-  var events = [];
+  var events = [];  // logged, not yet in a batch
+  var pending = [];  // batches sent or to send, kept until the server acknowledges them (it stores each once)
   var watched = 0;
   var open = false;  // the choices may be used
   var playing = false;  // between Play and the clip's end: leaving warns
@@ -30,6 +31,36 @@
     body.token = config.token;
     return fetch(url, {method: "POST", headers: {"Content-Type": "application/json"},
                        body: JSON.stringify(body), credentials: "omit", cache: "no-store"});
+  }
+
+  function batchId() {
+    var bytes = new Uint8Array(12);
+    (window.crypto || window.msCrypto).getRandomValues(bytes);
+    return Array.prototype.map.call(bytes, function (b) { return ("0" + b.toString(16)).slice(-2); }).join("");
+  }
+
+  // The events logged so far become a batch with an id of its own; every batch not yet acknowledged is sent.
+  function batches() {
+    if (events.length) { pending.push({id: batchId(), events: events.splice(0, events.length)}); }
+    return pending.slice();
+  }
+
+  function acknowledged(ids) {
+    pending = pending.filter(function (batch) { return (ids || []).indexOf(batch.id) < 0; });
+  }
+
+  var answered = false;
+  // The clip's end, with the events so far: retried until acknowledged (a lost request or a busy server loses
+  // nothing), and anything still unacknowledged goes again with the answer.
+  function sendEvents(ended, delay) {
+    if (answered) { return; }
+    post(video.dataset.events, {batches: batches(), ended: ended}).then(function (response) {
+      if (response.ok) { return response.json().then(function (data) { acknowledged(data.stored); }); }
+      if (response.status >= 500 || response.status === 429) { throw new Error("busy"); }
+      // Refused for good (answered already, too many): the answer carries what is left.
+    }).catch(function () {
+      setTimeout(function () { sendEvents(ended, Math.min(2 * delay, 30000)); }, delay);
+    });
   }
 
   function show(id, visible) { var el = document.getElementById(id); if (el) { el.hidden = !visible; } }
@@ -69,12 +100,20 @@
     next.disabled = true;
     status.textContent = "Saving…";
     var send = function () {
-      var batch = events.splice(0, events.length);
-      post(form.dataset.answer, {choice: chosen.value, events: batch}).then(function (response) {
+      post(form.dataset.answer, {choice: chosen.value, batches: batches()}).then(function (response) {
         return response.json().then(function (data) { return {status: response.status, data: data}; });
       }).then(function (result) {
-        if (result.status === 200) { window.location.replace(result.data.next); return; }
-        if (result.status === 425) { setTimeout(send, result.data.retry_after_ms || 500); return; }
+        if (result.status === 200) { answered = true; window.location.replace(result.data.next); return; }
+        if (result.status === 425 || result.status === 503) {
+          setTimeout(send, result.data.retry_after_ms || 500);
+          return;
+        }
+        if (result.status === 413) {  // the events would not fit: the answer matters more than how the clip played
+          pending = [];
+          events = [];
+          send();
+          return;
+        }
         status.textContent = result.data.error || "Could not save; please try again.";
         next.disabled = false;
       }).catch(function () {
@@ -154,7 +193,7 @@
     endStall();
     playing = false;
     log("ended");
-    post(video.dataset.events, {events: events.splice(0, events.length), ended: true});
+    sendEvents(true, 1000);
     video.removeAttribute("poster");
     allowAnswer();
   });

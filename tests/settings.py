@@ -1,0 +1,7 @@
+"""The tests' settings: the project's, in development mode (DEBUG is off unless set). Set in the environment, so
+that the manage.py and server subprocesses the tests start get it too."""
+import os
+
+os.environ.setdefault("DEBUG", "1")
+
+from studyapp.settings import *  # noqa: E402, F403
