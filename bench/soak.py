@@ -10,11 +10,14 @@ latencies are printed as ratios to it. Goal: p99 < 250 ms.
   fills "within minutes"), so that all N are in the study at the same time.
 - restart: the server is killed with SIGKILL mid-study and restarted; participants carry on,
   and every answer the server acknowledged must be stored.
-Run: .venv/bin/python bench/soak.py [--n 500] [--runs burst,paced,restart] [--logs var/soak]
-(DATABASE_URL picks PostgreSQL). gunicorn's output goes to LOGS/NAME.log, the simulator's report to LOGS/NAME.json.
+Run: .venv/bin/python bench/soak.py [--n 500] [--runs burst,paced,restart] [--logs var/soak] [--through-nginx]
+(DATABASE_URL picks PostgreSQL; --through-nginx serves with the production recipe, bin/serve: nginx in front of the
+same gunicorn, and every request goes through nginx). gunicorn's output goes to LOGS/NAME.log, the simulator's
+report to LOGS/NAME.json.
 """
 import argparse
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -77,8 +80,45 @@ def simulate(args, study, n, *extra):
             "--report", str(args.logs / f"{study}.json"), *extra]
 
 
+class Recipe:
+    """bin/serve (nginx in front of gunicorn) in a process group of its own, killed as a crash would end it."""
+
+    def __init__(self, env, port, log, workers, threads):
+        self.env = {**env, "LISTEN": f"127.0.0.1:{port}", "APP_PORT": str(free_port()), "PYTHON": PYTHON,
+                    "WORKERS": str(workers), "THREADS": str(threads), "RUNTIME_DIR": str(Path(log).parent / "run")}
+        self.port, self.log, self.process = port, Path(log), None
+
+    @property
+    def pid(self):
+        return self.process.pid
+
+    def start(self, patience_s=30.0):
+        with open(self.log, "ab") as log:
+            self.process = subprocess.Popen([str(ROOT / "bin" / "serve")], cwd=ROOT, env=self.env, stdout=log,
+                                            stderr=subprocess.STDOUT, start_new_session=True)
+        deadline = time.monotonic() + patience_s
+        while self.process.poll() is None and time.monotonic() < deadline:
+            try:
+                urllib.request.urlopen(f"http://127.0.0.1:{self.port}/healthz", timeout=1).read()
+                return self
+            except OSError:
+                time.sleep(0.1)
+        self.kill()
+        raise RuntimeError(f"bin/serve did not start; the end of {self.log}:\n{self.log.read_text()[-2000:]}")
+
+    def kill(self):
+        if self.process is None:
+            return
+        try:
+            os.killpg(self.process.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        self.process.wait()
+
+
 def server(env, args, name):
-    return Gunicorn(env, args.port, args.logs / f"{name}.log", args.workers, args.threads).start()
+    kind = Recipe if args.through_nginx else Gunicorn
+    return kind(env, args.port, args.logs / f"{name}.log", args.workers, args.threads).start()
 
 
 def soak(env, args, study, label, arrival_s):
@@ -96,7 +136,8 @@ def soak(env, args, study, label, arrival_s):
     database_cpu = cpu_seconds(name="postgres") - database_before
     probe.running = False
     gunicorn.kill()
-    print(f"\n{study}: {args.n} participants with faults, {label}, gunicorn {args.workers} workers × "
+    front = "nginx in front of " if args.through_nginx else ""
+    print(f"\n{study}: {args.n} participants with faults, {label}, {front}gunicorn {args.workers} workers × "
           f"{args.threads} threads, {wall:.0f} s")
     print(run.stdout.strip())
     print(f"CPU: server {server_cpu:.0f} s, PostgreSQL {database_cpu:.0f} s, simulated participants "
@@ -143,6 +184,7 @@ def main():
     parser.add_argument("--arrival-seconds", type=float, default=60.0, help="the paced run's arrival spread")
     parser.add_argument("--runs", default="burst,paced,restart", help="which of burst, paced, restart")
     parser.add_argument("--logs", type=Path, default=ROOT / "var" / "soak", help="gunicorn's logs and the reports")
+    parser.add_argument("--through-nginx", action="store_true", help="serve with bin/serve: nginx in front")
     args = parser.parse_args()
     args.logs.mkdir(parents=True, exist_ok=True)
     runs = set(args.runs.split(","))
@@ -151,7 +193,8 @@ def main():
         tmp = Path(tmp)
         env = {**os.environ, "DEBUG": "0", "SECRET_KEY": "soak-" + "k" * 60, "ALLOWED_HOSTS": "127.0.0.1",
                "SECURE_SSL_REDIRECT": "0", "SQLITE_PATH": str(tmp / "db.sqlite3"), "MEDIA_ROOT": str(tmp / "media"),
-               "STATIC_ROOT": str(tmp / "static"), "DB_CONN_MAX_AGE": "60"}
+               "STATIC_ROOT": str(tmp / "static"), "DB_CONN_MAX_AGE": "60",
+               "ENROLMENTS_PER_ADDRESS": "0"}  # every simulated participant arrives from loopback
         manage(env, "migrate", "--noinput")
         source = tmp / "source.csv"
         data = ROOT / "demo" / "gestures-from-speech" / "gruber"

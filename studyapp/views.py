@@ -243,9 +243,9 @@ def undo_decline(request, token):
 
 # What the trial API reads, and no more: compiling a four-table query's columns is most of these requests' cost.
 TRIAL_API_FIELDS = (
-    "index", "block", "participant_id", "stimulus_id", "started_at", "ended_at", "answered_at", "chosen_side", "media_closed",
-    "started_boot", "started_offset_s", "stimulus__task", "stimulus__duration_s", "stimulus__target_side",
-    "participant__status", "participant__trials_answered", "participant__block_seen",
+    "index", "block", "participant_id", "stimulus_id", "started_at", "ended_at", "answered_at", "chosen_side",
+    "media_closed", "started_boot", "started_offset_s", "stimulus__task", "stimulus__duration_s",
+    "stimulus__target_side", "participant__status", "participant__trials_answered", "participant__block_seen",
     "participant__sound_check_passed", "participant__study_id", "participant__study__max_attention_failures",
     "participant__study__sound_check")
 

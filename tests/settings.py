@@ -3,5 +3,7 @@ that the manage.py and server subprocesses the tests start get it too."""
 import os
 
 os.environ.setdefault("DEBUG", "1")
+# The test client and the simulated participants all come from loopback: the tests of the limit set their own.
+os.environ.setdefault("ENROLMENTS_PER_ADDRESS", "0")
 
 from studyapp.settings import *  # noqa: E402, F403
