@@ -27,7 +27,7 @@ class Served:
                     "LISTEN": f"127.0.0.1:{self.port}", "APP_PORT": str(self.app_port), "PYTHON": sys.executable,
                     "WORKERS": "2", "THREADS": "4", **env}
         self.log = tmp_path / "serve.log"
-        self.process = None
+        self.process: subprocess.Popen | None = None
 
     def __enter__(self):
         subprocess.run([sys.executable, "manage.py", "migrate", "--noinput", "-v", "0"], cwd=ROOT, env=self.env,
@@ -48,6 +48,8 @@ class Served:
         raise AssertionError(f"bin/serve did not start:\n{self.log.read_text()[-3000:]}")
 
     def __exit__(self, *exc):
+        if self.process is None:
+            return
         os.killpg(self.process.pid, signal.SIGTERM)
         try:
             self.process.wait(10)
