@@ -6,7 +6,7 @@ from django.db import migrations, models
 class Migration(migrations.Migration):
 
     dependencies = [
-        ('studyapp', '0006_participant_path'),
+        ('studyapp', '0007_stimulus_sides'),
     ]
 
     operations = [
