@@ -50,12 +50,12 @@ def test_it_creates_a_sandbox_hit_with_an_external_question_and_qualifications(s
             {"QualificationTypeId": "QTOOK", "Comparator": "DoesNotExist",
              "ActionsGuarded": "DiscoverPreviewAndAccept"}],
     }
-    stubber.add_response("create_hit", {"HIT": {"HITId": "H1", "HITTypeId": "T1"}}, expected)
+    stubber.add_response("create_hit", {"HIT": {"HITId": "HIT1", "HITTypeId": "T1"}}, expected)
     call_command("mturk_create_hit", "demo", "--url", "https://study.example.org/s/demo/")
     assert "created sandbox HIT HIT1" in capsys.readouterr().out
     assert calls == [False]
     hit = Hit.objects.get()
-    assert hit.hit_id == "H1" and not hit.live and hit.qualification_type_id == "QTOOK"
+    assert hit.hit_id == "HIT1" and not hit.live and hit.qualification_type_id == "QTOOK"
 
 
 def test_it_refuses_a_plain_http_url(study, stubbed):
