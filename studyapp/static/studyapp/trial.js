@@ -99,6 +99,7 @@
     if (!chosen || !open) { return; }
     next.disabled = true;
     status.textContent = "Saving…";
+    var dropped = false;
     var send = function () {
       post(form.dataset.answer, {choice: chosen.value, batches: batches()}).then(function (response) {
         return response.json().then(function (data) { return {status: response.status, data: data}; });
@@ -108,7 +109,10 @@
           setTimeout(send, result.data.retry_after_ms || 500);
           return;
         }
-        if (result.status === 413) {  // the events would not fit: the answer matters more than how the clip played
+        if ((result.status === 413 || result.status === 400) && !dropped && (pending.length || events.length)) {
+          // Events the server will not store (too many, or a kind it does not know): the answer matters more
+          // than how the clip played, so it goes again without them.
+          dropped = true;
           pending = [];
           events = [];
           send();
