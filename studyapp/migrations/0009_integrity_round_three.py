@@ -6,7 +6,7 @@ from django.db import migrations, models
 class Migration(migrations.Migration):
 
     dependencies = [
-        ('studyapp', '0007_stimulus_sides'),
+        ('studyapp', '0008_motion_seen'),
     ]
 
     operations = [
