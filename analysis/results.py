@@ -645,7 +645,8 @@ def _power(task: Task, system: str, data: pd.DataFrame, headline: stats.Clustere
 
 
 RELAXED = ("exclusions relaxed (attention failures, participants flagged by the response-validity rules, "
-           "participants who never finished, clips never fetched, interrupted, stalled and hidden trials kept)")
+           "participants who never finished, clips never fetched, interrupted, motion_seen, stalled and hidden "
+           "trials kept)")
 
 
 def _key(task: Task, system: str, systems: tuple[str, ...]) -> str:

@@ -24,6 +24,7 @@ RIG_FINGER = {"thumb": 1, "index": 2, "middle": 3, "ring": 4, "little": 5}
 
 # Colours (linear-ish RGB before the shader's gamma): a shirt, trousers, shoes and skin.
 SHIRT = (0.36, 0.45, 0.58)
+SLEEVE = (0.25, 0.32, 0.42)
 TROUSERS = (0.25, 0.26, 0.29)
 SHOES = (0.16, 0.15, 0.15)
 SKIN = (0.80, 0.66, 0.56)
@@ -35,6 +36,13 @@ SHOE_HEIGHT = 0.075
 # The picture's top edge sits this far below the chin: the chest's roll lowers the jaw by at most
 # 1.8 mm on the sample data, and every frame is checked anyway.
 CHIN_MARGIN = 0.008
+# The mask covers what lies in these directions from its centre (the cosine of the angle from straight ahead),
+# blended in between: the face, its sockets and mouth, not the ears.
+MASK_EDGE = (0.25, 0.55)
+MASK_INSIDE = 1.1  # a vertex this many times nearer the mask's centre than the mask is lies inside the head
+MASK_CENTRE = 0.35  # the mask's ellipsoid centre, from the back of the head to the nose's tip
+MASK_SMOOTHING = 8
+HEAD_CELL = 0.006  # m (2 pixels at the avatars' distance): the drawn head's vertices merged per cube this size
 SHRUG = (0.3, 60.0, 20.0)  # degrees of clavicle lift per degree of arm elevation above 60°, at most 20°
 
 
@@ -130,23 +138,27 @@ def _shrug(pose, side):
 
 @dataclass(frozen=True)
 class Human:
-    """The rest body (one avatar) and what skinning it needs.
+    """The rest body (one avatar) and what skinning it needs; its arrays are read-only (``build`` makes one
+    per process, shared by every caller).
 
     vertices, normals : (V, 3) float32, metres, rest pose
-    faces : (F, 3) int
+    faces : (F, 3) int, a closed surface; drawn_faces : (G, 3) int, what a picture draws (the head simpler)
     colors : (V, 4) float32, RGBA
     head_rows, hand_rows : (K,) int, vertices of the head and of both hands
     head_outline_rows : (K,) int, the head's vertices that can be its lowest in the picture in any pose
+    sleeve_rows : (K,) int, the shirt's vertices on the arms
     still_rows : (K,) int, vertices that never move (the legs)
     """
 
     vertices: np.ndarray
     normals: np.ndarray
     faces: np.ndarray
+    drawn_faces: np.ndarray
     colors: np.ndarray
     head_rows: np.ndarray
     head_outline_rows: np.ndarray
     hand_rows: np.ndarray
+    sleeve_rows: np.ndarray
     still_rows: np.ndarray
     chin_height: float
     rest_pose: AvatarPose
@@ -155,8 +167,10 @@ class Human:
     slot_heads: np.ndarray  # (S, 3)
     slot_directions: np.ndarray  # (S, 3) unit rest directions
     bone_slots: dict  # every rig bone's slot: its own, or its nearest driven ancestor's
-    _palettes: dict = field(default_factory=dict, repr=False, compare=False)
-    _subsets: dict = field(default_factory=dict, repr=False, compare=False)
+    # The last few poses' palettes and row subsets, as (key, value) pairs found by identity: a pose's
+    # arrays and the stage's row arrays are not hashable, and each is reused every frame.
+    _palettes: list = field(default_factory=list, repr=False, compare=False)
+    _subsets: list = field(default_factory=list, repr=False, compare=False)
 
     @classmethod
     @lru_cache(maxsize=1)
@@ -174,31 +188,42 @@ class Human:
                 slots.append((name, parent_slot) + driven[name])
             else:
                 slot_of[name] = parent_slot
+        driven_count = len(slots)
+        for side in SIDES:  # after every driven slot: each half-way one needs its forearm's turn first
+            lower = slot_of[f"lowerarm01.{RIG_SIDE[side]}"]
+            slots.append((f"lowerarm01.{RIG_SIDE[side]}", slots[lower][1], f"{side}_forearm", ("half", lower)))
         to_slot = sparse.csr_matrix((np.ones(len(data.bone_names)), ([slot_of[n] for n in data.bone_names],
-                                     np.arange(len(data.bone_names)))), shape=(len(slots), len(data.bone_names)))
-        slot_weights = (data.weights @ to_slot.T).tocsr().astype(np.float32)
+                                     np.arange(len(data.bone_names)))), shape=(driven_count, len(data.bone_names)))
+        slot_weights = _elbow_weights((data.weights @ to_slot.T).toarray(), slots, driven_count)
+        slot_weights = sparse.csr_matrix(slot_weights.astype(np.float32))
+        slot_weights.sum_duplicates()  # canonical now: scipy would otherwise sort it in place later
         heads = np.array([np.zeros(3) if b is None else data.bones[b].head for b, *_ in slots])
         directions = np.array([[0.0, 1.0, 0.0] if b is None else _unit(data.bones[b].tail - data.bones[b].head)
                                for b, *_ in slots])
 
-        faces = data.faces
-        vertices = data.vertices.astype(np.float32)
-        normals = _vertex_normals(vertices, faces)
-
         subtree = _descendants(data.bones, "head")
         head_share = np.asarray(data.weights[:, [data.bone_names.index(n) for n in subtree]].sum(axis=1)).ravel()
         head_rows = np.flatnonzero(head_share > 0.5)
+        vertices, faces, drawn_faces, normals = _masked(data, head_rows)
+        vertices = vertices.astype(np.float32)
         hand_bones = set()
         for side in SIDES:
             hand_bones |= _descendants(data.bones, f"wrist.{RIG_SIDE[side]}")
         hand_share = np.asarray(data.weights[:, [data.bone_names.index(n) for n in hand_bones]].sum(axis=1)).ravel()
         hand_rows = np.flatnonzero(hand_share > 0.5)
         rest_keypoints = np.array([_bone_point(data, name) for name in JOINT_NAMES])[None]
-        chin = float(data.vertices[head_rows, 1].min())
+        chin = float(data.vertices[head_rows, 1].min())  # unmasked (0.9 mm higher): the chin crop stays put
         still_rows = np.flatnonzero(np.asarray(slot_weights[:, 1:].sum(axis=1)).ravel() < 1e-6)
-        return cls(vertices, normals, faces, _colors(data), head_rows, _outline(head_rows, vertices, slot_weights),
-                   hand_rows, still_rows, chin,
-                   retarget(rest_keypoints), slot_weights, tuple(slots), heads, directions, slot_of)
+        colors, sleeve_rows = _colors(data)
+        human = cls(vertices, normals, faces, drawn_faces, colors, head_rows,
+                    _outline(head_rows, vertices, slot_weights),
+                    hand_rows, sleeve_rows, still_rows, chin,
+                    retarget(rest_keypoints), slot_weights, tuple(slots), heads, directions, slot_of)
+        for array in (human.vertices, human.normals, human.faces, drawn_faces, human.colors, human.head_rows,
+                      human.head_outline_rows, human.hand_rows, sleeve_rows, human.still_rows, heads, directions,
+                      slot_weights.data, slot_weights.indices, slot_weights.indptr):
+            array.flags.writeable = False
+        return human
 
     @property
     def triangle_count(self) -> int:
@@ -208,23 +233,29 @@ class Human:
     def chin_margin(self) -> float:
         return CHIN_MARGIN
 
-    def visible_faces(self, lowest: float) -> np.ndarray:
+    @property
+    def head_top(self) -> float:
+        return float(self.vertices[self.head_rows, 1].max())
+
+    def visible_faces(self, lowest: float, head: bool) -> np.ndarray:
         """(G, 3) the faces that can be in a picture whose bottom edge is above ``lowest`` (m) everywhere:
-        not the head (kept above the top edge, checked every frame), nor still legs below ``lowest``."""
+        not still legs below ``lowest``, nor, without ``head``, the head (then kept above the top edge,
+        checked every frame)."""
         hidden = np.zeros(len(self.vertices), bool)
-        hidden[self.head_rows] = True
+        if not head:
+            hidden[self.head_rows] = True
         low = np.zeros(len(self.vertices), bool)
         low[self.still_rows] = self.vertices[self.still_rows, 1] < lowest
-        return self.faces[~(hidden | low)[self.faces].all(axis=1)]
+        return self.drawn_faces[~(hidden | low)[self.drawn_faces].all(axis=1)]
 
     def palettes(self, pose: AvatarPose) -> np.ndarray:
         """(N, S, 3, 4) float32 per frame and driven slot: rotation and translation from rest to the pose.
 
         Computed once per pose for all its frames (the last few poses are kept).
         """
-        cached = self._palettes.get(id(pose))
-        if cached is not None and cached[0] is pose:
-            return cached[1]
+        cached = next((palettes for key, palettes in self._palettes if key is pose), None)
+        if cached is not None:
+            return cached
         n = pose.frame_count
         rotations = np.empty((n, len(self.slot_bones), 3, 3))
         translations = np.empty((n, len(self.slot_bones), 3))
@@ -235,6 +266,9 @@ class Human:
                 rotation = _shrug(pose, part.removesuffix("_clavicle")) @ delta
             elif rule == "spread":
                 rotation = _spread(delta, fraction)
+            elif rule == "half":  # half-way between the upper arm's turn and the forearm's (slot ``fraction``)
+                upper = rotations[:, parent]
+                rotation = upper @ _spread(np.transpose(upper, (0, 2, 1)) @ rotations[:, fraction], 0.5)
             else:
                 rotation = _twist(delta, rotations[:, parent], self.slot_directions[slot], fraction)
             rest_head = self.slot_heads[slot]
@@ -242,9 +276,8 @@ class Human:
             rotations[:, slot] = rotation
             translations[:, slot] = head - rotation @ rest_head
         palettes = np.concatenate([rotations, translations[..., None]], axis=3).astype(np.float32)
-        if len(self._palettes) >= 4:
-            self._palettes.pop(next(iter(self._palettes)))
-        self._palettes[id(pose)] = (pose, palettes)
+        palettes.flags.writeable = False
+        self._palettes[:] = self._palettes[-3:] + [(pose, palettes)]
         return palettes
 
     def pose(self, pose: AvatarPose, frame: int, offset: np.ndarray,
@@ -269,13 +302,11 @@ class Human:
         """Weights, vertices and normals of those rows (all for None); the last few subsets are kept."""
         if rows is None:
             return self.slot_weights, self.vertices, self.normals
-        cached = self._subsets.get(id(rows))
-        if cached is not None and cached[0] is rows:
-            return cached[1]
+        cached = next((subset for key, subset in self._subsets if key is rows), None)
+        if cached is not None:
+            return cached
         subset = (self.slot_weights[rows], self.vertices[rows], self.normals[rows])
-        if len(self._subsets) >= 8:
-            self._subsets.pop(next(iter(self._subsets)))
-        self._subsets[id(rows)] = (rows, subset)
+        self._subsets[:] = self._subsets[-7:] + [(rows, subset)]
         return subset
 
     def joints(self, pose: AvatarPose, frame: int, offset: np.ndarray | None = None) -> np.ndarray:
@@ -292,8 +323,86 @@ class Human:
         return np.array(points)
 
 
+def _masked(data, head_rows):
+    """Vertices (V, 3), faces (F, 3), the faces drawn (G, 3) and vertex normals (V, 3) of the body with a smooth
+    mask for a face.
+
+    The front of the head, inner walls too, is laid onto an ellipsoid through the nose's tip (eye sockets,
+    nose and lips gone), blended into the head towards the ears, so that the head shows its outline and
+    turn but no face, eyes or mouth that could look alive, or dead."""
+    head = data.vertices[head_rows]
+    low, high = head.min(axis=0), head.max(axis=0)
+    centre = np.array([0.0, (low[1] + high[1]) / 2, low[2] + MASK_CENTRE * (high[2] - low[2])])
+    radii = np.array([high[0], (high[1] - low[1]) / 2, high[2] - centre[2]])
+    direction = (head - centre) / radii
+    scale = 1.0 / np.linalg.norm(direction, axis=1)
+    weight = _smoothstep(MASK_EDGE[0], MASK_EDGE[1], direction[:, 2] * scale)
+    # Inner walls well inside the head (sockets, the mouth) go onto the mask whole: half-way, they would show
+    # through the gaps of the mask's surface (between the lips).
+    weight = np.where((scale > MASK_INSIDE) & (weight > 0), 1.0, weight)
+    vertices = data.vertices.copy()
+    vertices[head_rows] = centre + (head - centre) * (1.0 + weight * (scale - 1.0))[:, None]
+    vertices = makehuman.smoothed(vertices, data.faces, head_rows[weight > 0], MASK_SMOOTHING)
+    # The sockets' and the mouth's inner walls now lie folded on the mask, some facing inwards (culled, they
+    # would leave a slit between the lips): turned outwards and lit as the mask is there, they don't show.
+    on_mask = np.zeros(len(vertices), bool)
+    on_mask[head_rows[weight > 0]] = True
+
+    def outwards(faces):
+        corners = vertices[faces]
+        facing = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+        inwards = on_mask[faces].all(axis=1) & (np.einsum("ij,ij->i", facing, corners.mean(axis=1) - centre) < 0)
+        return np.where(inwards[:, None], faces[:, ::-1], faces)
+
+    faces = outwards(data.faces)
+    normals = _vertex_normals(vertices, faces)
+    rows = head_rows[weight > 0]
+    shell = _unit_rows((vertices[rows] - centre) / radii ** 2)
+    normals[rows] = _unit_rows(normals[rows] + weight[weight > 0, None] * (shell - normals[rows]))
+    # Drawn, the head needs far fewer triangles than the closed surface has (the mask is smooth, the folded
+    # walls hidden): its vertices merged per small cube, the head draws 3,360 triangles instead of 8,090.
+    return vertices, faces, outwards(_merged(vertices, faces, head_rows, HEAD_CELL)), normals
+
+
+def _merged(vertices, faces, rows, cell):
+    """(G, 3) the faces with those rows' vertices merged per cube of that size (m), each cube's into the one
+    nearest their mean; faces left without area, or twice, go. Vertices keep their place and weights; the
+    surface is then no longer closed, which only drawing it allows."""
+    keys = np.floor(vertices[rows] / cell).astype(np.int64)
+    cluster = np.unique(keys, axis=0, return_inverse=True)[1].ravel()
+    sums = np.stack([np.bincount(cluster, vertices[rows, k]) for k in range(3)], axis=1)
+    means = sums / np.bincount(cluster)[:, None]
+    order = np.lexsort((np.linalg.norm(vertices[rows] - means[cluster], axis=1), cluster))
+    nearest = order[np.r_[True, cluster[order][1:] != cluster[order][:-1]]]
+    remap = np.arange(len(vertices))
+    remap[rows] = rows[nearest][cluster]
+    merged = remap[faces]
+    merged = merged[(merged[:, 0] != merged[:, 1]) & (merged[:, 1] != merged[:, 2]) & (merged[:, 0] != merged[:, 2])]
+    first = np.unique(np.sort(merged, axis=1), axis=0, return_index=True)[1]
+    return merged[np.sort(first)]
+
+
+def _elbow_weights(weights, slots, driven_count):
+    """(V, S) the slot weights with each elbow's blend between upper arm and forearm moved to its half-way
+    slot (the last ones): linear blending of two turns ~150° apart pulls the inner elbow towards the joint
+    (the forearm sinks into the biceps); through a turn half-way, the elbow keeps its girth."""
+    weights = np.concatenate([weights, np.zeros((len(weights), len(slots) - driven_count))], axis=1)
+    for half in range(driven_count, len(slots)):
+        lower = slots[half][3][1]
+        upper = slots[lower][1]
+        shared = np.minimum(weights[:, upper], weights[:, lower])
+        weights[:, upper] -= shared
+        weights[:, lower] -= shared
+        weights[:, half] = 2 * shared
+    return weights
+
+
 def _unit(v):
     return v / np.linalg.norm(v)
+
+
+def _unit_rows(v):
+    return (v / np.linalg.norm(v, axis=1, keepdims=True)).astype(np.float32)
 
 
 def _descendants(bones, root):
@@ -343,7 +452,7 @@ def _smoothstep(edge0, edge1, x):
 
 
 def _colors(data):
-    """Per vertex: skin on the neck and hands, a long-sleeved shirt, trousers, shoes.
+    """Per vertex: skin on the neck and hands, a long-sleeved shirt, trousers, shoes; and the sleeves' rows.
 
     Each border is a smooth blend a few centimetres wide, across the mesh's own triangles.
     """
@@ -362,7 +471,9 @@ def _colors(data):
     waist = data.bones[WAIST_BONE].head[1]
     trousers = _smoothstep(waist + BORDER, waist - BORDER, y) * ~arm
     shoes = _smoothstep(SHOE_HEIGHT + BORDER, SHOE_HEIGHT - BORDER, y)
-    rgb = np.array(SHIRT)[None] * (1 - trousers)[:, None] + np.array(TROUSERS)[None] * trousers[:, None]
+    shirt = np.where(arm[:, None], np.array(SLEEVE)[None], np.array(SHIRT)[None])
+    rgb = shirt * (1 - trousers)[:, None] + np.array(TROUSERS)[None] * trousers[:, None]
     rgb = rgb * (1 - shoes)[:, None] + np.array(SHOES)[None] * shoes[:, None]
     rgb = rgb * (1 - skin)[:, None] + np.array(SKIN)[None] * skin[:, None]
-    return np.concatenate([rgb, np.ones((len(y), 1))], axis=1).astype(np.float32)
+    colors = np.concatenate([rgb, np.ones((len(y), 1))], axis=1).astype(np.float32)
+    return colors, np.flatnonzero(arm & (skin < 0.5))
