@@ -14,6 +14,7 @@ taken for real is the same whatever the server's allocation or the threads' timi
 (two systems, two tasks) lie within 0.6 standard errors of the truth (with seed 3 one lies 2.2 away), and the
 intervals, two standard errors or more either side, contain it whichever stimuli the allocation gave each answer.
 """
+import csv
 import io
 import json
 import subprocess
@@ -49,7 +50,7 @@ def two_systems(tmp_path):
     source = tmp_path / "source.csv"
     call_command("make_source", str(researchers_folder(tmp_path / "study")), "--out", str(source))
     call_command("render_stimuli", str(source), str(tmp_path / "set"), "--seconds", "1", "--width", "320",
-                 "--height", "116", "--stride", "10", "--training", "1", "--attention", "1", "--workers", "2",
+                 "--height", "116", "--stride", "5", "--training", "2", "--attention", "1", "--workers", "2",
                  "--no-webm", verbosity=0)
     return tmp_path / "set" / "manifest.json"
 
@@ -57,8 +58,8 @@ def two_systems(tmp_path):
 @pytest.mark.renders_set
 def test_two_systems_from_folder_to_per_system_rates(live_server, transactional_db, two_systems, settings, tmp_path):
     settings.MEDIA_ROOT = tmp_path / "media"
-    with pytest.raises(CommandError, match="--turing 11 needs 11 pairs, but the manifest has 10 turing pairs"):
-        call_command("create_study", "e2e", str(two_systems), *COUNTS[:4], "--turing", "11")
+    with pytest.raises(CommandError, match="--turing 21 needs 21 pairs, but the manifest has 20 turing pairs"):
+        call_command("create_study", "e2e", str(two_systems), *COUNTS[:4], "--turing", "21")
     manifest = json.loads(two_systems.read_text())
     late = sorted({s["pair"] for s in manifest["stimuli"] if s["task"] == "turing" and not s["training"]
                    and "late" in (s["left"], s["right"])})
@@ -68,7 +69,7 @@ def test_two_systems_from_folder_to_per_system_rates(live_server, transactional_
         call_command("create_study", "e2e", str(fewer), *COUNTS)
     assert str(refused.value) == (
         "--turing 6 cannot be split evenly over 2 systems (the counts per system within one of each other; task 1 "
-        "pairs: gan 5, late 1): 6 trials need 3 pairs of every system, but late has 1; use --turing 3 or fewer, or "
+        "pairs: gan 10, late 1): 6 trials need 3 pairs of every system, but late has 1; use --turing 3 or fewer, or "
         "render more windows of late (more fragments, or a shorter --stride)")
     assert not Study.objects.exists()
     call_command("create_study", "e2e", str(two_systems), *COUNTS, "--platform", "mturk")
@@ -88,10 +89,15 @@ def test_two_systems_from_folder_to_per_system_rates(live_server, transactional_
                    cwd=ROOT, check=True, capture_output=True)
     results = json.loads((tmp_path / "out" / "results.json").read_text())
     assert results["systems"] == ["gan", "late"]
+    with open(export / "responses.csv", newline="") as handle:
+        exported = list(csv.DictReader(handle))
     for task, index in (("turing", 0), ("match", 1)):
         for system, rates in TRUE_RATES.items():
             row, = (r for r in results["rates"] if (r["task"], r["system"], r["speaker"]) == (task, system, None))
-            assert row["n_responses"] == PARTICIPANTS * {"turing": 3, "match": 2}[task]
+            # Every test answer, less those showing a motion met before (the set is small: a few repeat).
+            fresh = [r for r in exported if (r["task"], r["system"], r["training"]) == (task, system, "false")
+                     and r["motion_seen"] != "true"]
+            assert row["n_responses"] == len(fresh) >= 0.85 * PARTICIPANTS * {"turing": 3, "match": 2}[task]
             assert row["ci_low"] <= row["rate"] <= row["ci_high"]
             assert row["ci_low"] <= row["estimate"] <= row["ci_high"]
             assert row["ci_low"] < rates[index] < row["ci_high"], (task, system, row)

@@ -39,7 +39,7 @@ def test_its_manifest_plans_a_set_with_both_systems(tmp_path, capsys):
         delayed(prediction(fragment), root / f"gan_late/gruber/{fragment}.txt")
     call_command("make_source", str(root), "--out", str(tmp_path / "source.csv"))
     settings = RenderSettings(seconds=1.0, width=400, height=144, webm=False)
-    source, planned = plan_stimuli(tmp_path / "source.csv", settings, stride=8.0, seed=1, training_windows=1,
+    source, planned = plan_stimuli(tmp_path / "source.csv", settings, stride=8.0, seed=1, training_windows=2,
                                    attention_pairs=1, silent=False)
     assert source.systems == ["gan", "gan_late"]
     stimuli = [manifest_entry(s.order, s.id, settings, None) for s in planned]

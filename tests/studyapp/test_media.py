@@ -95,16 +95,28 @@ def clip_urls(transactional_db, tiny_manifest, settings, tmp_path):
     return {f"/m/{trial.media_token}/clip.mp4": trial.stimulus.target_side for trial in trials}
 
 
+def _fastest_by_side(server, urls, sides, rng, batches, requests=5):
+    """After each batch of ``requests`` per clip, every clip's fastest time so far, by its target's side."""
+    times = {url: [] for url in urls}
+    for _ in range(batches):
+        for url, values in _time_to_headers(server, urls, requests, rng).items():
+            times[url] += values
+        yield _by_target_side(times, sides)
+
+
+BATCHES = 4  # up to 20 requests per clip: what an attacker on a busy machine would take
+
+
 def test_clip_response_times_do_not_tell_the_conditions_apart(live_server, clip_urls, monkeypatch):
     urls, rng = sorted(clip_urls), random.Random(5)
     _time_to_headers(live_server, urls, 1, rng)  # warm-up: the first request of each trial also records it
-    groups = _by_target_side(_time_to_headers(live_server, urls, 5, rng), clip_urls)
+    *_, groups = _fastest_by_side(live_server, urls, clip_urls, rng, BATCHES)
     assert min(len(groups["left"]), len(groups["right"])) >= 20
     # A strict threshold, so that chance alone fails this one run in 10,000.
     assert mannwhitneyu(groups["left"], groups["right"]).pvalue > 1e-4
 
-    # The same measurement, at the same threshold, finds a 1-ms difference had the server one (with other work on
-    # both cores: p from 1e-11 to 5e-7; all times pooled instead of each clip's fastest, once 0.003).
+    # The same measurement, at the same threshold and with no more requests, finds a 1-ms difference had the server
+    # one; on a quiet machine within the first batch, under heavy load (other work on both cores) in a later one.
     left_files = {stimulus.mp4 for stimulus in Stimulus.objects.filter(study__slug="timing", target_side="left")}
     serve = media.serve
 
@@ -114,8 +126,12 @@ def test_clip_response_times_do_not_tell_the_conditions_apart(live_server, clip_
         return serve(request, relative, *args, **kwargs)
 
     monkeypatch.setattr(media, "serve", leaky)
-    leaked = _by_target_side(_time_to_headers(live_server, urls, 5, rng), clip_urls)
-    assert mannwhitneyu(leaked["left"], leaked["right"]).pvalue < 1e-4
+    pvalues = []
+    for leaked in _fastest_by_side(live_server, urls, clip_urls, rng, BATCHES):
+        pvalues.append(mannwhitneyu(leaked["left"], leaked["right"]).pvalue)
+        if pvalues[-1] < 1e-4:
+            break
+    assert pvalues[-1] < 1e-4, pvalues
 
 
 def _body(response):

@@ -1,4 +1,5 @@
 from datetime import timedelta
+from html import unescape
 
 from django.utils import timezone
 
@@ -73,7 +74,7 @@ def test_the_trial_after_a_failed_check_says_so_and_every_trial_shows_the_overal
         walker.pass_screens()
         html = walker.page().content.decode()
         assert f"Trial {trial.index + 1} of {len(trials)}</span>" in html
-        told.append("did not follow the video&#x27;s instruction (1 of 2: at 2, the study ends)" in html)
+        told.append("did not follow the video's instruction (1 of 2: at 2, the study ends)" in unescape(html))
         walker.watch(trial.index)
         wrong = "B" if trial.stimulus.target_side == "left" else "A"
         walker.answer(trial.index, wrong if trial.stimulus.task == "attention" else "A")

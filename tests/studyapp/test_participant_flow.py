@@ -141,15 +141,22 @@ def test_a_reload_after_the_clip_finished_answers_from_memory_without_interrupti
     assert stored.media_closed and not stored.interrupted
 
 
+def _participant_at(url):
+    prefix = "/p/"
+    assert url.startswith(prefix) and url.endswith("/"), url
+    return Participant.from_token(url[len(prefix):-1])
+
+
 def test_a_returning_worker_resumes_their_own_session(walker, study):
     walker.enter()
     walker.consent()
-    token = walker.token
+    own = Participant.from_token(walker.token)
     again = Walker(study, worker="W1", assignment="A1")  # the same assignment: their own session
     response = again.enter()
-    assert response.status_code == 302 and response.url == f"/p/{token}/"
+    # Tokens are signed with the time, so a second later the same participant's token reads differently.
+    assert response.status_code == 302 and _participant_at(response.url) == own
     assert Participant.objects.count() == 1
-    assert again.post("/s/demo/", {**again.params, "consent": "yes"}).url == f"/p/{token}/"
+    assert _participant_at(again.post("/s/demo/", {**again.params, "consent": "yes"}).url) == own
     assert Participant.objects.count() == 1
     other = Walker(study, worker="W1", assignment="A-other")  # knowing the worker id is not enough
     assert other.enter().status_code == 409
