@@ -194,17 +194,21 @@ DEFAULT_MAX_SIDE_SHARE = 0.9
 SIDE_RULE_TRIALS = 12
 # response_ms counts from the clip's end: a median under 200 ms is faster than a choice can follow what was seen.
 DEFAULT_MIN_MEDIAN_RESPONSE_MS = 200.0
+# Half a second out of sight while the clip played: a whole gesture stroke (0.3-0.5 s) may have been missed, so the
+# answer may not judge the motion shown; shorter glances (a notification, the tab bar) are common and harmless.
+DEFAULT_MAX_HIDDEN_MS = 500.0
 
 
 @dataclass(frozen=True)
 class Rules:
     """The exclusions that can be switched: clips never fetched and participants who never finished are excluded
-    unless kept; trials stalled or hidden longer than a threshold (ms) only when one is given."""
+    unless kept; trials out of sight longer than ``max_hidden_ms`` (ms) unless it is None; trials stalled longer than
+    a threshold only when one is given."""
 
     keep_unfetched: bool = False
     include_incomplete: bool = False
     max_stall_ms: float | None = None
-    max_hidden_ms: float | None = None
+    max_hidden_ms: float | None = DEFAULT_MAX_HIDDEN_MS
     max_side_share: float | None = DEFAULT_MAX_SIDE_SHARE
     """Response validity: a participant who chose one side in at least this share of their test trials is excluded
     (None: not applied)."""
@@ -292,13 +296,18 @@ def apply_exclusions(frame: pd.DataFrame, relaxed: bool = False, rules: Rules | 
     participants.csv, for who finished."""
     rules = rules or Rules()
     stall = _threshold(frame, "stall_ms", rules.max_stall_ms, "--max-stall-ms")
-    hide = _threshold(frame, "hidden_ms", rules.max_hidden_ms, "--max-hidden-ms")
     strict = not relaxed
     failed_checks = frame[~frame.task.map(_tested) & ~frame.chose_target].participant
     failed = set(failed_checks) | set(frame[frame.attention_failed].participant)
     one_sided, fast = uninformative(frame, rules)
     one_sided, fast = one_sided - failed, fast - failed - one_sided
     not_applied = []
+    hidden_limit = rules.max_hidden_ms
+    if hidden_limit == DEFAULT_MAX_HIDDEN_MS and not _recorded(frame, "hidden_ms"):
+        hidden_limit = None
+        not_applied.append("Trials whose clip played out of sight could not be excluded: the export has no "
+                           "hidden_ms (it predates the page reporting it).")
+    hide = _threshold(frame, "hidden_ms", hidden_limit, "--max-hidden-ms")
     if rules.include_incomplete:
         finished, completion = set(frame.participant), "not applied (--include-incomplete)"
     else:

@@ -182,7 +182,7 @@ def _flow(results: Results) -> list[str]:
               f"- interrupted trials: {e.interrupted}",
               f"- trials showing a motion met in an earlier trial (motion_seen): {e.motion_seen}"]
     for count, limit, what in ((e.stalled, rules.max_stall_ms, "stalled"), (e.hidden, rules.max_hidden_ms,
-                                                                           "hidden (tab in the background)")):
+                                                                           "out of sight while the clip played")):
         lines.append(f"- trials {what} longer than {limit:g} ms: {count}" if limit is not None else
                      f"- trials {what} too long: not applied (no threshold given)")
     lines += [f"- responses analysed: {e.kept}", ""]

@@ -708,11 +708,15 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
     flow = participant_flow(frame, exclusions, participants)
     tested_names = [task.name for task in TESTED]
     if not kept.task.isin(tested_names).any():
+        uninformative = exclusions.one_sided_participants + exclusions.fast_participants
         raise AnalysisError(f"no test responses are left after the exclusions ({exclusions.responses} responses of "
                             f"{exclusions.participants} participants; {exclusions.failed_participants} participants "
-                            f"failed an attention check, {exclusions.incomplete_participants} never finished, "
+                            f"failed an attention check, {uninformative} "
+                            f"answered without information (one side, or too fast: the response-validity rules), "
+                            f"{exclusions.incomplete_participants} never finished, "
                             f"{exclusions.unfetched} trials' clips were never fetched, "
-                            f"{exclusions.interrupted} were interrupted, {exclusions.stalled} stalled and "
+                            f"{exclusions.interrupted} were interrupted, "
+                            f"{exclusions.motion_seen} showed a motion met before, {exclusions.stalled} stalled and "
                             f"{exclusions.hidden} hidden too long, "
                             f"{exclusions.training} were training): nothing to analyse")
     tests: list[Test] = []

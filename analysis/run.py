@@ -4,7 +4,14 @@ from pathlib import Path
 
 from stimuli.tasks import task
 
-from .data import DEFAULT_MAX_SIDE_SHARE, DEFAULT_MIN_MEDIAN_RESPONSE_MS, Rules, read_participants, read_responses
+from .data import (
+    DEFAULT_MAX_HIDDEN_MS,
+    DEFAULT_MAX_SIDE_SHARE,
+    DEFAULT_MIN_MEDIAN_RESPONSE_MS,
+    Rules,
+    read_participants,
+    read_responses,
+)
 from .report import write_report
 from .results import Results, analyse, named
 from .settings import STUDY_FILE, resolve
@@ -46,8 +53,10 @@ def add_exclusion_options(parser: argparse.ArgumentParser) -> None:
                         help="keep participants who never finished (default: only completed or submitted)")
     parser.add_argument("--max-stall-ms", type=float, default=None,
                         help="exclude trials whose playback stalled longer than this (default: none)")
-    parser.add_argument("--max-hidden-ms", type=float, default=None,
-                        help="exclude trials whose page was hidden longer than this (default: none)")
+    parser.add_argument("--max-hidden-ms", type=_limit, default=DEFAULT_MAX_HIDDEN_MS,
+                        help="exclude trials whose clip played out of sight (another tab, the rotate prompt) longer "
+                             f"than this (default {DEFAULT_MAX_HIDDEN_MS:g}; 'none' keeps them; the sensitivity run "
+                             "keeps them)")
     parser.add_argument("--max-side-share", type=float, default=DEFAULT_MAX_SIDE_SHARE,
                         help="response validity: exclude participants who chose one side in at least this share of "
                              f"their test trials (default {DEFAULT_MAX_SIDE_SHARE:g})")
@@ -56,6 +65,15 @@ def add_exclusion_options(parser: argparse.ArgumentParser) -> None:
                              f"below this (default {DEFAULT_MIN_MEDIAN_RESPONSE_MS:g})")
     parser.add_argument("--keep-uninformative", action="store_true",
                         help="apply neither response-validity rule (default: both applied)")
+
+
+def _limit(text: str) -> float | None:
+    if text.strip().lower() == "none":
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of milliseconds or 'none', not {text!r}") from None
 
 
 def rules(args: argparse.Namespace | dict) -> Rules:

@@ -191,9 +191,11 @@ def test_participants_csv_decides_who_finished_and_the_rest_are_inferred():
         in exclusions.completion and len(left) > 1
 
 
-def test_stalled_or_hidden_trials_are_excluded_over_the_threshold_only_when_asked():
+def test_hidden_trials_are_excluded_over_half_a_second_by_default_and_stalled_ones_only_when_asked():
     frame = parse(simulate(30, 6, 0.5, 0.5, stalled=0.3, hidden=0.3, seed=8))
-    plain, exclusions = apply_exclusions(frame)
+    by_default, exclusions = apply_exclusions(frame)
+    assert exclusions.stalled == 0 and exclusions.hidden > 0 and (by_default.hidden_ms <= 500).all()
+    plain, exclusions = apply_exclusions(frame, rules=Rules(max_hidden_ms=None))
     assert exclusions.stalled == exclusions.hidden == 0 and (plain.stall_ms > 4000).any()
     kept, strict = apply_exclusions(frame, rules=Rules(max_stall_ms=4000, max_hidden_ms=10000))
     assert strict.stalled > 0 and strict.hidden > 0 and every_reason_adds_up(strict)

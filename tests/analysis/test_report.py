@@ -216,14 +216,14 @@ def test_the_new_exclusions_are_reported_with_counts_and_relaxed_in_the_sensitiv
         "responses; completion participants.csv not given: inferred from the responses" in text
     assert f"- trials whose clip was never fetched: {e['unfetched']}" in text
     assert f"- trials stalled longer than 3000 ms: {e['stalled']}" in text
-    assert f"- trials hidden (tab in the background) longer than 5000 ms: {e['hidden']}" in text
+    assert f"- trials out of sight while the clip played longer than 5000 ms: {e['hidden']}" in text
     assert f"- excluded, never finished: {e['incomplete_participants']}" in text
     relaxed = {s["task"]: s["n_responses"] for s in results["sensitivity"]}
     main_rates = {r["task"]: r["n_responses"] for r in results["rates"] if r["speaker"] is None}
     assert sum(relaxed.values()) == sum(main_rates.values()) + e["incomplete_responses"] + e["unfetched"] + \
         e["interrupted"] + e["stalled"] + e["hidden"] + e["failed_participant_responses"]
     assert main([str(tmp_path / "responses.csv"), "--out", str(tmp_path / "k"), "--keep-unfetched",
-                 "--include-incomplete"]) == 0
+                 "--include-incomplete", "--max-hidden-ms", "none"]) == 0
     kept = strict_json(tmp_path / "k" / "results.json")["exclusions"]
     assert kept["unfetched"] == kept["incomplete_participants"] == kept["stalled"] == 0
     assert kept["kept"] == e["kept"] + e["incomplete_responses"] + e["unfetched"] + e["stalled"] + e["hidden"]

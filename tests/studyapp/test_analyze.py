@@ -6,11 +6,15 @@ from django.core.management.base import CommandError
 
 from tests.studyapp.conftest import Walker, attentive
 
+# The test client answers the instant a clip ends, which the response-time rule rightly takes for a speeder.
+INSTANT = ("--min-median-response-ms", "0")
+
 
 def test_it_exports_and_analyses_a_study(study, tmp_path, capsys):
     for k in range(4):
         Walker(study, worker=f"W{k}", assignment=f"A{k}").run(attentive)
-    call_command("analyze", "demo", "--out", str(tmp_path / "analysis"), "--margin-note", "fixed before the pilot")
+    call_command("analyze", "demo", "--out", str(tmp_path / "analysis"), "--margin-note", "fixed before the pilot",
+                 *INSTANT)
     out = capsys.readouterr().out
     assert "report:" in out and "turing: " in out and "match: " in out
     results = json.loads((tmp_path / "analysis" / "results.json").read_text(encoding="utf-8"))
@@ -22,7 +26,7 @@ def test_it_exports_and_analyses_a_study(study, tmp_path, capsys):
 
 def test_a_study_with_nothing_to_analyse_is_a_command_error(study, tmp_path):
     with pytest.raises(CommandError):
-        call_command("analyze", "demo", "--out", str(tmp_path / "analysis"))
+        call_command("analyze", "demo", "--out", str(tmp_path / "analysis"), *INSTANT)
 
 
 def test_the_margin_recorded_with_the_study_reaches_the_report(study, tmp_path):
@@ -30,7 +34,7 @@ def test_the_margin_recorded_with_the_study_reaches_the_report(study, tmp_path):
     study.save()
     for k in range(4):
         Walker(study, worker=f"W{k}", assignment=f"A{k}").run(attentive)
-    call_command("analyze", "demo", "--out", str(tmp_path / "analysis"))
+    call_command("analyze", "demo", "--out", str(tmp_path / "analysis"), *INSTANT)
     recorded = json.loads((tmp_path / "analysis" / "study.json").read_text(encoding="utf-8"))
     assert recorded["equivalence_margin"] == 0.08 and recorded["study"] == "demo"
     assert set(recorded) == {"study", "equivalence_margin", "margin_justification", "study_created_at"}  # as
@@ -43,10 +47,10 @@ def test_the_margin_recorded_with_the_study_reaches_the_report(study, tmp_path):
 def test_it_takes_the_exclusion_options(study, tmp_path):
     for k in range(3):
         Walker(study, worker=f"W{k}", assignment=f"A{k}").run(attentive)
-    call_command("analyze", "demo", "--out", str(tmp_path / "a"), "--keep-unfetched", "--include-incomplete")
+    call_command("analyze", "demo", "--out", str(tmp_path / "a"), "--keep-unfetched", "--include-incomplete", *INSTANT)
     text = (tmp_path / "a" / "report.md").read_text(encoding="utf-8")
     assert "kept (--keep-unfetched)" in text and "not applied (--include-incomplete)" in text
-    call_command("analyze", "demo", "--out", str(tmp_path / "b"))
+    call_command("analyze", "demo", "--out", str(tmp_path / "b"), *INSTANT)
     results = json.loads((tmp_path / "b" / "results.json").read_text(encoding="utf-8"))
     assert results["exclusions"]["incomplete_participants"] == 0  # every walker completed: participants.csv says so
     assert "from participants.csv" in results["exclusions"]["completion"]
