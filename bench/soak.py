@@ -17,7 +17,6 @@ report to LOGS/NAME.json.
 """
 import argparse
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -80,40 +79,18 @@ def simulate(args, study, n, *extra):
             "--report", str(args.logs / f"{study}.json"), *extra]
 
 
-class Recipe:
+class Recipe(Gunicorn):
     """bin/serve (nginx in front of gunicorn) in a process group of its own, killed as a crash would end it."""
 
+    name = "bin/serve"
+
     def __init__(self, env, port, log, workers, threads):
-        self.env = {**env, "LISTEN": f"127.0.0.1:{port}", "APP_PORT": str(free_port()), "PYTHON": PYTHON,
-                    "WORKERS": str(workers), "THREADS": str(threads), "RUNTIME_DIR": str(Path(log).parent / "run")}
-        self.port, self.log, self.process = port, Path(log), None
+        super().__init__({**env, "LISTEN": f"127.0.0.1:{port}", "APP_PORT": str(free_port()), "PYTHON": PYTHON,
+                          "WORKERS": str(workers), "THREADS": str(threads),
+                          "RUNTIME_DIR": str(Path(log).parent / "run")}, port, log, workers, threads)
 
-    @property
-    def pid(self):
-        return self.process.pid
-
-    def start(self, patience_s=30.0):
-        with open(self.log, "ab") as log:
-            self.process = subprocess.Popen([str(ROOT / "bin" / "serve")], cwd=ROOT, env=self.env, stdout=log,
-                                            stderr=subprocess.STDOUT, start_new_session=True)
-        deadline = time.monotonic() + patience_s
-        while self.process.poll() is None and time.monotonic() < deadline:
-            try:
-                urllib.request.urlopen(f"http://127.0.0.1:{self.port}/healthz", timeout=1).read()
-                return self
-            except OSError:
-                time.sleep(0.1)
-        self.kill()
-        raise RuntimeError(f"bin/serve did not start; the end of {self.log}:\n{self.log.read_text()[-2000:]}")
-
-    def kill(self):
-        if self.process is None:
-            return
-        try:
-            os.killpg(self.process.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        self.process.wait()
+    def command(self):
+        return [str(ROOT / "bin" / "serve")]
 
 
 def server(env, args, name):

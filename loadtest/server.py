@@ -24,6 +24,13 @@ class Gunicorn:
         self.env, self.port, self.log, self.workers, self.threads = env, port, Path(log), workers, threads
         self.process: subprocess.Popen | None = None
 
+    name = "gunicorn"  # in the error when it does not start
+
+    def command(self) -> list[str]:
+        return [sys.executable, "-m", "gunicorn", "studyapp.wsgi", "-b", f"127.0.0.1:{self.port}", "-w",
+                str(self.workers), "-k", "gthread", "--threads", str(self.threads), "--backlog", "2048",
+                "--timeout", "60"]
+
     @property
     def pid(self):
         if self.process is None:
@@ -34,11 +41,8 @@ class Gunicorn:
         """Returns once the server answers /healthz."""
         self.log.parent.mkdir(parents=True, exist_ok=True)
         with open(self.log, "ab") as log:
-            self.process = subprocess.Popen(
-                [sys.executable, "-m", "gunicorn", "studyapp.wsgi", "-b", f"127.0.0.1:{self.port}", "-w",
-                 str(self.workers), "-k", "gthread", "--threads", str(self.threads), "--backlog", "2048",
-                 "--timeout", "60"], cwd=ROOT, env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                start_new_session=True)
+            self.process = subprocess.Popen(self.command(), cwd=ROOT, env=self.env, stdout=log,
+                                            stderr=subprocess.STDOUT, start_new_session=True)
         deadline = time.monotonic() + patience_s
         while self.process.poll() is None and time.monotonic() < deadline:
             try:
@@ -47,7 +51,8 @@ class Gunicorn:
             except OSError:
                 time.sleep(0.1)
         self.kill()
-        raise RuntimeError(f"gunicorn did not start; the end of {self.log}:\n{self.log.read_text()[-2000:]}")
+        raise RuntimeError(f"{self.name} did not start; the end of {self.log}:"
+                           f"\n{self.log.read_text()[-2000:]}")
 
     def kill(self):
         """SIGKILL for the server and all its workers, as a crash would end them."""
