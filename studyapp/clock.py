@@ -22,6 +22,10 @@ def _boot():
 
 _THIS_BOOT = _boot()
 
+# time.time() and time.monotonic() are read one after the other, so two readings differ by the microseconds (under load,
+# milliseconds) between the calls even when nobody set the clock; a step this small cannot matter to a response time.
+NOISE_S = 0.05
+
 
 @dataclass(frozen=True)
 class Reading:
@@ -34,7 +38,8 @@ class Reading:
         """How far the wall clock was set forward (negative: back) since ``earlier``; 0 when they can't be compared."""
         if earlier is None or not self.boot or self.boot != earlier.boot:
             return 0.0
-        return self.offset_s - earlier.offset_s
+        jump = self.offset_s - earlier.offset_s
+        return jump if abs(jump) > NOISE_S else 0.0
 
 
 def read() -> Reading:

@@ -68,3 +68,9 @@ def test_a_reading_is_the_wall_clock_less_the_monotonic_one():
     assert clock.Reading("b", 10.0).jump_since(clock.Reading("b", 4.0)) == 6.0
     assert clock.Reading("", 10.0).jump_since(clock.Reading("", 4.0)) == 0.0
     assert clock.Reading("b", 10.0).jump_since(None) == 0.0
+
+
+def test_the_noise_between_reading_the_two_clocks_is_no_jump():
+    assert clock.Reading("b", 4.000001).jump_since(clock.Reading("b", 4.0)) == 0.0
+    assert clock.Reading("b", 4.0 - clock.NOISE_S / 2).jump_since(clock.Reading("b", 4.0)) == 0.0
+    assert clock.Reading("b", 4.5).jump_since(clock.Reading("b", 4.0)) == 0.5
