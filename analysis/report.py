@@ -1,5 +1,5 @@
 """Writing a ``Results`` as a report: results.json, report.md, report.html (the Markdown through the ``markdown``
-package), rates.png, stimuli.png, participants.png. Everything is made in memory first, so a failure writes nothing."""
+package), rates.svg, stimuli.svg, participants.svg. Everything is made in memory first, so a failure writes nothing."""
 import json
 from pathlib import Path
 from typing import Protocol
@@ -307,7 +307,7 @@ def _markdown(results: Results, source: str) -> str:
                     [[_label(results, p), str(p.n), f"{p.min:.2f}", f"{p.q1:.2f} / {p.median:.2f} / "
                       f"{p.q3:.2f}", f"{p.max:.2f}", str(p.all_zero), str(p.all_one),
                       f"{p.responses_median:g}"] for p in results.participants.values()])
-    lines += ["![per-participant rates](participants.png)", "", "## Allocation: responses per stimulus", "",
+    lines += ["![per-participant rates](participants.svg)", "", "## Allocation: responses per stimulus", "",
               "Effective stimuli = (Σn)²/Σn² (Kish): equal to the stimuli shown when each has as many responses.", ""]
     lines += _table(["task", "speaker", "stimuli", "responses per stimulus", "effective stimuli", "balance"],
                     [[_label(results, r, short=True), _speaker(r.speaker), str(r.stimuli),
@@ -322,7 +322,7 @@ def _markdown(results: Results, source: str) -> str:
                           f"{r.exact_low:.2f}–{r.exact_high:.2f}",
                           f"{r.pvalue:.3g}", f"{r.pvalue_holm:.3g}"]
                          for r in sorted(rows, key=lambda r: (r.system, r.pair))])
-    lines += ["![rates](rates.png)", "", "![stimuli](stimuli.png)", "", "## Software", "",
+    lines += ["![rates](rates.svg)", "", "![stimuli](stimuli.svg)", "", "## Software", "",
               ", ".join(f"{name} {version or 'unknown'}" for name, version in results.software.items()), ""]
     return "\n".join(lines)
 
@@ -337,9 +337,9 @@ def render(results: Results, source: str = "") -> dict[str, bytes]:
     overall = {r.task: r.estimate for r in results.rates if r.speaker is None and len(results.systems) < 2}
     return {"results.json": json.dumps(data, indent=2, allow_nan=False, ensure_ascii=False).encode("utf-8"),
             "report.md": text.encode("utf-8"), "report.html": page.encode("utf-8"),
-            "rates.png": figures.rates(results.rates),
-            "stimuli.png": figures.stimuli(results.stimuli, overall),
-            "participants.png": figures.participants(results.participants)}
+            "rates.svg": figures.rates(results.rates),
+            "stimuli.svg": figures.stimuli(results.stimuli, overall),
+            "participants.svg": figures.participants(results.participants)}
 
 
 def write_report(results: Results, out_dir: str | Path, source: str = "") -> Path:

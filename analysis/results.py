@@ -25,7 +25,7 @@ ALL = "all"  # the system of a row pooled over every system
 # The smallest design whose per-speaker error rate was checked by simulation: 60 participants, 8 stimuli per speaker,
 # 3 per participant, skewed: 5.7-8 effective stimuli, 5.2 % false positives per test, 6 % family-wise after Holm.
 FEW_EFFECTIVE_STIMULI = 5.7
-SOFTWARE = ("numpy", "scipy", "pandas", "statsmodels", "matplotlib", "markdown")
+SOFTWARE = ("numpy", "scipy", "pandas", "statsmodels", "markdown")
 # A field with this metadata is left out of results.json where it is None: it belongs to some rows only.
 ONLY_WHERE_SET = {"only_where_set": True}
 
@@ -392,7 +392,10 @@ class _TaskFit:
     reason: str | None
 
 
-def _task_tests(task: Task, speaker: str | None, system: str, frame: pd.DataFrame, settings: Settings) -> _TaskFit:
+def _task_tests(task: Task, speaker: str | None, system: str, frame: pd.DataFrame, settings: Settings,
+                cross_check: bool = True) -> _TaskFit:
+    """The task's tests on one subset; ``cross_check`` False skips the variance-components test (the sensitivity
+    analysis reads only the decision)."""
     alpha, margin = settings.alpha, settings.margin
     common = _tested(task, speaker, system, frame)
     result = stats.pooled_binomial(frame.outcome)
@@ -415,16 +418,18 @@ def _task_tests(task: Task, speaker: str | None, system: str, frame: pd.DataFram
         side_pvalue=headline.side_pvalue, odds_ratio=headline.odds_ratio, odds_ratio_ci=(odds_low, odds_high),
         variance_note=headline.variance_note, **common)]
     components = None
-    try:
-        components = stats.variance_components(frame)
-        low, high = components.confidence_interval()
-        rows.append(ComponentsTest(method=components.method, estimate=components.estimate, ci_low=low, ci_high=high,
-                                   pvalue=components.pvalue, decision=_significance(components.pvalue, alpha),
-                                   df=components.df, sd_participant=components.sd_participant,
-                                   sd_stimulus=components.sd_stimulus, **common))
-    except stats.NotComputable as error:
-        rows.append(Test(method=stats.VarianceComponents.method, estimate=None, ci_low=None, ci_high=None,
-                         pvalue=None, decision=f"not computed: {error}", **common))
+    if cross_check:
+        try:
+            components = stats.variance_components(frame)
+            low, high = components.confidence_interval()
+            rows.append(ComponentsTest(method=components.method, estimate=components.estimate, ci_low=low,
+                                       ci_high=high, pvalue=components.pvalue,
+                                       decision=_significance(components.pvalue, alpha), df=components.df,
+                                       sd_participant=components.sd_participant,
+                                       sd_stimulus=components.sd_stimulus, **common))
+        except stats.NotComputable as error:
+            rows.append(Test(method=stats.VarianceComponents.method, estimate=None, ci_low=None, ci_high=None,
+                             pvalue=None, decision=f"not computed: {error}", **common))
     tost = None
     if task.equivalence:
         tost = stats.equivalence(headline, margin, alpha)
@@ -665,7 +670,7 @@ def _sensitivity(frame: pd.DataFrame, settings: Settings, main: dict[str, Decisi
         data = relaxed[(relaxed.task == task.name) & (relaxed.system == system)]
         if data.empty:
             continue
-        fit = _task_tests(task, None, system, data, settings)
+        fit = _task_tests(task, None, system, data, settings, cross_check=False)
         decision = _decision(task, fit, settings, system, families.get(task.name, Family()), control)
         key = _key(task, system, systems)
         low, high = fit.headline.confidence_interval() if fit.headline else (None, None)

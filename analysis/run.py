@@ -38,8 +38,8 @@ def summary(results: Results, out: str | Path) -> list[str]:
     """The lines a command prints: each hypothesis's decision, and where the report is."""
     lines = [f"{key}: {d.outcome} ({named(task(d.task))}). {d.sentences[0]}" for key, d in results.decisions.items()]
     lines += results.comparison_sentences + results.left_out
-    return lines + [f"report: {Path(out) / 'report.html'} (and report.md, results.json, rates.png, stimuli.png, "
-                    "participants.png)"]
+    return lines + [f"report: {Path(out) / 'report.html'} (and report.md, results.json, rates.svg, stimuli.svg, "
+                    "participants.svg)"]
 
 
 def add_exclusion_options(parser: argparse.ArgumentParser) -> None:

@@ -18,7 +18,7 @@ def test_the_command_line_writes_the_whole_report(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "turing:" in out and "match:" in out
     report = tmp_path / "report"
-    for name in ("report.html", "report.md", "results.json", "rates.png", "stimuli.png", "participants.png"):
+    for name in ("report.html", "report.md", "results.json", "rates.svg", "stimuli.svg", "participants.svg"):
         assert (report / name).stat().st_size > 500, name
     results = json.loads((report / "results.json").read_text())
     assert all(REQUIRED <= set(t) for t in results["tests"])
@@ -77,7 +77,7 @@ def test_a_stimulus_with_identical_answers_still_gets_a_report(tmp_path):
     simulate_main(["--participants", "7", "--stimuli-per-task", "30", "--turing-rate", "0.5", "--match-rate", "0.65",
                    "--sd-stimulus", "1.5", "--seed", "1", "--out", str(tmp_path / "p7.csv")])
     assert main([str(tmp_path / "p7.csv"), "--out", str(tmp_path / "o")]) == 0
-    assert (tmp_path / "o" / "stimuli.png").stat().st_size > 500
+    assert (tmp_path / "o" / "stimuli.svg").stat().st_size > 500
 
 
 def test_a_total_side_bias_is_said_in_words_and_nothing_is_nan(tmp_path):
