@@ -117,8 +117,11 @@ def _plan(results: Results) -> list[str]:
                 if families else "")
              + "; per task, each speaker's headline test, Holm across "
              + ("systems × speakers" if len(results.systems) > 1 else "speakers")
-             + ("; per task, the pairwise comparisons of systems, Bonferroni across the pairs (intervals at the "
-                "adjusted level)" if len(results.systems) > 1 else "") + ".",
+             + ("; the pairwise comparisons of systems, intervals at the adjusted level: "
+                + "; ".join(results.pairwise_families) if results.pairwise_families else "") + ".",
+             *(["- Systems not tested (too few effective stimuli or participants, or no computable test) are "
+                "neither decided, ranked nor compared, and count in no family."] if len(results.systems) > 1
+               else []),
              "- The GLMM is descriptive only; the variance-components test is a cross-check.", ""]
     return lines
 

@@ -24,6 +24,7 @@ from .settings import Settings
 ALL = "all"  # the system of a row pooled over every system
 # The smallest design whose per-speaker error rate was checked by simulation: 60 participants, 8 stimuli per speaker,
 # 3 per participant, skewed: 5.7-8 effective stimuli, 5.2 % false positives per test, 6 % family-wise after Holm.
+# Fewer effective stimuli (or participants) than this: a system is not tested, a speaker's row is descriptive.
 FEW_EFFECTIVE_STIMULI = 5.7
 SOFTWARE = ("numpy", "scipy", "pandas", "statsmodels", "markdown")
 # A field with this metadata is left out of results.json where it is None: it belongs to some rows only.
@@ -325,6 +326,8 @@ class Results:
     left_out: tuple[str, ...] = ()
     """The systems left out of the comparisons and the ranking, each with the reason, in a sentence."""
     power: tuple["Power", ...] = ()
+    pairwise_families: tuple[str, ...] = ()
+    """Per task, the family of the pairwise comparisons in words: the pairs of the tested systems."""
 
     def to_dict(self) -> dict[str, object]:
         """results.json: a JSON-ready dict in which a number that could not be computed is None, never NaN."""
@@ -337,6 +340,7 @@ class Results:
                 "software": self.software, "systems": self.systems, "comparisons": self.comparisons,
                 "ranking": self.ranking, "comparison_sentences": self.comparison_sentences,
                 "positive_control": self.positive_control, "left_out": self.left_out, "power": self.power,
+                "pairwise_families": self.pairwise_families,
                 "validity_rules": {"max_side_share": self.settings.rules.max_side_share,
                                    "min_median_response_ms": self.settings.rules.min_median_response_ms},
                 "recorded_at": self.settings.recorded_at}
@@ -440,6 +444,29 @@ def _task_tests(task: Task, speaker: str | None, system: str, frame: pd.DataFram
     return _TaskFit(pooled, tuple(rows), headline, components, tost, None)
 
 
+def system_tests(task: Task, system: str, data: pd.DataFrame, settings: Settings,
+                 cross_check: bool = True) -> tuple[_TaskFit, str | None]:
+    """One system's tests of one task (all speakers), and why the system is not tested (None when it is)."""
+    fit = _task_tests(task, None, system, data, settings, cross_check)
+    return fit, untested(fit, data)
+
+
+def untested(fit: _TaskFit, data: pd.DataFrame) -> str | None:
+    """Why one system's headline test in one task decides nothing, or None when the system is tested: the one rule
+    for which systems are decided, counted in the task's families (across systems, across systems × speakers, the
+    pairwise comparisons), ranked and compared. Tested: the headline test was computed, on at least
+    FEW_EFFECTIVE_STIMULI effective (Kish) stimuli and as many effective participants."""
+    if fit.headline is None:
+        return fit.reason
+    b = stats.balance(data)
+    fewest = min((b.effective_stimuli, "stimuli", b.stimuli), (b.effective_participants, "participants",
+                                                                  b.participants))
+    if fewest[0] < FEW_EFFECTIVE_STIMULI:
+        return (f"only {fewest[0]:.1f} effective {fewest[1]} ({fewest[2]} in all), fewer than the "
+                f"{FEW_EFFECTIVE_STIMULI:g} of the smallest design whose error rate was checked by simulation")
+    return None
+
+
 def _percent(x: float) -> str:
     return f"{100 * x:.1f}%"
 
@@ -456,6 +483,8 @@ class Family:
 
     size: int = 1
     task_label: str = ""
+    members: tuple[str, ...] = ()
+    """The tested systems, by name."""
 
     def alpha(self, alpha: float) -> float:
         return alpha / self.size
@@ -466,7 +495,8 @@ class Family:
     def words(self) -> str:
         if self.size == 1:
             return "none (one system)"
-        return f"{self.task_label}: the {self.size} systems' headline decisions, Bonferroni"
+        named = f" ({', '.join(self.members)})" if self.members else ""
+        return f"{self.task_label}: the {self.size} tested systems'{named} headline decisions, Bonferroni"
 
     def note(self) -> str:
         return "" if self.size == 1 else f", Bonferroni across {self.size} systems"
@@ -533,10 +563,12 @@ def _decide_superiority(task: Task, fit: _TaskFit, settings: Settings, family: F
 
 
 def _decision(task: Task, fit: _TaskFit, settings: Settings, system: str | None = None,
-              family: Family = Family(), control: PositiveControl | None = None) -> Decision:
-    if fit.headline is None:
+              family: Family = Family(), control: PositiveControl | None = None,
+              reason: str | None = None) -> Decision:
+    """The decision on one system's headline test; "not tested" with ``reason`` (``untested``'s) when there is one."""
+    if fit.headline is None or reason is not None:
         return Decision(task=task.name, hypothesis=task.hypothesis, outcome="not tested", decided_by="none",
-                        sentences=(f"Not tested: {fit.reason}.",), system=system, family=family.words())
+                        sentences=(f"Not tested: {reason or fit.reason}.",), system=system)
     if task.equivalence:
         outcome, sentence = _decide_equivalence(task, fit, settings, family, control)
         decided_by = "the headline test (two-way cluster-robust logistic) and TOST"
@@ -670,8 +702,8 @@ def _sensitivity(frame: pd.DataFrame, settings: Settings, main: dict[str, Decisi
         data = relaxed[(relaxed.task == task.name) & (relaxed.system == system)]
         if data.empty:
             continue
-        fit = _task_tests(task, None, system, data, settings, cross_check=False)
-        decision = _decision(task, fit, settings, system, families.get(task.name, Family()), control)
+        fit, reason = system_tests(task, system, data, settings, cross_check=False)
+        decision = _decision(task, fit, settings, system, families.get(task.name, Family()), control, reason)
         key = _key(task, system, systems)
         low, high = fit.headline.confidence_interval() if fit.headline else (None, None)
         rows.append(Sensitivity(task=task.name, system=system, analysis=RELAXED,
@@ -748,17 +780,22 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
         task_data = kept[kept.task == task.name]
         in_export = set(frame.system[frame.task == task.name].unique()) | {ALL}
         answered = set(task_data.system.unique())
-        with_data = [name for name in systems if name in answered]
-        across_systems = Family(max(1, len(with_data)), named(task))
+        subsets = {system: task_data if system == ALL else task_data[task_data.system == system]
+                   for system in systems + ((ALL,) if several and pool_systems else ())
+                   # e.g. ground truth, tested as a "system" in task 2 only
+                   if not several or system in in_export}
+        tried = {system: system_tests(task, system, data, settings) for system, data in subsets.items()
+                 if not data.empty}
+        fits = {system: fit for system, (fit, _) in tried.items()}
+        reasons = {system: reason for system, (_, reason) in tried.items()}
+        members = tuple(s for s in fits if s != ALL and reasons[s] is None)
+        across_systems = Family(max(1, len(members)), named(task), members)
         families[task.name] = across_systems
         computed: dict[str, stats.ClusteredLogit] = {}
         uncomputed[task.name] = computed
         family: list[int] = []  # where in ``tests`` the speakers' headline tests are, for Holm
-        for system in systems + ((ALL,) if several and pool_systems else ()):
-            if several and system not in in_export:
-                continue  # e.g. ground truth, tested as a "system" in task 2 only
+        for system, data in subsets.items():
             key = _key(task, system, systems)
-            data = task_data if system == ALL else task_data[task_data.system == system]
             called = f"{named(task)}, system {system}" if several else named(task)
             if data.empty:
                 decisions[key] = Decision(
@@ -766,23 +803,23 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
                     sentences=("Not tested: no responses to this task are left after the exclusions.",),
                     system=system)
                 continue
-            fit = _task_tests(task, None, system, data, settings)
+            fit, reason = fits[system], reasons[system]
             tests += fit.rows
             family_of = Family(1, named(task)) if system == ALL else across_systems
-            decisions[key] = fitted[key] = _decision(task, fit, settings, system, family_of, control)
+            decisions[key] = fitted[key] = _decision(task, fit, settings, system, family_of, control, reason)
             rates.append(_rate(task, None, system, data, fit.headline))
             balance.append(_balance(task, None, system, data))
             for speaker in sorted(data.speaker.unique()):
                 subset = data[data.speaker == speaker]
                 speaker_fit = _task_tests(task, speaker, system, subset, settings)
-                if system != ALL:
+                if system != ALL and reason is None:
                     family += [len(tests) + k for k, row in enumerate(speaker_fit.rows)
                                if isinstance(row, HeadlineTest)]
                 tests += speaker_fit.rows
                 rates.append(_rate(task, speaker, system, subset, speaker_fit.headline))
                 balance.append(_balance(task, speaker, system, subset))
                 b = balance[-1]
-                if b.effective_stimuli < FEW_EFFECTIVE_STIMULI:
+                if b.effective_stimuli < FEW_EFFECTIVE_STIMULI and reason is None:
                     notes.append(f"{called}, speaker {speaker}: only {b.effective_stimuli:.1f} "
                                  f"effective stimuli ({b.stimuli} shown, {b.responses_min}–"
                                  f"{b.responses_max} responses each), fewer than in any design whose "
@@ -790,7 +827,7 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
                                  "allocated, to rely on the per-speaker test; read it as descriptive.")
             if mixed_models:
                 models.append(_mixed(task, system, data, settings.alpha))
-            if fit.headline is not None and system != ALL:
+            if fit.headline is not None and reason is None and system != ALL:
                 computed[system] = fit.headline
                 power.append(_power(task, system, data, fit.headline, settings, family_of))
         across = "systems × speakers" if several else "speakers"
@@ -808,15 +845,15 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
             own_rates[key] = _participant_rates(task_data[task_data.system == system], task, system)
         # Which side is chosen is the participant's habit, not a system's: pooled over the systems.
         side.append(_side_bias(task, ALL if several else systems[0], task_data, settings.alpha))
-    comparisons, ranking, sentences, left_out = (_compare(kept, systems, uncomputed, settings.alpha) if several
-                                                 else ((), (), (), ()))
+    compared = compare(kept, systems, uncomputed, settings.alpha) if several else Compared()
     return Results(settings=settings, exclusions=exclusions, flow=flow, tests=tuple(tests), rates=tuple(rates),
                    side_bias=tuple(side), stimuli=stimuli, balance=tuple(balance), participants=own_rates,
                    mixed_models=tuple(models),
                    sensitivity=_sensitivity(frame, settings, fitted, systems, families),
                    decisions=decisions, notes=tuple(notes), software=software(), systems=systems,
-                   comparisons=comparisons, ranking=ranking, comparison_sentences=sentences,
-                   positive_control=control, left_out=left_out, power=tuple(power))
+                   comparisons=compared.comparisons, ranking=compared.ranking,
+                   comparison_sentences=compared.sentences, positive_control=control, left_out=compared.left_out,
+                   power=tuple(power), pairwise_families=compared.families)
 
 
 def _stimulus_rate(row: dict, system: str) -> StimulusRate:
@@ -827,11 +864,24 @@ def _stimulus_rate(row: dict, system: str) -> StimulusRate:
                         pvalue_holm=float(row["pvalue_holm"]), system=system)
 
 
-def _compare(kept: pd.DataFrame, systems: tuple[str, ...], computed: dict[str, dict[str, stats.ClusteredLogit]],
-             alpha: float) -> tuple[tuple[Comparison, ...], tuple[Ranking, ...], tuple[str, ...], tuple[str, ...]]:
-    """(pairwise comparisons, ranking, sentences, systems left out): per task, each pair of the systems whose own
-    headline test could be computed, in a model of those two systems' answers only (their own clusters and df),
-    Bonferroni across the pairs; a system that cannot be tested is left out with its reason."""
+@dataclass(frozen=True)
+class Compared:
+    """What ``compare`` finds: the pairs, the ranking, a sentence per pair, the systems left out (why, in a
+    sentence) and, per task, the pairwise family in words."""
+
+    comparisons: tuple[Comparison, ...] = ()
+    ranking: tuple[Ranking, ...] = ()
+    sentences: tuple[str, ...] = ()
+    left_out: tuple[str, ...] = ()
+    families: tuple[str, ...] = ()
+
+
+def compare(kept: pd.DataFrame, systems: tuple[str, ...], computed: dict[str, dict[str, stats.ClusteredLogit]],
+            alpha: float) -> "Compared":
+    """Per task, each pair of the tested systems (``computed``: their headline tests, by ``untested``'s rule), in a
+    model of those two systems' answers only (their own clusters and df), Bonferroni across the pairs; a system not
+    tested is left out with its reason."""
+    families: list[str] = []
     comparisons: list[Comparison] = []
     ranking: list[Ranking] = []
     sentences: list[str] = []
@@ -843,12 +893,14 @@ def _compare(kept: pd.DataFrame, systems: tuple[str, ...], computed: dict[str, d
         fits = computed.get(task.name, {})
         for name in present:
             if name not in fits:
-                left_out.append(f"{named(task)}: system {name} is left out of the comparisons and the ranking: its "
-                                "own headline test could not be computed (see its decision).")
+                left_out.append(f"{named(task)}: system {name} is not tested (see its decision), so it is left out "
+                                "of the comparisons, their family and the ranking.")
         testable = [name for name in present if name in fits]
         pairs = [(a, b) for k, a in enumerate(testable) for b in testable[k + 1:]]
         if not pairs:
             continue
+        families.append(f"{named(task)}: the {len(pairs)} pair{'s' if len(pairs) > 1 else ''} of the tested systems "
+                        f"({', '.join(testable)})" + (", Bonferroni" if len(pairs) > 1 else ""))
         level = 1 - alpha / len(pairs)
         these = []
         for a, b in pairs:
@@ -887,7 +939,8 @@ def _compare(kept: pd.DataFrame, systems: tuple[str, ...], computed: dict[str, d
             ranking.append(Ranking(task=task.name, rank=rank, system=name, estimate=fits[name].estimate,
                                    ci_low=low, ci_high=high, n_responses=int((data.system == name).sum()),
                                    significantly_above=tuple(sorted(above))))
-    return tuple(comparisons), tuple(ranking), tuple(sentences), tuple(left_out)
+    return Compared(tuple(comparisons), tuple(ranking), tuple(sentences), tuple(left_out), tuple(families))
+
 
 
 def _side_bias(task: Task, system: str, data: pd.DataFrame, alpha: float) -> Test:

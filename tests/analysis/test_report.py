@@ -347,5 +347,27 @@ def test_a_system_that_cannot_be_tested_is_left_out_and_the_others_are_still_com
     pairs = {(c.first, c.second) for c in results.comparisons if c.task == "turing"}
     assert pairs == {("A", "C")}
     assert [r.system for r in results.ranking if r.task == "turing"] == ["A", "C"]
-    assert any("system B is left out of the comparisons and the ranking" in s for s in results.left_out)
+    assert any("system B is not tested (see its decision), so it is left out of the comparisons" in s
+               for s in results.left_out)
     assert results.decisions["turing:B"].outcome == "not tested"
+
+
+def test_a_system_with_too_few_stimuli_is_not_tested_and_counts_in_no_family():
+    from analysis.report import render
+    from analysis.results import analyse
+    from analysis.simulate import responses
+    from tests.analysis.test_simulation import _with_tiny_system
+
+    frame = responses(40, 16, 0.5, 0.6, 0.4, 0.4, seed=3, match_stimuli=8, training=0, attention=0,
+                      systems=[("A", 0.5, 0.6), ("B", 0.4, 0.6)])
+    results = analyse(_with_tiny_system(frame, 3), mixed_models=False)
+    tiny = results.decisions["turing:C"]
+    assert tiny.outcome == "not tested" and "only 4.0 effective stimuli" in tiny.sentences[0]
+    assert results.decisions["turing:A"].family.startswith("task 1 (generated taken for real): the 2 tested "
+                                                            "systems' (A, B)")
+    assert {(c.first, c.second) for c in results.comparisons if c.task == "turing"} <= {("A", "B"), ("B", "A")}
+    assert "C" not in {r.system for r in results.ranking}
+    holm = {t.system for t in results.tests if isinstance(t, HeadlineTest) and t.pvalue_holm is not None}
+    assert holm == {"A", "B"}
+    plan = render(results)["report.md"].decode()
+    assert "task 1 (generated taken for real): the 1 pair of the tested systems (A, B)" in plan

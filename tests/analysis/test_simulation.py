@@ -179,33 +179,49 @@ def test_family_wise_error_across_systems_and_speakers_holds_for_the_headline_an
     assert equivalence_errors / studies <= 0.06
 
 
+def _with_tiny_system(frame, seed):
+    """``frame`` and a system C of 4 task-1 stimuli seen by the same 40 participants."""
+    import pandas as pd
+
+    tiny = responses(40, 4, 0.5, 0.6, 0.4, 0.4, seed=seed + 500, match_stimuli=2, training=0, attention=0,
+                     systems=[("C", 0.45, 0.6)])
+    tiny = tiny[tiny.task == "turing"].assign(pair=lambda t: "tiny-" + t.pair,
+                                              trial_index=lambda t: (t.trial_index.astype(int) + 1000).astype(str))
+    return pd.concat([frame, tiny], ignore_index=True)
+
+
 @pytest.mark.montecarlo
-def test_a_tiny_extra_system_does_not_change_another_pairs_test():
-    """A − B with a 10-point gap, with and without a 4-stimulus system C: each pair is tested on its own two
-    systems' answers, so its p and df are those without C in every study, and so its power at any one level."""
-    from analysis.results import analyse
+def test_a_tiny_extra_system_leaves_the_power_of_another_pair_as_it_was():
+    """A − B with a 10-point gap, with and without a 4-stimulus system C: C is not tested, so it is neither compared
+    nor in the pairwise family, and A − B is found as often (at the adjusted level) as without it. Had C counted in
+    the family (Bonferroni over 3 pairs), the power would drop."""
+    from analysis.results import compare, system_tests
+    from analysis.settings import Settings
+    from stimuli.tasks import TURING
 
-    found = {"without": 0, "with": 0}
-    studies = 4
+    studies, settings = 40, Settings()
+    found = {"without": 0, "with": 0, "had C counted": 0}
     for seed in range(studies):
-        frame = responses(60, 24, 0.5, 0.6, 0.3, 0.3, seed=seed, match_stimuli=4, training=0, attention=0,
+        frame = responses(40, 16, 0.5, 0.6, 0.4, 0.4, seed=seed, match_stimuli=2, training=0, attention=0,
                           systems=[("A", 0.5, 0.6), ("B", 0.4, 0.6)])
-        tiny = responses(60, 4, 0.5, 0.6, 0.3, 0.3, seed=seed + 500, match_stimuli=4, training=0, attention=0,
-                         systems=[("C", 0.45, 0.6)])
-        tiny = tiny[tiny.task == "turing"].copy()
-        tiny["pair"] = "tiny-" + tiny.pair
-        tiny["trial_index"] = (tiny.trial_index.astype(int) + 1000).astype(str)
-        import pandas as pd
-
-        for label, data in (("without", frame), ("with", pd.concat([frame, tiny], ignore_index=True))):
-            results = analyse(data, mixed_models=False)
-            pair = next(c for c in results.comparisons if c.task == "turing" and {c.first, c.second} == {"A", "B"})
-            if label == "without":
-                reference = (pair.pvalue, pair.df)
-            else:
-                assert (pair.pvalue, pair.df) == pytest.approx(reference)
-            found[label] += pair.pvalue < 0.05
-    assert found["with"] == found["without"]
+        for label, data in (("without", kept(frame)), ("with", kept(_with_tiny_system(frame, seed)))):
+            turing = data[data.task == "turing"]
+            systems = tuple(sorted(turing.system.unique()))
+            tried = {name: system_tests(TURING, name, turing[turing.system == name], settings, cross_check=False)
+                     for name in systems}
+            assert (tried["C"][1] is not None) if "C" in tried else True  # C: "only 4.0 effective stimuli"
+            tested = {name: fit.headline for name, (fit, reason) in tried.items() if reason is None}
+            compared = compare(data, systems, {"turing": tested}, settings.alpha)
+            pair, = (c for c in compared.comparisons if c.task == "turing")
+            assert {pair.first, pair.second} == {"A", "B"}
+            found[label] += pair.significant
+            if label == "with":
+                found["had C counted"] += 3 * pair.pvalue < settings.alpha
+    power = {label: count / studies for label, count in found.items()}
+    print("A − B power: " + ", ".join(f"{label} C {value:.3f}" for label, value in power.items()))
+    assert 0.4 <= power["without"] <= 0.9
+    assert abs(power["with"] - power["without"]) <= 0.03
+    assert power["had C counted"] < power["without"]
 
 
 @pytest.mark.montecarlo
