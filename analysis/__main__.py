@@ -1,5 +1,7 @@
-"""python -m analysis responses.csv --out DIR [--margin 0.05] [--margin-note TEXT] [--alpha 0.05]
-[--keep-unfetched] [--include-incomplete] [--max-stall-ms N] [--max-hidden-ms N] [--pool-systems]"""
+"""python -m analysis EXPORT --out DIR [--margin 0.05] [--margin-note TEXT] [--alpha 0.05]
+[--keep-unfetched] [--include-incomplete] [--max-stall-ms N] [--max-hidden-ms N] [--max-side-share S]
+[--min-median-response-ms N] [--keep-uninformative] [--pool-systems]; EXPORT: the export's folder or its
+responses.csv."""
 import argparse
 import sys
 
@@ -9,8 +11,9 @@ from .run import add_exclusion_options, rules, run, summary
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m analysis",
-                                     description="Tests both hypotheses on an exported responses.csv.")
-    parser.add_argument("responses")
+                                     description="Tests both hypotheses on a study's export.")
+    parser.add_argument("responses", metavar="EXPORT",
+                        help="the export's folder (responses.csv, participants.csv, study.json) or its responses.csv")
     parser.add_argument("--out", required=True, help="folder for report.html, report.md, results.json, figures")
     parser.add_argument("--margin", type=float, default=None,
                         help="equivalence margin around 0.5 (default: study.json's equivalence_margin, else 0.05)")

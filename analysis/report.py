@@ -1,6 +1,9 @@
 """Writing a ``Results`` as a report: results.json, report.md, report.html (the Markdown through the ``markdown``
 package), rates.svg, stimuli.svg, participants.svg. Everything is made in memory first, so a failure writes nothing."""
 import json
+import os
+import shutil
+import tempfile
 from pathlib import Path
 from typing import Protocol
 
@@ -9,9 +12,10 @@ import markdown
 from stimuli.tasks import task as task_named
 
 from . import figures
-from .data import SIDE_RULE_TRIALS
+from .data import SIDE_RULE_TRIALS, AnalysisError
 from .results import ComponentsTest, EquivalenceTest, HeadlineTest, Results, Test, named
 
+FIGURES = ("rates.svg", "stimuli.svg", "participants.svg")
 # The tests table's columns: each a Test attribute's name, as results.json has them.
 TEST_COLUMNS = ["task", "speaker", "method", "estimate", "CI level", "ci_low", "ci_high", "pvalue", "df",
                 "n_responses", "n_participants", "n_stimuli", "decision"]
@@ -83,6 +87,11 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
         ["| " + " | ".join(cells) + " |" for cells in rows] + [""]
 
 
+RULE_NAMES = {"max_side_share": "one side (max_side_share)",
+              "min_median_response_ms": "median response time (min_median_response_ms)",
+              "max_hidden_ms": "out of sight (max_hidden_ms)"}
+
+
 def _share(value: float | None) -> str:
     return "– (rule not applied)" if value is None else f"{100 * value:g}%"
 
@@ -108,7 +117,11 @@ def _plan(results: Results) -> list[str]:
              f"(one side in ≥ {_share(rules.max_side_share)} of their test trials, judged from {SIDE_RULE_TRIALS} test "
              f"trials on; median response time after the "
              f"clip under {_ms(rules.min_median_response_ms)}); participants who never finished; trials never "
-             "fetched or interrupted. All relaxed in the sensitivity analysis.",
+             "fetched or interrupted" + (f", or out of sight over {rules.max_hidden_ms:g} ms" if rules.max_hidden_ms
+                                         is not None else "") + ". All relaxed in the sensitivity analysis.",
+             *(["- Where the rules came from: " + "; ".join(f"{RULE_NAMES[key]}: {source}"
+                                                            for key, source in s.rule_sources.items()) + "."]
+               if s.rule_sources else []),
              "- Positive-control gate: equivalence is claimed only where the positive-control task, on the same "
              "participants' answers, shows its expected effect (rate above 50%, p < α).",
              "- Multiplicity families: "
@@ -262,8 +275,10 @@ def _comparisons(results: Results) -> list[str]:
 
 
 def _markdown(results: Results, source: str) -> str:
-    lines = [f"# Analysis{' of ' + source if source else ''}", ""] + _plan(results) + _margin(results) + \
-        ["## Decisions", ""]
+    when = f" at {results.analysed_at}" if results.analysed_at else ""
+    lines = [f"# Analysis{' of ' + source if source else ''}", "",
+             f"{results.participants_analysed} participants' {results.trials_analysed} test trials analysed{when}.",
+             ""] + _plan(results) + _margin(results) + ["## Decisions", ""]
     for decision in results.decisions.values():
         family = f"; adjusted across {decision.family}" if decision.family and "none" not in decision.family else ""
         lines += [f"**{_label(results, decision)}** (hypothesis: {decision.hypothesis}; decided by "
@@ -346,9 +361,23 @@ def render(results: Results, source: str = "") -> dict[str, bytes]:
 
 
 def write_report(results: Results, out_dir: str | Path, source: str = "") -> Path:
+    """Writes every file of the report into a temporary folder beside ``out_dir``, then renames that folder to
+    ``out_dir``; where ``out_dir`` exists (it may hold the export), moves each file into it whole, report.html
+    last. Nothing is half-written: on an error the temporary folder is removed and ``out_dir`` left as it was."""
     files = render(results, source)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    for name, content in files.items():
-        (out / name).write_bytes(content)
+    if out.exists() and not out.is_dir():
+        raise AnalysisError(f"{out}: not a folder, so the report cannot be written there")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    partial = Path(tempfile.mkdtemp(prefix=f".partial-{out.name}-", dir=out.parent))
+    try:
+        for name, content in files.items():
+            (partial / name).write_bytes(content)
+        if not out.exists():
+            partial.rename(out)
+            return out
+        for name in sorted(files, key=lambda name: name == "report.html"):
+            os.replace(partial / name, out / name)
+    finally:
+        shutil.rmtree(partial, ignore_errors=True)
     return out

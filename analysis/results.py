@@ -7,6 +7,7 @@ import math
 import platform
 import subprocess
 from dataclasses import dataclass, field, fields, is_dataclass, replace
+from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
 from typing import Any, TypedDict
@@ -328,6 +329,17 @@ class Results:
     power: tuple["Power", ...] = ()
     pairwise_families: tuple[str, ...] = ()
     """Per task, the family of the pairwise comparisons in words: the pairs of the tested systems."""
+    analysed_at: str | None = None
+    """When the analysis ran (ISO 8601, UTC), as ``analyse`` was told."""
+
+    @property
+    def participants_analysed(self) -> int:
+        return self.flow.analysed
+
+    @property
+    def trials_analysed(self) -> int:
+        """The test trials (responses) analysed, after the exclusions."""
+        return self.exclusions.kept
 
     def to_dict(self) -> dict[str, object]:
         """results.json: a JSON-ready dict in which a number that could not be computed is None, never NaN."""
@@ -342,8 +354,11 @@ class Results:
                 "positive_control": self.positive_control, "left_out": self.left_out, "power": self.power,
                 "pairwise_families": self.pairwise_families,
                 "validity_rules": {"max_side_share": self.settings.rules.max_side_share,
-                                   "min_median_response_ms": self.settings.rules.min_median_response_ms},
-                "recorded_at": self.settings.recorded_at}
+                                   "min_median_response_ms": self.settings.rules.min_median_response_ms,
+                                   "max_hidden_ms": self.settings.rules.max_hidden_ms,
+                                   "sources": self.settings.rule_sources},
+                "recorded_at": self.settings.recorded_at, "analysed_at": self.analysed_at,
+                "participants_analysed": self.participants_analysed, "trials_analysed": self.trials_analysed}
         return {key: _plain(value) for key, value in data.items()}
 
 
@@ -735,11 +750,11 @@ def software() -> dict[str, str | None]:
 
 
 def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants: pd.DataFrame | None = None,
-            mixed_models: bool = True, pool_systems: bool = False) -> Results:
+            mixed_models: bool = True, pool_systems: bool = False, analysed_at: datetime | None = None) -> Results:
     """Every number of the report. ``frame`` as ``data.parse`` returns it; ``participants`` participants.csv, for the
     flow; ``mixed_models`` False skips the GLMM (the slowest part); ``pool_systems`` adds, where there are several
     systems, each task's analysis pooled over them all (system ``all``, outside the Holm family of the systems).
-    Raises AnalysisError when nobody is left."""
+    ``analysed_at``: when, for the report (timezone-aware). Raises AnalysisError when nobody is left."""
     settings = settings or Settings()
     kept, exclusions = apply_exclusions(frame, rules=settings.rules, participants=participants)
     flow = participant_flow(frame, exclusions, participants)
@@ -853,7 +868,8 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
                    decisions=decisions, notes=tuple(notes), software=software(), systems=systems,
                    comparisons=compared.comparisons, ranking=compared.ranking,
                    comparison_sentences=compared.sentences, positive_control=control, left_out=compared.left_out,
-                   power=tuple(power), pairwise_families=compared.families)
+                   power=tuple(power), pairwise_families=compared.families,
+                   analysed_at=analysed_at.astimezone(UTC).isoformat(timespec="seconds") if analysed_at else None)
 
 
 def _stimulus_rate(row: dict, system: str) -> StimulusRate:

@@ -1,5 +1,8 @@
-"""One analysis run from files to a report, shared by ``python -m analysis`` and ``manage.py analyze``."""
+"""One analysis run from an export to a report, shared by ``python -m analysis``, ``manage.py analyze`` and the
+experimenter's console: ``run(export, out, **options) -> Results``."""
 import argparse
+from collections.abc import Mapping
+from datetime import UTC, datetime
 from pathlib import Path
 
 from stimuli.tasks import task
@@ -8,28 +11,49 @@ from .data import (
     DEFAULT_MAX_HIDDEN_MS,
     DEFAULT_MAX_SIDE_SHARE,
     DEFAULT_MIN_MEDIAN_RESPONSE_MS,
+    AnalysisError,
     Rules,
     read_participants,
     read_responses,
 )
-from .report import write_report
+from .report import FIGURES, write_report
 from .results import Results, analyse, named
-from .settings import STUDY_FILE, resolve
+from .settings import EXCLUSION_OPTIONS, NO_LIMIT, STUDY_FILE, resolve
+
+RESPONSES_FILE = "responses.csv"
+PARTICIPANTS_FILE = "participants.csv"
 
 
-def run(responses: str | Path, out: str | Path, margin: float | None = None, alpha: float | None = None,
+def run(export: str | Path, out: str | Path, margin: float | None = None, alpha: float | None = None,
         margin_note: str | None = None, participants: str | Path | None = None,
-        study_file: str | Path | None = None, rules: Rules | None = None, pool_systems: bool = False) -> Results:
-    """Reads responses.csv (and participants.csv and study.json beside it, when there), analyses, writes the report
-    into ``out``; ``rules``: the switchable exclusions; ``pool_systems``: also each task pooled over the systems.
+        study_file: str | Path | None = None, rules: Rules | Mapping[str, object] | None = None,
+        pool_systems: bool = False, now: datetime | None = None, **exclusions: object) -> Results:
+    """Analyses an export and writes its report into ``out``: report.html, report.md, results.json and the figures,
+    all made first and then moved in at once (nothing half-written; on any error nothing is written).
+
+    ``export``: the export's folder (responses.csv, and participants.csv and study.json when there) or its
+    responses.csv. ``margin``, ``alpha``, ``margin_note``: None takes study.json's, else the default.
+    ``participants``, ``study_file``: other files than those beside the responses. The exclusion options by keyword
+    (``keep_unfetched``, ``include_incomplete``, ``max_stall_ms``, ``max_hidden_ms``, ``max_side_share``,
+    ``min_median_response_ms``, ``keep_uninformative``; None or left out: study.json's, else the default;
+    ``max_hidden_ms=math.inf`` keeps every hidden trial), or ``rules``: those options as a mapping, or Rules used
+    as they are. ``pool_systems``: also each task pooled over the systems. ``now``: when it is analysed (default:
+    the clock), in ``Results.analysed_at`` beside ``participants_analysed`` and ``trials_analysed``.
     Raises AnalysisError, before writing anything, for bad input or nothing to analyse."""
-    responses = Path(responses)
+    export = Path(export)
+    responses = export / RESPONSES_FILE if export.is_dir() else export
+    if not responses.is_file():
+        raise AnalysisError(f"{responses}: no such file (give the export's folder or its {RESPONSES_FILE})")
+    if exclusions:
+        if rules is not None:
+            raise TypeError("give the exclusion options either as keywords or as rules, not both")
+        rules = exclusions
     settings = resolve(study_file or responses.with_name(STUDY_FILE), margin, alpha, margin_note, rules)
     frame = read_responses(responses)
-    beside = responses.with_name("participants.csv")
+    beside = responses.with_name(PARTICIPANTS_FILE)
     table = read_participants(participants) if participants else read_participants(beside) if beside.is_file() \
         else None
-    results = analyse(frame, settings, table, pool_systems=pool_systems)
+    results = analyse(frame, settings, table, pool_systems=pool_systems, analysed_at=now or datetime.now(UTC))
     write_report(results, out, source=str(responses))
     return results
 
@@ -38,8 +62,9 @@ def summary(results: Results, out: str | Path) -> list[str]:
     """The lines a command prints: each hypothesis's decision, and where the report is."""
     lines = [f"{key}: {d.outcome} ({named(task(d.task))}). {d.sentences[0]}" for key, d in results.decisions.items()]
     lines += results.comparison_sentences + results.left_out
-    return lines + [f"report: {Path(out) / 'report.html'} (and report.md, results.json, rates.svg, stimuli.svg, "
-                    "participants.svg)"]
+    return lines + [f"{results.participants_analysed} participants' {results.trials_analysed} test trials analysed "
+                    f"at {results.analysed_at}",
+                    f"report: {Path(out) / 'report.html'} (and report.md, results.json, {', '.join(FIGURES)})"]
 
 
 def add_exclusion_options(parser: argparse.ArgumentParser) -> None:
@@ -53,34 +78,35 @@ def add_exclusion_options(parser: argparse.ArgumentParser) -> None:
                         help="keep participants who never finished (default: only completed or submitted)")
     parser.add_argument("--max-stall-ms", type=float, default=None,
                         help="exclude trials whose playback stalled longer than this (default: none)")
-    parser.add_argument("--max-hidden-ms", type=_limit, default=DEFAULT_MAX_HIDDEN_MS,
+    parser.add_argument("--max-hidden-ms", type=_limit, default=None,
                         help="exclude trials whose clip played out of sight (another tab, the rotate prompt) longer "
-                             f"than this (default {DEFAULT_MAX_HIDDEN_MS:g}; 'none' keeps them; the sensitivity run "
-                             "keeps them)")
-    parser.add_argument("--max-side-share", type=float, default=DEFAULT_MAX_SIDE_SHARE,
+                             f"than this (default: study.json's max_hidden_ms, else {DEFAULT_MAX_HIDDEN_MS:g}; 'none' "
+                             "keeps them; the sensitivity run keeps them)")
+    parser.add_argument("--max-side-share", type=_limit, default=None,
                         help="response validity: exclude participants who chose one side in at least this share of "
-                             f"their test trials (default {DEFAULT_MAX_SIDE_SHARE:g})")
-    parser.add_argument("--min-median-response-ms", type=float, default=DEFAULT_MIN_MEDIAN_RESPONSE_MS,
+                             f"their test trials (default: study.json's max_side_share, else "
+                             f"{DEFAULT_MAX_SIDE_SHARE:g}; 'none': not applied)")
+    parser.add_argument("--min-median-response-ms", type=_limit, default=None,
                         help="response validity: exclude participants whose median response_ms after the clip is "
-                             f"below this (default {DEFAULT_MIN_MEDIAN_RESPONSE_MS:g})")
-    parser.add_argument("--keep-uninformative", action="store_true",
-                        help="apply neither response-validity rule (default: both applied)")
+                             f"below this (default: study.json's min_median_response_ms, else "
+                             f"{DEFAULT_MIN_MEDIAN_RESPONSE_MS:g}; 'none': not applied)")
+    parser.add_argument("--keep-uninformative", action="store_true", default=None,
+                        help="apply neither response-validity rule (default: study.json's keep_uninformative, else "
+                             "both applied)")
 
 
-def _limit(text: str) -> float | None:
+def _limit(text: str) -> float:
     if text.strip().lower() == "none":
-        return None
+        return NO_LIMIT
     try:
         return float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of milliseconds or 'none', not {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected a number or 'none', not {text!r}") from None
 
 
-def rules(args: argparse.Namespace | dict) -> Rules:
-    """The Rules the options of ``add_exclusion_options`` ask for (parsed arguments, or Django's options)."""
+def rules(args: argparse.Namespace | dict) -> dict[str, object]:
+    """The exclusion options ``add_exclusion_options`` parsed (arguments, or Django's options), by keyword, None
+    where not given: ``run`` resolves them with study.json."""
     options = args if isinstance(args, dict) else vars(args)
-    keep = options.get("keep_uninformative", False)
-    return Rules(options["keep_unfetched"], options["include_incomplete"], options["max_stall_ms"],
-                 options["max_hidden_ms"],
-                 None if keep else options.get("max_side_share", DEFAULT_MAX_SIDE_SHARE),
-                 None if keep else options.get("min_median_response_ms", DEFAULT_MIN_MEDIAN_RESPONSE_MS))
+    return {key: options[key] for key in EXCLUSION_OPTIONS
+            if options.get(key) is not None and options.get(key) is not False}
