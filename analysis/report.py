@@ -371,6 +371,7 @@ def write_report(results: Results, out_dir: str | Path, source: str = "") -> Pat
     out.parent.mkdir(parents=True, exist_ok=True)
     partial = Path(tempfile.mkdtemp(prefix=f".partial-{out.name}-", dir=out.parent))
     try:
+        partial.chmod(0o755)  # mkdtemp's 0700 would keep a web server from the renamed folder
         for name, content in files.items():
             (partial / name).write_bytes(content)
         if not out.exists():

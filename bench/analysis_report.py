@@ -18,14 +18,15 @@ import tempfile
 import time
 from pathlib import Path
 
-from analysis.data import apply_exclusions, parse, read_responses
-from analysis.power import formula, stimuli_needed
-from analysis.report import write_report
-from analysis.results import analyse
-from analysis.simulate import responses, simulate
-from analysis.stats import clustered_logit
-
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))  # this tree's analysis, not whichever one the virtualenv installed
+
+from analysis.data import apply_exclusions, parse, read_responses  # noqa: E402
+from analysis.power import formula, stimuli_needed  # noqa: E402
+from analysis.report import write_report  # noqa: E402
+from analysis.results import analyse  # noqa: E402
+from analysis.simulate import responses, simulate  # noqa: E402
+from analysis.stats import clustered_logit  # noqa: E402
 
 
 def best(function, repeats=3):

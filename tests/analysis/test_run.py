@@ -41,6 +41,7 @@ def test_it_analyses_an_export_folder_and_says_how_many_it_used_and_when(export,
     assert (f"{results.participants_analysed} participants' {results.trials_analysed} test trials analysed at "
             "2026-05-01T12:30:00+00:00") in (tmp_path / "out" / "report.md").read_text()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".partial")]
+    assert (tmp_path / "out").stat().st_mode & 0o005 == 0o005  # a web server may read and list it
 
 
 def test_the_validity_rules_come_from_study_json_unless_an_option_gives_them(export, tmp_path):
