@@ -32,7 +32,7 @@ def run(export: str | Path, out: str | Path, margin: float | None = None, alpha:
     all made first and then moved in at once (nothing half-written; on any error nothing is written).
 
     ``export``: the export's folder (responses.csv, and participants.csv and study.json when there) or its
-    responses.csv. ``margin``, ``alpha``, ``margin_note``: None takes study.json's, else the default.
+    responses.csv. ``margin``, ``margin_note``: None takes study.json's, else the default (``alpha``: 0.05).
     ``participants``, ``study_file``: other files than those beside the responses. The exclusion options by keyword
     (``keep_unfetched``, ``include_incomplete``, ``max_stall_ms``, ``max_hidden_ms``, ``max_side_share``,
     ``min_median_response_ms``, ``keep_uninformative``; None or left out: study.json's, else the default;
