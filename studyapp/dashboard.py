@@ -1,49 +1,37 @@
 """Experimenters' pages (staff login): progress per study, stimulus gallery, downloads."""
 import io
-from collections import Counter
-from statistics import median
 
+from django.conf import settings
 from django.contrib.admin.views.decorators import staff_member_required
 from django.db.models import Count, Q
 from django.http import Http404, HttpResponse, JsonResponse
 from django.shortcuts import get_object_or_404, render
-from django.utils import timezone
 
-from . import export, media
-from .models import Participant, Stimulus, Study, Trial
+from . import control, export, links, media
+from .models import Stimulus, Study
+
+REFRESH_MS = 3000  # how often the console's live figures are fetched again
 
 
 @staff_member_required
 def index(request):
-    studies = Study.objects.annotate(n=Count("participants")).order_by("-created_at")
-    return render(request, "studyapp/dashboard/index.html", {"studies": studies})
+    studies = Study.objects.annotate(n=Count("participants", filter=Q(participants__is_test=False))).order_by(
+        "-created_at")
+    return render(request, "studyapp/dashboard/index.html", {"studies": studies, "links": [
+        (s, s.participant_url(request)) for s in studies], "site_url_warning": links.site_url_warning()})
 
 
 @staff_member_required
 def study(request, slug):
+    """The console: control, links and the live monitor (console.js draws console.live's figures)."""
+    from analysis.data import DEFAULT_MAX_SIDE_SHARE, DEFAULT_MIN_MEDIAN_RESPONSE_MS
+
     study = get_object_or_404(Study, slug=slug)
-    participants = Participant.objects.filter(study=study)
-    by_status = Counter(participants.values_list("status", flat=True))
-    durations = [(p.completed_at - p.created_at).total_seconds() / 60
-                 for p in participants.filter(status__in=Participant.ANSWERED_EVERY_TRIAL) if p.completed_at]
-    stimuli = (Stimulus.objects.filter(study=study).annotate(
-        shown=Count("trials"), answered=Count("trials", filter=Q(trials__answered_at__isnull=False)),
-        chose_left=Count("trials", filter=Q(trials__chosen_side="left")))
-        .order_by("task", "training", "pair", "target_side"))
-    rows = []
-    for s in stimuli:
-        chose_target = s.chose_left if s.target_side == "left" else s.answered - s.chose_left
-        rows.append({"stimulus": s, "shown": s.shown, "answered": s.answered,
-                     "rate": f"{chose_target / s.answered:.0%}" if s.answered else "–"})
-    answered = Trial.objects.filter(participant__study=study, answered_at__isnull=False)
-    side = answered.aggregate(left=Count("id", filter=Q(chosen_side="left")), all=Count("id"),
-                              target_left=Count("id", filter=Q(stimulus__target_side="left")))
     context = {
-        "study": study, "by_status": sorted(by_status.items()), "total": participants.count(),
-        "median_minutes": f"{median(durations):.1f}" if durations else "–", "durations": sorted(durations),
-        "rows": rows, "side": side, "interrupted": answered.filter(interrupted=True).count(),
-        "attention": participants.filter(attention_failures__gt=0).values_list("attention_failures", flat=True),
-        "now": timezone.now(),
+        "study": study, "states": Study.STATES, "design_locked": control.design_locked(study),
+        "participant_url": study.participant_url(request), "site_url_warning": links.site_url_warning(),
+        "refresh_ms": REFRESH_MS, "abandon_minutes": settings.ABANDON_AFTER_MINUTES,
+        "speeder_ms": f"{DEFAULT_MIN_MEDIAN_RESPONSE_MS:g}", "side_share": f"{DEFAULT_MAX_SIDE_SHARE:.0%}",
     }
     return render(request, "studyapp/dashboard/study.html", context)
 
@@ -68,12 +56,14 @@ def download(request, slug, kind):
     if kind not in ("responses", "participants"):
         raise Http404("no such export")
     buffer = io.StringIO()
+    test = request.GET.get("include_test") == "1"
     if kind == "responses":
-        export.write_csv(buffer, export.RESPONSE_COLUMNS, export.response_rows(study))
+        export.write_csv(buffer, export.RESPONSE_COLUMNS, export.response_rows(study, test))
     else:
-        export.write_csv(buffer, export.PARTICIPANT_COLUMNS, export.participant_rows(study))
+        export.write_csv(buffer, export.PARTICIPANT_COLUMNS, export.participant_rows(study, test))
     response = HttpResponse(buffer.getvalue(), content_type="text/csv")
-    response["Content-Disposition"] = f'attachment; filename="{study.slug}-{kind}.csv"'
+    name = f"{study.slug}-{kind}{'-with-test-runs' if test else ''}.csv"
+    response["Content-Disposition"] = f'attachment; filename="{name}"'
     return response
 
 

@@ -50,11 +50,11 @@ class ParticipantQuerySet(models.QuerySet["Participant"]):
             return existing
         raise AlreadyTookPart("you have already taken part in this study")
 
-    def enroll(self, study, identity: Identity, now, user_agent="", declined=False, address=""):
+    def enroll(self, study, identity: Identity, now, user_agent="", declined=False, address="", test=False):
         """The participant for this identity: their existing one, or a new one with their trials allocated.
         A decline made under another session is replaced, never kept as a lock-out. New participants from one
         ``address`` (a client's, as address_key gives it) are limited to ENROLMENTS_PER_ADDRESS in
-        ENROLMENT_WINDOW_MINUTES (0: no limit): TooManyEnrolments beyond."""
+        ENROLMENT_WINDOW_MINUTES (0: no limit): TooManyEnrolments beyond. ``test``: a test run (testruns)."""
         existing = self.returning(study, identity)
         if existing:
             return existing
@@ -75,7 +75,7 @@ class ParticipantQuerySet(models.QuerySet["Participant"]):
                     assignment_id=identity.assignment_id, hit_id=identity.hit_id, session_id=identity.session_id,
                     platform_study_id=identity.platform_study_id, turk_submit_to=identity.turk_submit_to,
                     status=statuses.DECLINED if declined else statuses.CONSENTED,
-                    seed=secrets.randbits(48), created_at=now, last_seen_at=now, address=address,
+                    seed=secrets.randbits(48), created_at=now, last_seen_at=now, address=address, is_test=test,
                     user_agent=user_agent[:500].replace("\x00", ""))
                 if not declined:
                     participant.allocate(now)

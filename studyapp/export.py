@@ -1,5 +1,5 @@
 """The export: one row per answered trial, and one per participant, each as its row type in analysis/columns.py
-declares it. Worker ids appear only as keyed hashes."""
+declares it. Worker ids appear only as keyed hashes. Test runs (testruns) are left out unless asked for."""
 import csv
 from collections.abc import Iterable, Iterator
 from dataclasses import asdict
@@ -24,9 +24,11 @@ def _flag(value: bool | None) -> str:
     return "" if value is None else str(bool(value)).lower()
 
 
-def response_rows(study: Study) -> Iterator[Row]:
-    trials = (Trial.objects.filter(participant__study=study, answered_at__isnull=False)
-              .select_related("participant", "stimulus").order_by("participant_id", "index"))
+def response_rows(study: Study, include_test: bool = False) -> Iterator[Row]:
+    trials = Trial.objects.filter(participant__study=study, answered_at__isnull=False)
+    if not include_test:
+        trials = trials.filter(participant__is_test=False)
+    trials = trials.select_related("participant", "stimulus").order_by("participant_id", "index")
     for trial in trials:
         s, p = trial.stimulus, trial.participant
         reference, answered = trial.ended_at or trial.started_at, trial.answered_at
@@ -45,8 +47,11 @@ def response_rows(study: Study) -> Iterator[Row]:
         })
 
 
-def participant_rows(study: Study) -> Iterator[Row]:
-    for p in Participant.objects.filter(study=study).order_by("created_at"):
+def participant_rows(study: Study, include_test: bool = False) -> Iterator[Row]:
+    participants = Participant.objects.filter(study=study)
+    if not include_test:
+        participants = participants.filter(is_test=False)
+    for p in participants.order_by("created_at"):
         trials = p.trials.all()
         end = p.completed_at
         yield columns.row(columns.PARTICIPANT, {

@@ -51,17 +51,32 @@ def available_pairs(stimuli):
 
 
 def check_counts(stimuli, counts):
-    """Each block needs that many pairs, each in both orders, and a test block's trials split over its systems
-    within one of each other (studyapp.design.check_balance)."""
-    available = available_pairs(stimuli)
+    """check_candidate_counts for a manifest's entries."""
+    check_candidate_counts([design.Candidate.of(_stimulus(entry)) for entry in stimuli], counts)
+
+
+def check_candidate_counts(candidates, counts):
+    """The rule for a study's counts, wherever they are set (create_study, the admin): none negative, each block
+    needs that many pairs, each in both orders, and a test block's trials split over its systems within one of each
+    other (studyapp.design.check_balance). ``candidates``: design.Candidate of every stimulus."""
+    negative = [name for name in COUNTS if counts[name] < 0]
+    if negative:
+        raise ManifestError(f"counts must not be negative ({', '.join(_option(n) for n in negative)})")
+    orders = Counter((c.task, c.training, c.pair) for c in candidates)
+    pairs = Counter((task, training) for (task, training, _), n in orders.items() if n == 2)
     for name, (task, training) in DRAWS_ON.items():
-        if counts[name] > available[name]:
-            raise ManifestError(f"--{name.replace('_', '-')} {counts[name]} needs {counts[name]} pairs, but the "
-                               f"manifest has {available[name]} {task}{' training' if training else ''} pairs")
+        if counts[name] > pairs[(task, training)]:
+            raise ManifestError(f"{_option(name)} {counts[name]} needs {counts[name]} pairs, but the "
+                                f"manifest has {pairs[(task, training)]} {task}{' training' if training else ''} "
+                                f"pairs")
     try:
-        design.check_balance([design.Candidate.of(_stimulus(entry)) for entry in stimuli], counts)
+        design.check_balance(candidates, counts)
     except design.Unbalanced as error:
         raise ManifestError(str(error)) from None
+
+
+def _option(count):
+    return f"--{count.replace('_', '-')}"
 
 
 def _stimulus(entry, **fields):
@@ -91,7 +106,7 @@ def import_study(slug, manifest_path, counts, platform="pilot", link=False):
                 sound_check=manifest.get("audio", True) is not False, **counts)
             for entry in manifest["stimuli"]:
                 files = {kind: _store(manifest_path.parent / rel, storage, link) if rel else ""
-                         for kind, rel in entry["files"].items() if kind in ("mp4", "webm", "poster")}
+                         for kind, rel in entry["files"].items() if kind in ("mp4", "webm", "poster", "contact")}
                 _stimulus(entry, study=study, **files).save()
             check_servable(study)
     except BaseException:

@@ -73,7 +73,13 @@ class Study(models.Model):
     description = models.TextField(default=texts.DESCRIPTION)
     platform = models.CharField(max_length=10, choices=PLATFORMS, default="pilot")
     created_at = models.DateTimeField(auto_now_add=True)
-    is_open = models.BooleanField(default=True, help_text="Closed studies take no new participants.")
+    OPEN, PAUSED, CLOSED = "open", "paused", "closed"
+    STATES = [(OPEN, "open"), (PAUSED, "paused"), (CLOSED, "closed")]
+    state = models.CharField(max_length=6, choices=STATES, default=OPEN, help_text=(
+        "Open: takes newcomers. Paused: newcomers are asked to come back later. Closed: takes no newcomers. "
+        "Either way those already inside finish."))
+    target_participants = models.PositiveIntegerField(
+        null=True, blank=True, help_text="How many participants the study needs: the dashboard's target.")
     consent_text = models.TextField(default=texts.CONSENT)
     instructions_text = models.TextField(default=texts.INSTRUCTIONS)
     question_turing = models.TextField(default=tasks.TURING.question)
@@ -153,8 +159,15 @@ class Study(models.Model):
     def summary(self):
         return self.description.replace("{minutes}", str(self.minutes()))
 
-    def participant_url(self):
-        return settings.SITE_URL + reverse("entry", args=[self.slug])
+    @property
+    def is_open(self):
+        return self.state == self.OPEN
+
+    def participant_url(self, request=None):
+        """The link to hand out: SITE_URL's host, else the host the request came to (links.site_url)."""
+        from .links import site_url
+
+        return site_url(request) + reverse("entry", args=[self.slug])
 
     def counts(self):
         """{count: n} for every count in blocks.COUNTS: how many trials of each block, and attention checks."""
@@ -165,7 +178,7 @@ class Study(models.Model):
 
     def pair_counts(self, now, exclude=None):
         """{pair: how many participants still active were given it}, leaving out ``exclude``."""
-        active = Participant.objects.active(now).filter(study=self)
+        active = Participant.objects.active(now).filter(study=self, is_test=False)
         if exclude is not None:
             active = active.exclude(pk=exclude.pk)
         return dict(Trial.objects.filter(participant__in=active).values_list("stimulus__pair")
@@ -190,9 +203,13 @@ class Stimulus(models.Model):
     mp4 = models.CharField(max_length=300, help_text="Path below MEDIA_ROOT.")
     webm = models.CharField(max_length=300, blank=True, default="")
     poster = models.CharField(max_length=300, blank=True, default="")
+    contact = models.CharField(max_length=300, blank=True, default="",
+                               help_text="The contact-sheet row (frames across the clip, labelled): experimenters only.")
     sides = models.JSONField(default=dict, blank=True, help_text=(
         "Per side (left, right): the condition shown there and the renderer's figures for it (frames, "
         "hand_outside_frames, finger_snaps, frames at each joint limit), as the manifest has them."))
+    checked_at = models.DateTimeField(null=True, blank=True, help_text="When the experimenter marked it checked.")
+    checked_by = models.CharField(max_length=150, blank=True, default="")
 
     class Meta:
         constraints = [models.UniqueConstraint(fields=["study", "key"], name="unique_stimulus_key")]
@@ -263,6 +280,9 @@ class Participant(models.Model):
                                                          help_text="The count the current attempt's audio holds.")
     sound_check_attempts = models.PositiveSmallIntegerField(default=0)
     sound_check_passed = models.BooleanField(null=True, blank=True)
+    is_test = models.BooleanField(default=False, verbose_name="test run", help_text=(
+        "A preview or a pilot by the experimenter: never counted in the allocation, the dashboard's counts or the "
+        "exports (unless they are asked to include test runs)."))
 
     objects = ParticipantQuerySet.as_manager()
 

@@ -126,7 +126,8 @@ DEFAULT_AUTO_FIELD = "django.db.models.BigAutoField"
 LOGIN_URL = "admin:login"
 
 # The study's own settings.
-SITE_URL = os.getenv("SITE_URL", "http://127.0.0.1:8000").rstrip("/")
+# The public address links are built on; empty: the host a request came to (links.site_url).
+SITE_URL = os.getenv("SITE_URL", "").rstrip("/")
 PARTICIPANT_TOKEN_MAX_AGE = int(os.getenv("PARTICIPANT_TOKEN_MAX_AGE", str(14 * 24 * 3600)))
 EXPORT_KEY = os.getenv("EXPORT_KEY", SECRET_KEY)
 ABANDON_AFTER_MINUTES = int(os.getenv("ABANDON_AFTER_MINUTES", "60"))

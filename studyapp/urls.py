@@ -1,7 +1,7 @@
 from django.contrib import admin
 from django.urls import path
 
-from . import dashboard, views
+from . import console, dashboard, views
 
 urlpatterns = [
     path("s/<slug:slug>/", views.entry, name="entry"),
@@ -20,6 +20,11 @@ urlpatterns = [
     path("favicon.ico", views.favicon, name="favicon"),
     path("dashboard/", dashboard.index, name="dashboard"),
     path("dashboard/<slug:slug>/", dashboard.study, name="dashboard_study"),
+    path("dashboard/<slug:slug>/preview", console.preview, name="console_preview"),
+    path("dashboard/<slug:slug>/state", console.state, name="console_state"),
+    path("dashboard/<slug:slug>/target", console.target, name="console_target"),
+    path("dashboard/<slug:slug>/test-run", console.test_run, name="console_test_run"),
+    path("dashboard/<slug:slug>/live.json", console.live, name="console_live"),
     path("dashboard/<slug:slug>/gallery/", dashboard.gallery, name="gallery"),
     path("dashboard/<slug:slug>/stimulus/<int:pk>/<str:name>", dashboard.stimulus_media, name="stimulus_media"),
     path("dashboard/<slug:slug>/<str:kind>.csv", dashboard.download, name="download"),

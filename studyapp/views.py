@@ -21,7 +21,7 @@ from django.views.decorators.clickjacking import xframe_options_exempt
 from django.views.decorators.csrf import csrf_exempt
 from django.views.decorators.http import require_GET, require_http_methods, require_POST
 
-from . import clock, media, path, soundcheck
+from . import clock, media, path, soundcheck, testruns
 from .enrolment import address_key
 from .identity import PARAMETERS, Identity
 from .models import Participant, Study, Trial
@@ -76,9 +76,10 @@ def entry(request, slug):
     data = request.POST if request.method == "POST" else request.GET
     if data.get("assignmentId") == PREVIEW or (data.get("assignmentId") and not data.get("workerId")):
         return render(request, "studyapp/preview.html", {"study": study})
+    preview = testruns.is_preview(data, study)
     try:
-        identity = Identity.from_parameters(data)
-        if study.platform != "pilot" and identity.platform != study.platform:
+        identity = Identity("pilot") if preview else Identity.from_parameters(data)
+        if study.platform != "pilot" and identity.platform != study.platform and not preview:
             return _message(request, study, "incomplete", "This link is incomplete",
                             "Please open the study from the platform that sent you here.", status=400)
         if identity.platform == "mturk" and study.hits.exists() and not study.hits.filter(
@@ -93,17 +94,20 @@ def entry(request, slug):
         return _taken_part(request, study)
     if participant:
         return redirect("participant", token=participant.token)
-    if not study.is_open:
+    if study.state == Study.PAUSED and not preview:
+        return _message(request, study, "paused", "This study is not open right now",
+                        "Thank you for your interest. The study is paused for a while; please come back later.")
+    if study.state != Study.OPEN and not preview:
         return _message(request, study, "closed", "This study is closed",
                         "Thank you for your interest; the study takes no new participants.")
     if request.method == "GET":
         return render(request, "studyapp/consent.html", {"study": study, "identity": identity, "fields": {
-            k: v for k, v in data.items() if k in PARAMETERS}})
+            k: v for k, v in data.items() if k in PARAMETERS or (preview and k == testruns.PREVIEW_FIELD)}})
     declined = data.get("consent") != "yes"
     try:
         participant = Participant.objects.enroll(study, identity, timezone.now(),
                                                  request.headers.get("User-Agent", ""), declined,
-                                                 address_key(_client_address(request)))
+                                                 address_key(_client_address(request)), test=preview)
     except AlreadyTookPart:  # the same worker enrolling under another session at the same moment
         return _taken_part(request, study)
     except TooManyEnrolments as error:

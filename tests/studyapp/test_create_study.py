@@ -17,6 +17,12 @@ def test_it_imports_the_stimuli_and_prints_the_participant_url(db, tiny_manifest
     out = capsys.readouterr().out
     study = Study.objects.get(slug="pilot-1")
     assert "participant URL: http://127.0.0.1:8000/s/pilot-1/" in out
+    assert "warning: SITE_URL is not set" in out
+    settings.SITE_URL = "https://study.example.org"
+    call_command("create_study", "pilot-2", str(tiny_manifest), "--training-turing", "1", "--training-match", "1",
+                 "--turing", "4", "--match", "4", "--attention", "1")
+    out = capsys.readouterr().out
+    assert "participant URL: https://study.example.org/s/pilot-2/" in out and "SITE_URL" not in out
     assert study.stimuli.count() == 26 and study.platform == "prolific" and study.turing == 4
     stimulus = study.stimuli.first()
     assert (tmp_path / "media" / stimulus.mp4).is_file()
@@ -48,15 +54,17 @@ SMALL = ["--training-turing", "1", "--training-match", "1", "--attention", "0"]
 FRESH = ["--training-turing", "1", "--training-match", "0", "--attention", "1"]
 
 
-def test_it_says_when_the_set_cannot_keep_windows_apart(db, tiny_manifest, settings, tmp_path, capsys):
+def test_a_set_too_small_for_fresh_windows_gets_the_fresh_motions_warning_alone(db, tiny_manifest, settings,
+                                                                                 tmp_path, capsys):
     settings.MEDIA_ROOT = tmp_path / "media"
     # A set that allows fresh motions as well: task 2's partners are test windows of task 1 too, so fewer trials.
     call_command("create_study", "apart", str(tiny_manifest), *FRESH, "--turing", "1", "--match", "1")
     assert "window" not in capsys.readouterr().out
     call_command("create_study", "too-small", str(tiny_manifest), *SMALL, "--turing", "4", "--match", "4")
     out = capsys.readouterr().out
-    assert "too small for each participant to meet every window" in out
-    assert "speaker gruber has 6 windows, and 10 windows per speaker would avoid it" in out
+    # Windows heard again repeat motions too: one warning, the one saying what avoids both.
+    assert "warning: the set cannot give every participant fresh motions" in out
+    assert "too small for each participant to meet every window" not in out and "window_seen" not in out
 
 
 def test_it_warns_when_the_set_cannot_give_fresh_motions_and_what_would(db, tiny_manifest, settings, tmp_path,

@@ -13,7 +13,7 @@ def experimenter(db, client):
 
 def test_staff_pages_need_a_login(study, client):
     for url in ("/dashboard/", "/dashboard/demo/", "/dashboard/demo/gallery/", "/dashboard/demo/responses.csv",
-                "/dashboard/demo/study.json"):
+                "/dashboard/demo/study.json", "/dashboard/demo/live.json"):
         response = client.get(url)
         assert response.status_code == 302 and "/admin/login/" in response.url
 
@@ -21,8 +21,10 @@ def test_staff_pages_need_a_login(study, client):
 def test_the_dashboard_shows_progress(study, experimenter):
     Walker(study).run(attentive)
     page = experimenter.get("/dashboard/demo/").content.decode()
-    assert "completed" in page and "Median completion time" in page and "Side balance" in page
-    assert "ground_truth" in page  # experimenters see the labels
+    assert "Median completion time" in page and "Side balance" in page
+    live = experimenter.get("/dashboard/demo/live.json").json()  # what the page draws, without a reload
+    assert live["statuses"]["completed"] == 1
+    assert any("ground_truth" in (s["left"], s["right"]) for s in live["per_stimulus"])  # experimenters see labels
 
 
 def test_the_gallery_previews_every_stimulus_with_its_labels(study, experimenter):

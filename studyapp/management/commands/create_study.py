@@ -1,5 +1,6 @@
 import re
 
+from django.conf import settings
 from django.core.management.base import BaseCommand, CommandError
 
 from studyapp.blocks import COUNTS
@@ -32,8 +33,6 @@ class Command(BaseCommand):
         if slugify(options["name"]) != options["name"]:
             raise CommandError(f"the name must be a slug (letters, digits, - and _), not {options['name']!r}")
         counts = {count: options[count] for count in COUNTS}
-        if any(v < 0 for v in counts.values()):
-            raise CommandError("counts must not be negative")
         if not 0 < options["margin"] < 0.5:
             raise CommandError(f"--margin must lie between 0 and 0.5, not {options['margin']}")
         screened_out = options["screened_out_code"].strip()
@@ -50,8 +49,12 @@ class Command(BaseCommand):
         study.save(update_fields=["equivalence_margin", "margin_justification", "prolific_screened_out_code"])
         self.stdout.write(f"study {study.slug}: {study.stimuli.count()} stimuli, {study.platform}; "
                           f"each participant gets {sum(counts.values())} trials")
-        windows = check_windows(study)
-        if windows.repeats:
+        # A window heard again nearly always repeats a motion too: the motions' warning, which says what would
+        # avoid both, is the one to act on; the windows' only where every motion is fresh.
+        motions = check_motions(study)
+        if motions.repeats:
+            self.stdout.write(self.style.WARNING(_fresh_motions_warning(motions)))
+        elif (windows := check_windows(study)).repeats:
             self.stdout.write(self.style.WARNING(
                 f"warning: the set is too small for each participant to meet every window (speech heard) once: up "
                 f"to {windows.repeats} trials per participant repeat one (marked window_seen in the export); "
@@ -62,10 +65,11 @@ class Command(BaseCommand):
                 "warning: no --screened-out-code: participants stopped by failed checks will be asked to return the "
                 "study on Prolific instead of being given a code; set the study's screened-out completion code on "
                 "Prolific and give it here (or later in the admin, under Completion)"))
-        motions = check_motions(study)
-        if motions.repeats:
-            self.stdout.write(self.style.WARNING(_fresh_motions_warning(motions)))
         self.stdout.write(f"participant URL: {study.participant_url()}")
+        if not settings.SITE_URL:
+            self.stdout.write(self.style.WARNING(
+                "warning: SITE_URL is not set, so this link names this machine; set SITE_URL to the public address "
+                "(the dashboard shows the link as the browser reached the server)"))
 
 
 def _fresh_motions_warning(check):

@@ -17,6 +17,8 @@ class Command(BaseCommand):
         parser.add_argument("study")
         parser.add_argument("--out", required=True, help="responses CSV path")
         parser.add_argument("--participants", help="participants CSV path (default: participants.csv beside --out)")
+        parser.add_argument("--include-test", action="store_true",
+                            help="include test runs (previews, participants marked as test runs)")
 
     def handle(self, *args, **options):
         study = study_named(options["study"])
@@ -24,8 +26,9 @@ class Command(BaseCommand):
         people = Path(options["participants"]) if options["participants"] else out.with_name("participants.csv")
         out.parent.mkdir(parents=True, exist_ok=True)
         written = {}
-        for path, columns, rows in ((out, export.RESPONSE_COLUMNS, export.response_rows(study)),
-                                    (people, export.PARTICIPANT_COLUMNS, export.participant_rows(study))):
+        test = options["include_test"]
+        for path, columns, rows in ((out, export.RESPONSE_COLUMNS, export.response_rows(study, test)),
+                                    (people, export.PARTICIPANT_COLUMNS, export.participant_rows(study, test))):
             partial = path.with_name(f".partial-{path.name}")
             with open(partial, "w", newline="", encoding="utf-8") as handle:
                 written[path] = export.write_csv(handle, columns, rows)
