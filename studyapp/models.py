@@ -203,8 +203,8 @@ class Stimulus(models.Model):
     mp4 = models.CharField(max_length=300, help_text="Path below MEDIA_ROOT.")
     webm = models.CharField(max_length=300, blank=True, default="")
     poster = models.CharField(max_length=300, blank=True, default="")
-    contact = models.CharField(max_length=300, blank=True, default="",
-                               help_text="The contact-sheet row (frames across the clip, labelled): experimenters only.")
+    contact = models.CharField(max_length=300, blank=True, default="", help_text=(
+        "Its contact-sheet row (frames across the clip, labelled): for experimenters only."))
     sides = models.JSONField(default=dict, blank=True, help_text=(
         "Per side (left, right): the condition shown there and the renderer's figures for it (frames, "
         "hand_outside_frames, finger_snaps, frames at each joint limit), as the manifest has them."))

@@ -28,7 +28,7 @@ class Migration(migrations.Migration):
         migrations.AddField(
             model_name='stimulus',
             name='contact',
-            field=models.CharField(blank=True, default='', help_text='The contact-sheet row (frames across the clip, labelled): experimenters only.', max_length=300),
+            field=models.CharField(blank=True, default='', help_text='Its contact-sheet row (frames across the clip, labelled): for experimenters only.', max_length=300),
         ),
         migrations.AddField(
             model_name='stimulus',
