@@ -88,7 +88,7 @@ def plan(source: Source, seconds: float, stride: float, seed: int, training_wind
 
     ``training_windows``: how many windows are kept apart for practice and attention checks; ``attention_pairs``:
     how many of them get a pair whose target is ``STILL``. Refuses (InputError) a set whose practice windows
-    cannot be kept apart with partners for their task-2 pairs.
+    cannot be kept apart with partners for their task-2 pairs, and more attention pairs than practice windows.
     """
     fragments = source.fragments
     all_windows = [Window(f.speaker, f.fragment, start)
@@ -97,6 +97,10 @@ def plan(source: Source, seconds: float, stride: float, seed: int, training_wind
     kept = [w for w in all_windows if w in practice]  # in the source's order: a set's would vary between runs
     test = [w for w in all_windows if w not in practice]
     _check_apart(source, all_windows, practice, training_windows, seed, stride)
+    if attention_pairs > len(kept):  # each check is a practice window's pair: fewer checks would go unnoticed
+        raise InputError(source.path, f"--attention {attention_pairs} needs {attention_pairs} practice windows, but "
+                                      f"--training {training_windows} keeps {len(kept)} apart; use --attention "
+                                      f"{len(kept)} or fewer, or a larger --training")
     pairs: list[Pair] = []
     for task in TASKS:
         if task.target == STILL:

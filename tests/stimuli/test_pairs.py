@@ -59,6 +59,14 @@ def test_attention_checks_show_a_still_avatar_on_the_target_side(source):
         assert target.condition == STILL
 
 
+def test_more_attention_checks_than_practice_windows_are_refused(source):
+    with pytest.raises(InputError, match=r"--attention 4 needs 4 practice windows, but --training 3 keeps 3 apart; "
+                                         r"use --attention 3 or fewer"):
+        plan(source, 12.0, 2.0, seed=1, training_windows=3, attention_pairs=4)
+    assert len([p for p in plan(source, 12.0, 2.0, seed=1, training_windows=3, attention_pairs=3)
+                if p.task == ATTENTION]) == 3
+
+
 def test_every_pair_comes_in_both_orders(source):
     for pair in plan(source, 12.0, 2.0, seed=1):
         first, second = pair.orders()
