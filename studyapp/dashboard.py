@@ -1,13 +1,15 @@
 """Experimenters' pages (staff login): progress per study, stimulus gallery, downloads."""
 import io
+from urllib.parse import urlencode
 
 from django.conf import settings
 from django.contrib.admin.views.decorators import staff_member_required
 from django.db.models import Count, Q
-from django.http import Http404, HttpResponse, JsonResponse
+from django.http import FileResponse, Http404, HttpResponse, JsonResponse
 from django.shortcuts import get_object_or_404, render
 
 from . import control, export, links, media
+from . import gallery as gallery_filters
 from .models import Stimulus, Study
 
 REFRESH_MS = 3000  # how often the console's live figures are fetched again
@@ -38,14 +40,26 @@ def study(request, slug):
 
 @staff_member_required
 def gallery(request, slug):
+    """The stimuli the filters keep, a page at a time (gallery.select)."""
     study = get_object_or_404(Study, slug=slug)
-    stimuli = Stimulus.objects.filter(study=study).order_by("task", "training", "pair", "target_side")
-    return render(request, "studyapp/dashboard/gallery.html", {"study": study, "stimuli": stimuli})
+    options = gallery_filters.choices(study)
+    try:
+        filters = gallery_filters.Filters.from_query(request.GET, options)
+    except gallery_filters.UnknownFilter as error:
+        return HttpResponse(str(error), status=400, content_type="text/plain")
+    page, total = gallery_filters.select(study, filters, request.GET.get("page"))
+    return render(request, "studyapp/dashboard/gallery.html", {
+        "study": study, "stimuli": page.object_list, "page": page, "total": total,
+        "options": [(name, values, getattr(filters, name)) for name, values in options.items()],
+        "filters": filters, "query": urlencode(filters.query())})
 
 
 @staff_member_required
 def stimulus_media(request, slug, pk, name):
     stimulus = get_object_or_404(Stimulus, study__slug=slug, pk=pk)
+    if name == "contact.png":
+        return FileResponse(open(media.media_path(stimulus.contact), "rb"), content_type="image/png",
+                            headers={"Cache-Control": "private, no-store"})
     return media.serve(request, {"clip.mp4": stimulus.mp4, "poster.jpg": stimulus.poster}.get(name, ""),
                        cache="private, no-store")
 

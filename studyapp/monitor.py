@@ -150,6 +150,8 @@ def snapshot(study, now) -> dict:
         "participants": sum(statuses.values()), "completed": len(finished), "active": active,
         "test_runs": Participant.objects.filter(study=study, is_test=True).count(),
         "completed_over_time": [end.isoformat() for _, end in finished],
+        "first_enrolled": first.isoformat() if (first := real.order_by("created_at").values_list(
+            "created_at", flat=True).first()) else None,
         "completion_minutes": {"median": round(median(minutes), 1) if minutes else None,
                                "q1": round(spread[0], 1) if spread else None,
                                "q3": round(spread[2], 1) if spread else None},

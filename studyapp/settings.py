@@ -122,6 +122,7 @@ STORAGES = {
 STATIC_ROOT = Path(os.getenv("STATIC_ROOT", BASE_DIR / "var" / "static"))
 WHITENOISE_USE_FINDERS = envbool("WHITENOISE_USE_FINDERS", DEBUG)  # production: collectstatic
 MEDIA_ROOT = Path(os.getenv("MEDIA_ROOT", BASE_DIR / "var" / "media"))
+ANALYSIS_ROOT = Path(os.getenv("ANALYSIS_ROOT", BASE_DIR / "var" / "analyses"))  # the console's analysis runs
 DEFAULT_AUTO_FIELD = "django.db.models.BigAutoField"
 LOGIN_URL = "admin:login"
 

@@ -1,10 +1,17 @@
 """The console in a real browser (Debian's Chromium through Playwright, the live server): the preview's whole path,
 pausing, and the live monitor. With SCREENSHOTS=DIR each console page is kept there (docs/console has them)."""
+import json
+from datetime import timedelta
+
 import pytest
 from django.contrib.auth.models import User
+from django.db.models import F
+from django.db.models.functions import Coalesce
 
+from analysis.__main__ import main as analysis_main
 from studyapp import export
-from studyapp.models import Participant
+from studyapp.models import Participant, Trial
+from tests.studyapp.conftest import Walker, attentive
 from tests.studyapp.test_browser import (  # noqa: F401 - fixtures, used by name
     browser,
     choose_for,
@@ -22,8 +29,9 @@ pytestmark = pytest.mark.browser
 
 
 @pytest.fixture
-def console(browser, live_server, live_study):  # noqa: F811
+def console(browser, live_server, live_study, settings):  # noqa: F811
     """A staff member's browser, logged in through the admin's form, on the study's console."""
+    settings.SITE_URL = "https://study.example.org"
     User.objects.create_superuser("experimenter", password="a long password")
     context = browser.new_context(viewport={"width": 1280, "height": 900})
     page = context.new_page()
@@ -37,8 +45,10 @@ def console(browser, live_server, live_study):  # noqa: F811
 
 
 def walk(page, url, participant):
-    """From the consent page to the thank-you page, as a participant would; ``participant()`` reads their row."""
-    page.click("text=I agree to take part")
+    """From the consent page (or the instructions, once consented) to the thank-you page, as a participant would;
+    ``participant()`` reads their row."""
+    if marker(page) == "consent":
+        page.click("text=I agree to take part")
     page.click("button:has-text('Start')")
     page.wait_for_selector("text=Sound check")
     play_tones(page)
@@ -90,7 +100,8 @@ def test_pausing_turns_newcomers_away_while_a_participant_inside_finishes(
         console, browser, live_server, live_study, snap):  # noqa: F811
     inside = browser.new_context(viewport={"width": 1024, "height": 720}).new_page()
     enter(inside, live_server.url, worker="WIN")
-    inside.wait_for_selector("text=I agree to take part")
+    inside.click("text=I agree to take part")
+    inside.wait_for_selector("text=Instructions")  # inside: consented, with trials allocated
     console.click("button[name=state][value=paused]")
     console.wait_for_selector("#state:has-text('paused')")
     newcomer = browser.new_context(viewport={"width": 1024, "height": 720}).new_page()
@@ -119,7 +130,66 @@ def test_the_live_dashboard_shows_a_participant_finishing_in_another_browser_wit
     row = console.locator(f"#people tr[data-participant='{pseudonym}']")
     assert "completed" in row.inner_text() and "speeder" not in row.inner_text()
     assert console.locator("#over-time polyline").count() == 1
+    console.set_viewport_size({"width": 1280, "height": 1700})
     snap(console, "console")
     console.goto(f"{live_server.url}/dashboard/")
     snap(console, "studies")
     participant.context.close()
+
+
+def test_the_gallery_filters_and_marks_a_stimulus_checked(console, live_server, live_study, snap):  # noqa: F811
+    console.goto(f"{live_server.url}/dashboard/demo/gallery/")
+    assert console.locator("article.stimulus").count() == 24  # a page of the 26
+    console.select_option("select[name=task]", "match")
+    console.select_option("select[name=training]", "no")
+    console.click("#filters button")
+    console.wait_for_selector("#shown:has-text('stimuli')")
+    expected = live_study.stimuli.filter(task="match", training=False)
+    assert console.locator("article.stimulus").count() == expected.count()
+    assert sorted(console.eval_on_selector_all("article.stimulus", "els => els.map(e => e.dataset.key)")) == \
+        sorted(expected.values_list("key", flat=True))
+    console.locator("article.stimulus button:has-text('Mark as checked')").first.click()
+    console.wait_for_selector("text=checked by experimenter")
+    assert console.locator("article.stimulus").count() == expected.count()  # back on the same filtered page
+    assert live_study.stimuli.filter(checked_by="experimenter").count() == 1
+    snap(console, "gallery")
+
+
+def test_analyse_shows_the_report_with_the_numbers_of_python_m_analysis(
+        console, live_server, live_study, snap, settings, tmp_path):  # noqa: F811
+    settings.ANALYSIS_ROOT = tmp_path / "analyses"
+    for k in range(4):
+        Walker(live_study, worker=f"W{k}", assignment=f"A{k}").run(attentive)
+    Trial.objects.filter(answered_at__isnull=False).update(  # answered 2 s after the clip, as a person would
+        answered_at=Coalesce(F("ended_at"), F("started_at")) + timedelta(seconds=2))
+    console.click("text=the verdict (Analyse)")
+    console.click("#analyse")
+    console.wait_for_selector("#used-trials")
+    folder = next((tmp_path / "analyses" / "demo").iterdir())
+    assert analysis_main([str(folder / "responses.csv"), "--out", str(tmp_path / "by-hand")]) == 0
+    results = json.loads((tmp_path / "by-hand" / "results.json").read_text(encoding="utf-8"))
+    assert console.inner_text("#used-participants") == str(results["exclusions"]["participants_kept"])
+    assert console.inner_text("#used-trials") == str(results["exclusions"]["kept"])
+    decisions = console.inner_text("#decisions")
+    for decision in results["decisions"].values():
+        assert decision["outcome"] in decisions
+    report = console.frame_locator("#report")
+    report.locator("img").first.wait_for()
+    assert report.locator("img").count() >= 1
+    console.set_viewport_size({"width": 1280, "height": 1400})
+    snap(console, "verdict")
+
+
+def test_an_mturk_action_is_described_before_it_is_done(console, live_server, live_study, snap):  # noqa: F811
+    console.click("text=Amazon Mechanical Turk")
+    console.fill("#create-hit input[name=assignments]", "20")
+    console.check("#create-hit input[name=live]")
+    console.click("#create-hit button")
+    console.wait_for_selector("#plan")
+    assert "Create a HIT on the LIVE marketplace (real workers, real money): 20 assignments at $3.00 ($60.00" in \
+        console.inner_text("#plan")
+    assert console.locator("input[name=confirm_live][required]").count() == 1
+    snap(console, "platform")
+    console.click("text=Cancel")
+    console.wait_for_selector("#hits:has-text('None yet.')")
+    assert not live_study.hits.exists()

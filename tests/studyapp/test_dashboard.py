@@ -27,15 +27,26 @@ def test_the_dashboard_shows_progress(study, experimenter):
     assert any("ground_truth" in (s["left"], s["right"]) for s in live["per_stimulus"])  # experimenters see labels
 
 
+def every_gallery_page(experimenter):
+    """The gallery's pages, one after the other, joined."""
+    pages, number = [], 1
+    while True:
+        page = experimenter.get(f"/dashboard/demo/gallery/?page={number}").content.decode()
+        pages.append(page)
+        if 'rel="next"' not in page:
+            return "".join(pages)
+        number += 1
+
+
 def test_the_gallery_previews_every_stimulus_with_its_labels(study, experimenter):
-    page = experimenter.get("/dashboard/demo/gallery/").content.decode()
+    page = every_gallery_page(experimenter)
     assert page.count("<video") == study.stimuli.count()
     stimulus = study.stimuli.first()
     assert experimenter.get(f"/dashboard/demo/stimulus/{stimulus.pk}/clip.mp4").status_code == 200
 
 
 def test_the_gallery_shows_each_sides_figures_with_its_condition(study, experimenter):
-    page = experimenter.get("/dashboard/demo/gallery/").content.decode()
+    page = every_gallery_page(experimenter)
     assert page.count('<table class="sides">') == study.stimuli.count()
     for stimulus in study.stimuli.all():
         for side in ("left", "right"):

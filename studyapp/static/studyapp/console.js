@@ -28,15 +28,20 @@
 
   function share(n, of) { return of ? `${n} of ${of} (${Math.round(100 * n / of)} %)` : "–"; }
 
-  function chart(times, target) {
+  // Completed participants over time, from the first enrolment to now: a step line, the target at the top.
+  function chart(times, target, since, now) {
     const svg = $("over-time");
     svg.replaceChildren();
-    if (!times.length) return;
-    const t0 = Date.parse(times[0]), t1 = Math.max(Date.parse(times[times.length - 1]), t0 + 1);
-    const top = Math.max(target || 0, times.length);
-    const points = times.map((t, i) => `${400 * (Date.parse(t) - t0) / (t1 - t0)},${100 - 100 * (i + 1) / top}`);
+    if (!since) return;
+    const t0 = Date.parse(since), t1 = Math.max(Date.parse(now), t0 + 1);
+    const top = Math.max(target || 0, times.length, 1);
+    const x = t => (400 * (Date.parse(t) - t0) / (t1 - t0)).toFixed(1);
+    const y = n => (98 - 96 * n / top).toFixed(1);
+    let points = `0,${y(0)}`;
+    times.forEach((t, i) => { points += ` ${x(t)},${y(i)} ${x(t)},${y(i + 1)}`; });
+    points += ` 400,${y(times.length)}`;
     const line = document.createElementNS("http://www.w3.org/2000/svg", "polyline");
-    line.setAttribute("points", `0,100 ${points.join(" ")}`);
+    line.setAttribute("points", points);
     line.setAttribute("class", "line");
     svg.append(line);
   }
@@ -75,7 +80,7 @@
     const m = d.completion_minutes;
     $("median-minutes").textContent = m.median === null ? "–" : m.median;
     $("spread").textContent = m.q1 === null ? "" : `(quartiles ${m.q1}–${m.q3} min)`;
-    chart(d.completed_over_time, d.target);
+    chart(d.completed_over_time, d.target, d.first_enrolled, d.at);
     table("statuses", Object.keys(d.statuses), []).append((() => {
       const tr = document.createElement("tr");
       Object.values(d.statuses).forEach(v => cell(tr, v));
