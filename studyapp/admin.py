@@ -16,7 +16,7 @@ class StudyForm(forms.ModelForm):
         fields = "__all__"
 
     def clean(self):
-        cleaned = super().clean()
+        cleaned = super().clean() or {}
         if self.instance.pk is None:
             return cleaned
         counts = {name: cleaned.get(name, getattr(self.instance, name)) for name in COUNTS}

@@ -12,6 +12,7 @@ from django.shortcuts import get_object_or_404, redirect, render
 from django.urls import reverse
 from django.utils import timezone
 from django.views.decorators.cache import never_cache
+from django.views.decorators.clickjacking import xframe_options_sameorigin
 from django.views.decorators.http import require_GET, require_POST
 
 from . import control, gallery, links, media, monitor, mturk, platforms, testruns, verdict
@@ -104,7 +105,7 @@ def checked(request, slug):
     study = _study(slug)
     pk = request.POST.get("stimulus", "")
     stimulus = get_object_or_404(Stimulus, study=study, pk=int(pk) if pk.isdigit() else 0)
-    is_checked = request.POST.get("checked") == "yes"
+    is_checked = request.POST.get("mark") == "yes"
     gallery.check(stimulus, request.user.get_username(), timezone.now(), is_checked)
     record(request, stimulus, "Marked as checked." if is_checked else "Cleared the checked mark.")
     return redirect(_gallery_url(study, request.POST) + f"#stimulus-{stimulus.pk}")
@@ -152,6 +153,7 @@ def verdict_page(request, slug):
 
 
 @staff_member_required
+@xframe_options_sameorigin  # the report is shown in the verdict page's frame
 @require_GET
 def verdict_file(request, slug, name):
     """A file of the latest run, by its name only: the report, its figures, the export it read."""

@@ -6,6 +6,7 @@ from .blocks import COUNTS
 from .importing import ManifestError, check_candidate_counts
 
 DESIGN_FIELDS = ("slug", "platform", *COUNTS)
+DESIGN_OPEN = "No real participant yet: counts, stimuli, platform and name may still change."
 
 
 def real_participants(study):

@@ -31,6 +31,7 @@ def study(request, slug):
     study = get_object_or_404(Study, slug=slug)
     context = {
         "study": study, "states": Study.STATES, "design_locked": control.design_locked(study),
+        "design_open": control.DESIGN_OPEN,
         "participant_url": study.participant_url(request), "site_url_warning": links.site_url_warning(),
         "refresh_ms": REFRESH_MS, "abandon_minutes": settings.ABANDON_AFTER_MINUTES,
         "speeder_ms": f"{DEFAULT_MIN_MEDIAN_RESPONSE_MS:g}", "side_share": f"{DEFAULT_MAX_SIDE_SHARE:.0%}",

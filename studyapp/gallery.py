@@ -61,7 +61,7 @@ def select(study, filters: Filters, page_number):
         "task", "training", "pair", "target_side") if filters.keeps(s)]
     page = Paginator(kept, PER_PAGE).get_page(page_number)
     rows = Stimulus.objects.in_bulk(list(page.object_list))
-    page.object_list = [rows[pk] for pk in page.object_list]
+    page.object_list = [rows[pk] for pk in page.object_list]  # type: ignore[misc]  # the page's rows, not ids
     return page, len(kept)
 
 
@@ -78,8 +78,8 @@ def contact_sheet(stimuli, path_of):
     rows = []
     for stimulus in stimuli:
         if stimulus.contact:
-            with Image.open(path_of(stimulus.contact)) as row:
-                rows.append(row.convert("RGB"))
+            with Image.open(path_of(stimulus.contact)) as image:
+                rows.append(image.convert("RGB"))
     if not rows:
         return None
     sheet = Image.new("RGB", (max(r.width for r in rows), sum(r.height for r in rows)), (255, 255, 255))

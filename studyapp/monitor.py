@@ -2,14 +2,14 @@
 (test runs are counted apart); plain values, serialised once by the view."""
 from collections import Counter, defaultdict
 from dataclasses import asdict, dataclass
-from datetime import timedelta
+from datetime import datetime, timedelta
 from statistics import median, quantiles
 
 from django.conf import settings
 
 from stimuli import tasks
 
-from . import playback
+from . import control, playback
 from .blocks import BLOCKS, BY_NAME
 from .models import Participant, Trial
 
@@ -114,8 +114,9 @@ def snapshot(study, now) -> dict:
     """The monitor's figures: progress, timing, answers per stimulus and system, side balance, the table."""
     real = Participant.objects.filter(study=study, is_test=False)
     statuses = Counter(real.values_list("status", flat=True))
-    finished = list(real.filter(status__in=Participant.ANSWERED_EVERY_TRIAL, completed_at__isnull=False)
-                    .order_by("completed_at").values_list("created_at", "completed_at"))
+    finished: list[tuple[datetime, datetime]] = [
+        (start, end) for start, end in real.filter(status__in=Participant.ANSWERED_EVERY_TRIAL)
+        .order_by("completed_at").values_list("created_at", "completed_at") if end is not None]
     minutes = [(end - start).total_seconds() / 60 for start, end in finished]
     spread = quantiles(minutes, n=4) if len(minutes) >= 2 else None
     abandoned_before = now - timedelta(minutes=settings.ABANDON_AFTER_MINUTES)
@@ -146,6 +147,8 @@ def snapshot(study, now) -> dict:
                          last_seen_at__gte=now - ACTIVE_WITHIN).count()
     return {
         "at": now.isoformat(), "state": study.state, "target": study.target_participants,
+        "design": (f"Design fixed: {locked} The texts stay editable." if (locked := control.design_locked(study))
+                   else control.DESIGN_OPEN),
         "statuses": {status: statuses.get(status, 0) for status, _ in Participant.STATUSES},
         "participants": sum(statuses.values()), "completed": len(finished), "active": active,
         "test_runs": Participant.objects.filter(study=study, is_test=True).count(),

@@ -145,6 +145,8 @@ def test_the_design_is_fixed_once_real_participants_exist_and_the_texts_stay_edi
     assert response.status_code == 200  # the form again, with the reasons
     page = response.content.decode()
     assert page.count("1 real participant has taken part") == 2  # on turing and on slug
+    assert experimenter.get("/dashboard/demo/live.json").json()["design"].startswith(
+        "Design fixed: 1 real participant has taken part")
     study.refresh_from_db()
     assert study.turing == 2 and study.slug == "demo" and study.title != "A new title"
     assert _admin_form(experimenter, study, title="A new title").status_code == 302

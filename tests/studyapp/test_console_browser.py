@@ -181,7 +181,7 @@ def test_analyse_shows_the_report_with_the_numbers_of_python_m_analysis(
 
 
 def test_an_mturk_action_is_described_before_it_is_done(console, live_server, live_study, snap):  # noqa: F811
-    console.click("text=Amazon Mechanical Turk")
+    console.click("a:has-text('Amazon Mechanical Turk')")
     console.fill("#create-hit input[name=assignments]", "20")
     console.check("#create-hit input[name=live]")
     console.click("#create-hit button")

@@ -46,7 +46,7 @@ def test_the_gallery_pages_its_stimuli(study, experimenter):
 
 def test_a_stimulus_is_marked_checked_and_the_filters_are_kept(study, experimenter):
     stimulus = study.stimuli.filter(task="turing").first()
-    response = experimenter.post("/dashboard/demo/checked", {"stimulus": stimulus.pk, "checked": "yes",
+    response = experimenter.post("/dashboard/demo/checked", {"stimulus": stimulus.pk, "mark": "yes",
                                                              "task": "turing", "page": "1", "side": "nowhere"})
     assert response.status_code == 302 and response.url == f"/dashboard/demo/gallery/?page=1#stimulus-{stimulus.pk}"
     stimulus.refresh_from_db()
@@ -54,7 +54,7 @@ def test_a_stimulus_is_marked_checked_and_the_filters_are_kept(study, experiment
     assert LogEntry.objects.get(object_id=str(stimulus.pk)).change_message == "Marked as checked."
     marked = experimenter.get("/dashboard/demo/gallery/", {"checked": "yes"})
     assert keys(marked) == [stimulus.key] and "checked by experimenter" in marked.content.decode()
-    experimenter.post("/dashboard/demo/checked", {"stimulus": stimulus.pk, "checked": "no", "task": "turing"})
+    experimenter.post("/dashboard/demo/checked", {"stimulus": stimulus.pk, "mark": "no", "task": "turing"})
     stimulus.refresh_from_db()
     assert stimulus.checked_at is None
     assert experimenter.post("/dashboard/demo/checked", {"stimulus": "x"}).status_code == 404

@@ -72,6 +72,7 @@
   }
 
   function draw(d) {
+    $("design-note").textContent = d.design;
     $("completed").textContent = d.completed;
     $("of-target").textContent = d.target ? ` of ${d.target}` : "";
     $("active").textContent = d.active;
