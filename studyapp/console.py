@@ -15,7 +15,7 @@ from django.views.decorators.cache import never_cache
 from django.views.decorators.clickjacking import xframe_options_sameorigin
 from django.views.decorators.http import require_GET, require_POST
 
-from . import control, gallery, links, media, monitor, mturk, platforms, testruns, verdict
+from . import control, gallery, links, media, monitor, platforms, testruns, verdict
 from .models import Participant, Stimulus, Study
 
 
@@ -190,6 +190,8 @@ def platform_action(request, slug):
     """Describes the action first; does it when the description's form comes back confirmed (and, live, confirmed
     as live)."""
     from botocore.exceptions import BotoCoreError, ClientError
+
+    from . import mturk  # boto3 only where an action is taken, not in every web process
 
     study = _study(slug)
     try:

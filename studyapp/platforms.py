@@ -1,11 +1,10 @@
 """Platform actions from the console: each is first described (what it will do, to whom, at what cost), then done
 on a second, confirmed request; a live MTurk action needs its own confirmation. The MTurk calls are studyapp.mturk's,
-as the mturk_* commands make them."""
+as the mturk_* commands make them (imported when used: boto3 stays out of the participant-serving process)."""
 import re
 from dataclasses import dataclass
 from decimal import Decimal
 
-from . import mturk
 from .models import Participant
 
 ACTIONS = ("create_hit", "reconcile", "approve", "bonus")
@@ -39,6 +38,8 @@ def _amount(value, name):
 
 def plan(study, data) -> Plan:
     """What the form ``data`` asks for; BadAction naming what is wrong."""
+    from . import mturk
+
     action = data.get("action", "")
     if action not in ACTIONS:
         raise BadAction(f"the action must be one of {', '.join(ACTIONS)}, not {action!r}")
@@ -82,6 +83,8 @@ def plan(study, data) -> Plan:
 
 def do(study, planned: Plan, client) -> str:
     """Does the planned action with the boto3 ``client``; what was done, in a sentence."""
+    from . import mturk
+
     data = dict(planned.fields)
     if planned.action == "create_hit":
         hit = mturk.create_hit(client, study, data["url"], data["reward"], int(data["assignments"]),
