@@ -13,7 +13,7 @@ def experimenter(db, client):
 
 def test_staff_pages_need_a_login(study, client):
     for url in ("/dashboard/", "/dashboard/demo/", "/dashboard/demo/gallery/", "/dashboard/demo/responses.csv",
-                "/dashboard/demo/study.json"):
+                "/dashboard/demo/study.json", "/dashboard/demo/live.json"):
         response = client.get(url)
         assert response.status_code == 302 and "/admin/login/" in response.url
 
@@ -21,19 +21,32 @@ def test_staff_pages_need_a_login(study, client):
 def test_the_dashboard_shows_progress(study, experimenter):
     Walker(study).run(attentive)
     page = experimenter.get("/dashboard/demo/").content.decode()
-    assert "completed" in page and "Median completion time" in page and "Side balance" in page
-    assert "ground_truth" in page  # experimenters see the labels
+    assert "Median completion time" in page and "Side balance" in page
+    live = experimenter.get("/dashboard/demo/live.json").json()  # what the page draws, without a reload
+    assert live["statuses"]["completed"] == 1
+    assert any("ground_truth" in (s["left"], s["right"]) for s in live["per_stimulus"])  # experimenters see labels
+
+
+def every_gallery_page(experimenter):
+    """The gallery's pages, one after the other, joined."""
+    pages, number = [], 1
+    while True:
+        page = experimenter.get(f"/dashboard/demo/gallery/?page={number}").content.decode()
+        pages.append(page)
+        if 'rel="next"' not in page:
+            return "".join(pages)
+        number += 1
 
 
 def test_the_gallery_previews_every_stimulus_with_its_labels(study, experimenter):
-    page = experimenter.get("/dashboard/demo/gallery/").content.decode()
+    page = every_gallery_page(experimenter)
     assert page.count("<video") == study.stimuli.count()
     stimulus = study.stimuli.first()
     assert experimenter.get(f"/dashboard/demo/stimulus/{stimulus.pk}/clip.mp4").status_code == 200
 
 
 def test_the_gallery_shows_each_sides_figures_with_its_condition(study, experimenter):
-    page = experimenter.get("/dashboard/demo/gallery/").content.decode()
+    page = every_gallery_page(experimenter)
     assert page.count('<table class="sides">') == study.stimuli.count()
     for stimulus in study.stimuli.all():
         for side in ("left", "right"):
