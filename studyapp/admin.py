@@ -3,7 +3,7 @@ from django.contrib import admin
 
 from stimuli.tasks import TASKS
 
-from . import control
+from . import control, export
 from .blocks import BLOCKS, COUNTS, question_field
 from .models import Participant, Stimulus, Study, Trial
 
@@ -36,7 +36,7 @@ class StudyAdmin(admin.ModelAdmin):
         ("Texts", {"fields": ("consent_text", "instructions_text", *map(question_field, TASKS),
                               *(block.text_field for block in BLOCKS), "duration_minutes")}),
         ("Design", {"fields": (*COUNTS, "max_attention_failures", "sound_check", "min_viewport_px")}),
-        ("Analysis", {"fields": ("equivalence_margin", "margin_justification")}),
+        ("Analysis", {"fields": ("equivalence_margin", "margin_justification", *export.VALIDITY_RULES)}),
         ("Completion", {"fields": ("completion_code", "prolific_completion_url", "prolific_screened_out_code")}),
     ]
 

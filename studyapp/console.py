@@ -160,12 +160,12 @@ def verdict_file(request, slug, name):
     latest = verdict.latest(_study(slug))
     if latest is None or name not in latest.files:
         raise Http404("no such file")
-    types = {".html": "text/html; charset=utf-8", ".md": "text/markdown; charset=utf-8", ".png": "image/png",
+    types = {".html": "text/html; charset=utf-8", ".md": "text/markdown; charset=utf-8", ".svg": "image/svg+xml",
              ".json": "application/json", ".csv": "text/csv"}
     path = Path(latest.folder) / name
     response = FileResponse(open(path, "rb"), content_type=types[path.suffix])
     response["Cache-Control"] = "private, no-store"
-    if path.suffix not in (".html", ".png"):
+    if path.suffix not in (".html", ".svg"):
         response["Content-Disposition"] = f'attachment; filename="{name}"'
     return response
 

@@ -88,7 +88,12 @@ def write_csv(handle: IO[str], header: list[str], rows: Iterable[Row]) -> int:
     return count
 
 
+VALIDITY_RULES = ("max_side_share", "min_median_response_ms", "max_hidden_ms", "keep_uninformative")
+
+
 def study_settings(study: Study) -> Row:
-    """What the analysis reads from study.json: the equivalence margin and why it was chosen, as recorded."""
+    """What the analysis reads from study.json: the equivalence margin and why it was chosen, and the pre-declared
+    response-validity rules, as recorded."""
     return {"study": study.slug, "equivalence_margin": study.equivalence_margin,
-            "margin_justification": study.margin_justification, "study_created_at": _time(study.created_at)}
+            "margin_justification": study.margin_justification, "study_created_at": _time(study.created_at),
+            **{name: getattr(study, name) for name in VALIDITY_RULES}}

@@ -99,6 +99,22 @@ class Study(models.Model):
                   "Fix it before data collection; the analysis reads it from the export's study.json.")
     margin_justification = models.TextField(
         blank=True, default="", help_text="Why this margin, written before data collection; the report quotes it.")
+    # The pre-declared response-validity rules; the analysis reads them from the export's study.json (blank: the
+    # rule is not applied), and its options override them for a sensitivity run.
+    max_side_share = models.FloatField(
+        null=True, blank=True, default=0.9, validators=[MinValueValidator(0.501), MaxValueValidator(1.0)],
+        help_text="Exclude participants who chose one side in at least this share of their test trials (their answers "
+                  "carry no information); blank: not applied.")
+    min_median_response_ms = models.FloatField(
+        null=True, blank=True, default=200, validators=[MinValueValidator(0)],
+        help_text="Exclude participants whose median answer came sooner than this after the clip ended; blank: not "
+                  "applied.")
+    max_hidden_ms = models.FloatField(
+        null=True, blank=True, default=500, validators=[MinValueValidator(0)],
+        help_text="Exclude trials whose clip played out of sight (tab hidden, screen covered) longer than this; "
+                  "blank: kept.")
+    keep_uninformative = models.BooleanField(
+        default=False, help_text="Keep participants the two response-validity rules above would exclude.")
     question_attention = models.TextField(default=tasks.ATTENTION.question)
     block_training_turing = models.TextField(default=tasks.TURING.training_text)
     block_training_match = models.TextField(default=tasks.MATCH.training_text)

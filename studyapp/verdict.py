@@ -32,7 +32,7 @@ class Verdict:
     def files(self) -> list[str]:
         folder = Path(self.folder)
         return [name for name in FILES if (folder / name).is_file()] + sorted(
-            p.name for p in folder.glob("*.png"))
+            p.name for p in folder.glob("*.svg"))
 
 
 def _root(study) -> Path:

@@ -37,7 +37,8 @@ def test_the_margin_recorded_with_the_study_reaches_the_report(study, tmp_path):
     call_command("analyze", "demo", "--out", str(tmp_path / "analysis"), *INSTANT)
     recorded = json.loads((tmp_path / "analysis" / "study.json").read_text(encoding="utf-8"))
     assert recorded["equivalence_margin"] == 0.08 and recorded["study"] == "demo"
-    assert set(recorded) == {"study", "equivalence_margin", "margin_justification", "study_created_at"}  # as
+    assert set(recorded) == {"study", "equivalence_margin", "margin_justification", "study_created_at",
+                            "max_side_share", "min_median_response_ms", "max_hidden_ms", "keep_uninformative"}  # as
     # analysis/settings.py documents the file
     results = json.loads((tmp_path / "analysis" / "results.json").read_text(encoding="utf-8"))
     assert results["margin_justification"] == "±8 pp, fixed before data collection (pilot SD)"
@@ -54,3 +55,17 @@ def test_it_takes_the_exclusion_options(study, tmp_path):
     results = json.loads((tmp_path / "b" / "results.json").read_text(encoding="utf-8"))
     assert results["exclusions"]["incomplete_participants"] == 0  # every walker completed: participants.csv says so
     assert "from participants.csv" in results["exclusions"]["completion"]
+
+
+def test_the_validity_rules_declared_with_the_study_reach_the_analysis(study, tmp_path):
+    study.max_side_share, study.max_hidden_ms = 0.8, None
+    study.save()
+    for k in range(4):
+        Walker(study, worker=f"W{k}", assignment=f"A{k}").run(attentive)
+    call_command("analyze", "demo", "--out", str(tmp_path / "analysis"), *INSTANT)
+    results = json.loads((tmp_path / "analysis" / "results.json").read_text(encoding="utf-8"))
+    rules = results["validity_rules"]
+    assert rules["max_side_share"] == 0.8 and rules["max_hidden_ms"] is None
+    recorded = "recorded with the study (study.json)"
+    assert rules["sources"]["max_side_share"] == rules["sources"]["max_hidden_ms"] == recorded
+    assert rules["sources"]["min_median_response_ms"] == "given as an option"

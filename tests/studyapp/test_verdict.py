@@ -47,9 +47,9 @@ def test_analyse_shows_the_verdict_the_analysis_command_gives_on_the_same_export
     for decision in ours["decisions"].values():
         assert decision["outcome"] in page
     report = experimenter.get("/dashboard/demo/verdict/report.html")
-    assert report["Content-Type"].startswith("text/html") and b"rates.png" in b"".join(report.streaming_content)
+    assert report["Content-Type"].startswith("text/html") and b"rates.svg" in b"".join(report.streaming_content)
     assert report["X-Frame-Options"] == "SAMEORIGIN"  # shown in the verdict page's frame, and no other site's
-    assert experimenter.get("/dashboard/demo/verdict/rates.png")["Content-Type"] == "image/png"
+    assert experimenter.get("/dashboard/demo/verdict/rates.svg")["Content-Type"] == "image/svg+xml"
     assert experimenter.get("/dashboard/demo/verdict/..%2Fsettings.py").status_code == 404
     assert experimenter.get("/dashboard/demo/verdict/console.json").status_code == 404
 
