@@ -51,8 +51,12 @@ THUMB_SIDEWAYS = 30.0
 RELAXED_FLEXION = (15.0, 30.0, 15.0)
 RELAXED_THUMB = (10.0, 15.0, 10.0)
 
-WRIST_MAX_BEND = 80.0
-CHEST_MAX_YAW = 30.0
+# The wrist's bend (the hand's axis against the forearm's, any direction) and the chest's turn over the
+# still hips are what a body can do, not what the data does: a wrist flexes at most about 90 degrees, a
+# standing trunk turns about 45 degrees either way over its hips. The real speaker's source hands bend past
+# 100 degrees (pose estimation), and the speaker turns by up to 75 degrees (the whole body, feet too).
+WRIST_MAX_BEND = 90.0
+CHEST_MAX_YAW = 50.0
 CHEST_MAX_ROLL = 5.0
 CLAVICLE_MAX_SWING = 15.0
 
@@ -61,10 +65,13 @@ CLAVICLE_MAX_SWING = 15.0
 # The chest's band is its whole range: the speaker turns by up to 70 degrees in the real data,
 # far beyond what a chest alone turns, and a held torso is a cue of its own.
 FINGER_SOFT_BAND = 10.0
-WRIST_SOFT_BAND = 20.0
+WRIST_SOFT_BAND = 30.0
 CHEST_SOFT_BAND = CHEST_MAX_YAW
 CHEST_ROLL_SOFT_BAND = CHEST_MAX_ROLL
 CLAVICLE_SOFT_BAND = 5.0
+# An angle is at its limit (what the audit counts) in the last tenth of its soft band: there the limit passes
+# on less than a fifth of the source's motion (tanh's slope), so the joint looks held rather than moved.
+AT_LIMIT_SHARE = 0.1
 # Degrees per second. The source's fingers turn by up to 130 degrees in a fifteenth of a second
 # where pose estimation loses a finger, far faster than fingers move in speech; no finger angle
 # of the avatar moves faster than this, so no joint snaps (60 degrees in a fifteenth of a second).
@@ -108,3 +115,11 @@ def soft_limit(angle: np.ndarray, low: float, high: float, band: float) -> np.nd
     bent_up = upper + band * np.tanh((angle - upper) / band)
     bent_down = lower + band * np.tanh((angle - lower) / band)
     return np.where(angle > upper, bent_up, np.where(angle < lower, bent_down, angle))
+
+
+def at_limit(limited: np.ndarray, low: float, high: float, band: float) -> np.ndarray:
+    """Whether angles that ``soft_limit(..., low, high, band)`` gave lie at a limit: within ``AT_LIMIT_SHARE``
+    of the band from either end of the range."""
+    margin = AT_LIMIT_SHARE * min(band, (high - low) / 2)
+    limited = np.asarray(limited)
+    return (limited <= low + margin) | (limited >= high - margin)

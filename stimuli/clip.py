@@ -5,6 +5,7 @@ are complete, so a failure leaves nothing behind.
 """
 import os
 import time
+from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -129,17 +130,18 @@ def render_clip(stage: Stage, spec: ClipSpec, settings: RenderSettings, mp4: str
     encoder = ClipEncoder(settings.width, settings.height, settings.fps, settings.seconds, temps[0],
                           temps[1] if webm else None, audio, settings.encode)
     try:
-        for frame in range(settings.frame_count):
-            t0 = time.perf_counter()
-            pixels = stage.render(poses, frame, check)
-            if overlay is not None:
-                blend(pixels, overlay)
-            if frame in samples:
-                contact.append(top_down_rgb(pixels))
-            t1 = time.perf_counter()
-            encoder.write(pixels)
-            render_s += t1 - t0
-            encode_s += time.perf_counter() - t1
+        t0 = time.perf_counter()
+        with closing(stage.frames(poses, settings.frame_count, check)) as frames:
+            for frame, pixels in enumerate(frames):
+                if overlay is not None:
+                    blend(pixels, overlay)
+                if frame in samples:
+                    contact.append(top_down_rgb(pixels))
+                t1 = time.perf_counter()
+                encoder.write(pixels)
+                render_s += t1 - t0
+                t0 = time.perf_counter()
+                encode_s += t0 - t1
         t1 = time.perf_counter()
         encoder.close()
         encode_s += time.perf_counter() - t1

@@ -6,7 +6,7 @@ from its retargeted pose and the render's check of its hands:
 - ``finger_snaps``: steps of a finger joint (its rotation relative to its parent, any axis)
   larger than ``SNAP_DEG`` between samples ``step_s`` apart, normally the source file's rate,
   over both hands;
-- at a limit: angles within ``LIMIT_MARGIN_DEG`` of their limit in ``body.py``. For the
+- at a limit: angles at their limit in ``body.py`` by ``body.at_limit`` (the last tenth of the soft band). For the
   fingers, frames summed over the avatar's ``FINGER_ANGLES`` finger angles (four a finger:
   the base joint's sideways turn and three flexions), since in almost every frame some
   finger angle of a relaxed hand touches a limit; for the wrists, frames in which either
@@ -22,7 +22,6 @@ from .retarget import AvatarPose
 from .skeleton import FINGERS, SIDES
 
 SNAP_DEG = 60.0
-LIMIT_MARGIN_DEG = 2.0
 FINGER_ANGLES = len(SIDES) * len(FINGERS) * 4
 
 
@@ -104,11 +103,11 @@ def limit_frames(pose: AvatarPose) -> dict[str, np.ndarray]:
             limits = list((body.THUMB_LIMITS if thumb else body.FINGER_LIMITS).values())
             sideways = body.THUMB_SIDEWAYS if thumb else body.FINGER_SIDEWAYS
             angles = pose.finger_angles[f"{side}_{name}"]
-            finger += np.abs(angles[:, 0]) >= sideways - LIMIT_MARGIN_DEG
+            finger += body.at_limit(angles[:, 0], -sideways, sideways, body.FINGER_SOFT_BAND)
             for column, (low, high) in enumerate(limits, start=1):
-                finger += (angles[:, column] <= low + LIMIT_MARGIN_DEG) | (angles[:, column] >= high - LIMIT_MARGIN_DEG)
-        wrist |= wrist_bend(pose, side) >= body.WRIST_MAX_BEND - LIMIT_MARGIN_DEG
-    chest = np.abs(chest_turn(pose)) >= body.CHEST_MAX_YAW - LIMIT_MARGIN_DEG
+                finger += body.at_limit(angles[:, column], low, high, body.FINGER_SOFT_BAND)
+        wrist |= body.at_limit(wrist_bend(pose, side), -body.WRIST_MAX_BEND, body.WRIST_MAX_BEND, body.WRIST_SOFT_BAND)
+    chest = body.at_limit(chest_turn(pose), -body.CHEST_MAX_YAW, body.CHEST_MAX_YAW, body.CHEST_SOFT_BAND)
     return {"finger": finger, "wrist": wrist, "chest_turn": chest}
 
 

@@ -5,7 +5,9 @@ files come from the same decoded frames in one process. Container metadata is
 stripped (``-map_metadata -1``, bit-exact muxing), so a file says nothing about what
 it shows.
 """
+import queue
 import subprocess
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, cast
@@ -32,6 +34,9 @@ class EncodeSettings:
     aac_bitrate: str = "128k"
     opus_bitrate: str = "96k"
     pixel_format: str = "yuv420p"  # what every browser's H.264 decoder plays (bench/encoding.py)
+
+
+FRAMES_QUEUED = 4  # frames (1.4 MB each at 1000x360) waiting for the pipe at most
 
 
 class EncodeError(RuntimeError):
@@ -74,15 +79,24 @@ class ClipEncoder:
         self._process = subprocess.Popen(command, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
         self._stdin = cast(IO[bytes], self._process.stdin)  # both are pipes (PIPE above), never None
         self._stderr = cast(IO[bytes], self._process.stderr)
+        # Frames go into the pipe from a thread of their own, so the renderer never waits on ffmpeg reading
+        # them (it does so in 64-KB gulps, each a switch between the processes).
+        self._frames: queue.Queue[bytes | None] = queue.Queue(maxsize=FRAMES_QUEUED)
+        self._broken = False
+        self._writer = threading.Thread(target=self._write_frames, name="ffmpeg-stdin", daemon=True)
+        self._writer.start()
 
     def write(self, bottom_up_rgba: np.ndarray) -> None:
-        """bottom_up_rgba : (height, width, 4) uint8, the first row at the bottom of the picture (OpenGL's order)."""
-        try:
-            self._stdin.write(bottom_up_rgba.data if bottom_up_rgba.flags.c_contiguous else bottom_up_rgba.tobytes())
-        except BrokenPipeError:
+        """bottom_up_rgba : (height, width, 4) uint8, the first row at the bottom of the picture (OpenGL's order);
+        copied, so the caller may reuse it at once."""
+        if self._broken:
             self._fail()
+        self._frames.put(bottom_up_rgba.tobytes())
 
     def close(self) -> None:
+        self._stop_writer()
+        if self._broken:
+            self._fail()
         self._stdin.close()
         error = self._stderr.read()
         if self._process.wait() != 0:
@@ -92,6 +106,20 @@ class ClipEncoder:
         if self._process.poll() is None:
             self._process.kill()
         self._process.wait()
+        self._stop_writer()
+
+    def _write_frames(self) -> None:
+        while (frame := self._frames.get()) is not None:
+            if not self._broken:
+                try:
+                    self._stdin.write(frame)
+                except (BrokenPipeError, ValueError):  # ffmpeg gone, or its pipe closed by abort
+                    self._broken = True
+
+    def _stop_writer(self) -> None:
+        if self._writer.is_alive():
+            self._frames.put(None)
+            self._writer.join()
 
     def _fail(self, error: bytes | None = None) -> None:
         self.abort()

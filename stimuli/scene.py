@@ -8,7 +8,10 @@ with its principal point on the picture's top row (a shift lens), so the top edg
 horizontal plane at that height and no part of the head can enter the frame at any depth
 (checked every frame). Verticals stay vertical in both.
 """
+from collections.abc import Generator
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -42,8 +45,9 @@ class Framing:
     avatar: str = "human"
     crop: str = "head"  # one of FRAMINGS
     # The head crop's top edge, at the avatars' plane, this far above the head (m): room for a hand raised
-    # above it (bench/framing.py measures how often a hand still leaves the picture).
-    headroom: float = 0.10
+    # above it, while the bottom edge stays below the hanging hands at the hips, the still figure's too
+    # (bench/framing.py measures how often a hand still leaves the picture).
+    headroom: float = 0.06
 
     def __post_init__(self):
         check_avatar(self.avatar)
@@ -53,52 +57,58 @@ class Framing:
     def shows_head(self) -> bool:
         return self.crop == "head"
 
-    @property
+    @cached_property
     def top(self) -> float:
         """Height (m) of the picture's top edge at the avatars' plane: above the head, or just below the chin."""
         body = build_body(self.avatar)
         return body.head_top + self.headroom if self.shows_head else body.chin_height - body.chin_margin
 
-    @property
+    @cached_property
     def camera_height(self) -> float:
         """Height of the camera (m): the picture's middle at the avatars' plane, or the chin crop's top edge."""
         if not self.shows_head:
             return self.top
         return self.top - self.height / 2 / self.focal * self.camera_distance
 
-    @property
+    @cached_property
     def principal_row(self) -> float:
         """The picture row (from the top) the camera looks at level: the middle, or the top row for the chin."""
         return self.focal * (self.top - self.camera_height) / self.camera_distance
 
-    @property
+    @cached_property
     def lowest_visible(self) -> float:
         """Height (m) below which nothing up to ``DEEPEST`` behind the avatars can be in the picture."""
         below = (self.height - self.principal_row) / self.focal
         return self.camera_height - below * (self.camera_distance + DEEPEST)
 
-    @property
+    @cached_property
     def focal(self) -> float:
         """Pixels per metre-at-1-m: wide enough for both avatars' reach, tall enough for the hips (chin crop)."""
         return min(self.width * self.camera_distance / self.min_view_width,
                    self.height * self.camera_distance / self.min_view_height)
 
-    @property
+    @cached_property
     def offsets(self) -> tuple[np.ndarray, np.ndarray]:
-        """World offsets of the left and right avatar (as the viewer sees them)."""
-        return (np.array([-self.spacing / 2, 0.0, 0.0]), np.array([self.spacing / 2, 0.0, 0.0]))
+        """World offsets of the left and right avatar (as the viewer sees them); read-only."""
+        return (_read_only([-self.spacing / 2, 0.0, 0.0]), _read_only([self.spacing / 2, 0.0, 0.0]))
 
-    @property
+    @cached_property
     def camera_position(self) -> np.ndarray:
-        return np.array([0.0, self.camera_height, self.camera_distance])
+        """Read-only."""
+        return _read_only([0.0, self.camera_height, self.camera_distance])
 
     def project(self, points: np.ndarray) -> np.ndarray:
         """(N, 3) world points -> (N, 2) pixel columns and rows (row 0 at the top)."""
-        relative = points - self.camera_position
-        depth = -relative[:, 2]
-        column = self.width / 2 + self.focal * relative[:, 0] / depth
-        row = self.principal_row - self.focal * relative[:, 1] / depth
-        return np.stack([column, row], axis=1)
+        x, y, z = self.camera_position
+        scale = self.focal / (z - points[:, 2])
+        return np.stack([self.width / 2 + scale * (points[:, 0] - x),
+                         self.principal_row - scale * (points[:, 1] - y)], axis=1)
+
+    def columns(self, points: np.ndarray) -> tuple[float, float]:
+        """The lowest and highest picture column of (N, 3) world points (what ``project`` gives, cheaper)."""
+        x, _, z = self.camera_position
+        columns = (points[:, 0] - x) / (z - points[:, 2])
+        return self.width / 2 + self.focal * float(columns.min()), self.width / 2 + self.focal * float(columns.max())
 
 
 @dataclass
@@ -161,21 +171,46 @@ class Stage:
 
         poses : (left, right) AvatarPose; a one-frame pose (``standing_still``) stands still.
         """
+        return self._draw(self._prepare(poses, frame, check))
+
+    def frames(self, poses: tuple[AvatarPose, AvatarPose], count: int,
+               check: FrameCheck | None = None) -> Generator[np.ndarray, None, None]:
+        """Frames 0 to count - 1 in order, as ``render`` gives each (a view valid until the next is drawn).
+
+        Each frame's vertices are posed and checked on a second thread while GL draws the one before (numpy
+        and the GL calls let go of the GIL), so the two overlap on two cores.
+        """
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            upcoming = pool.submit(self._prepare, poses, 0, check)
+            for frame in range(count):
+                prepared = upcoming.result()
+                if frame + 1 < count:
+                    upcoming = pool.submit(self._prepare, poses, frame + 1, check)
+                yield self._draw(prepared)
+
+    def _prepare(self, poses, frame, check):
+        """What drawing a frame needs from the CPU: the moving vertices' positions and normals, and the columns
+        the avatars span; the frame's check is recorded on the way."""
         posed = self.pose_both(poses, frame)
         if check is not None:
             for side, ((positions, _), avatar) in enumerate(zip(posed, self.avatars)):
                 self._check(positions[avatar.head], positions[avatar.hands], frame, check, side)
         drawn = [len(avatar.moving) for avatar in self.avatars]
-        self.renderer.update_vertices(self.primitive, np.concatenate([p[:n] for (p, _), n in zip(posed, drawn)]),
-                                      np.concatenate([v[:n] for (_, v), n in zip(posed, drawn)]))
-        return self.renderer.render_bottom_up(self.scene, self._columns([p[:n] for (p, _), n in zip(posed, drawn)]))
+        moving = [p[:n] for (p, _), n in zip(posed, drawn)]
+        return (np.concatenate(moving), np.concatenate([v[:n] for (_, v), n in zip(posed, drawn)]),
+                self._columns(moving))
+
+    def _draw(self, prepared):
+        positions, normals, columns = prepared
+        self.renderer.update_vertices(self.primitive, positions, normals)
+        return self.renderer.render_bottom_up(self.scene, columns)
 
     def _columns(self, moving: list[np.ndarray]) -> tuple[tuple[int, int], ...]:
         """Half-open column ranges that hold both avatars' pixels this frame (one where they overlap)."""
         spans = []
         for positions, avatar in zip(moving, self.avatars):
-            columns = self.framing.project(positions)[:, 0]
-            lo, hi = min(columns.min(), avatar.still_columns[0]), max(columns.max(), avatar.still_columns[1])
+            lowest, highest = self.framing.columns(positions)
+            lo, hi = min(lowest, avatar.still_columns[0]), max(highest, avatar.still_columns[1])
             spans.append((max(int(np.floor(lo)) - 2, 0), min(int(np.ceil(hi)) + 2, self.framing.width)))
         spans.sort()
         merged = [spans[0]]
@@ -240,6 +275,12 @@ class _AvatarRows:
         columns = framing.project(body.vertices[still_drawn].astype(float) + offset)[:, 0]
         still_columns = (float(columns.min()), float(columns.max())) if len(columns) else (np.inf, -np.inf)
         return cls(faces, moving, still_drawn, skinned, where[head], where[hands], still_columns)
+
+
+def _read_only(values) -> np.ndarray:
+    array = np.array(values, dtype=float)
+    array.flags.writeable = False
+    return array
 
 
 def top_down_rgb(bottom_up_rgba: np.ndarray) -> np.ndarray:

@@ -121,3 +121,44 @@ def test_a_manifest_without_per_side_figures_is_refused(tmp_path):
         {"id": "a", "left": "ground_truth", "right": "gan", "hand_outside_frames": 4}]}))
     with pytest.raises(AuditError, match="written before per-side figures were recorded"):
         audit_set(tmp_path)
+
+
+def real_sides(condition, path, stage, settings, stride_s=4.0):
+    """Each 12-s window (every ``stride_s``) of a real pose file as one side's figures, as a render counts them."""
+    from stimuli.clip import Excerpt, pose_for, snap_step
+    from stimuli.cues import side_cues
+    from stimuli.readers import load_motion
+
+    framing, body = stage.framing, stage.body
+    sides, start = [], 0.0
+    while start + settings.seconds <= load_motion(str(path)).duration_s - 0.1:
+        excerpt = Excerpt(str(path), start)
+        pose = pose_for(excerpt, settings)
+        outside = 0
+        for frame in range(settings.frame_count):
+            hands = framing.project(body.pose(pose, frame, framing.offsets[0], body.hand_rows)[0].astype(float))
+            outside += bool(((hands < 0) | (hands >= [framing.width, framing.height])).any())
+        sides.append({"condition": condition, **side_cues(pose, settings.frame_count, outside,
+                                                         snap_step(excerpt, settings)).to_dict()})
+        start += stride_s
+    return sides
+
+
+def test_on_the_real_data_no_condition_differs_from_ground_truth_beyond_the_tolerances(stage):
+    """Every 12-s window of every fragment, both conditions, in the default framing: the limits hold the generated
+    motion at them as often as the real one (within the audit's tolerances), and hands stay in the picture."""
+    from tests.conftest import FRAGMENTS, gt, prediction
+
+    settings = RenderSettings()
+    sides = [side for fragment in FRAGMENTS for condition, path in (("ground_truth", gt(fragment)),
+                                                                    ("gan", prediction(fragment)))
+             for side in real_sides(condition, path, stage, settings)]
+    entries = [{"id": str(k), "sides": {"left": left, "right": right}}
+               for k, (left, right) in enumerate(zip(sides[::2], sides[1::2]))]
+    audit = audit_entries(entries, settings.fps)
+    assert set(audit.conditions) == {"ground_truth", "gan"} and audit.conditions["gan"].sides >= 6
+    assert audit.warnings == ()
+    for figures in audit.conditions.values():
+        assert figures.rate(CUES[0]) <= 0.05  # hands outside the picture in at most 5 % of frames
+    # Not vacuous: the real speaker's wrists do reach their limit.
+    assert audit.conditions["ground_truth"].wrist_limit_frames > 0

@@ -46,7 +46,7 @@ def test_snaps_are_steps_between_samples_of_the_source_rate(pose):
 
 def test_angles_at_a_limit_are_counted_per_frame_and_angle(pose):
     (pip_low, pip_high), (dip_low, dip_high) = body.FINGER_LIMITS["pip"], body.FINGER_LIMITS["dip"]
-    margin = cues.LIMIT_MARGIN_DEG
+    margin = body.AT_LIMIT_SHARE * body.FINGER_SOFT_BAND
     first = pose.finger_angles["right_index"][:10]
     assert ((first[:, 2] > pip_low + margin) & (first[:, 2] < pip_high - margin)).all()
     assert ((first[:, 3] > dip_low + margin) & (first[:, 3] < dip_high - margin)).all()

@@ -240,3 +240,15 @@ def test_every_finger_joint_steps_no_further_than_its_source_segment_turned(path
             base = cues.rotation_steps(local[f"{side}_{finger}_1"])
             allowed = np.minimum(base_input_turns(keypoints, side, finger) + catch_up, top)
             assert (base <= allowed + 0.1).all(), (side, finger, (base - allowed).max())
+
+
+def test_an_angle_is_at_its_soft_limit_where_the_limit_passes_on_under_a_fifth_of_the_source_motion():
+    """``body.at_limit`` is the one definition the audit counts: the last tenth of the soft band, where tanh's slope
+    (the share of the source's motion that still shows) falls below 1 - 0.9 ** 2 = 0.19."""
+    low, high, band = -5.0, 110.0, 10.0
+    source = np.linspace(-60.0, 200.0, 26001)
+    limited = body.soft_limit(source, low, high, band)
+    slope = np.gradient(limited, source)
+    at = body.at_limit(limited, low, high, band)
+    assert at[source > 130].all() and at[source < -25].all() and not at[(source > 0) & (source < 100)].any()
+    assert slope[at].max() < 0.191 and slope[~at].min() > 0.189

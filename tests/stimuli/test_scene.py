@@ -297,3 +297,16 @@ def test_a_sleeve_across_the_chest_stands_out_against_the_shirt(stage):
     assert sleeve.sum() > 150 and surround.sum() > 20
     contrast = np.linalg.norm(rgb[sleeve].mean(axis=0) - rgb[surround].mean(axis=0))
     assert contrast > 25, contrast
+
+
+@pytest.mark.parametrize("crop", scene.FRAMINGS)
+def test_the_still_figures_resting_hands_are_in_the_picture(stage, chin_stage, crop):
+    """The attention checks' still figure, arms hanging: its hands at the hips, above the bottom edge."""
+    chosen = stage if crop == "head" else chin_stage
+    framing, body, still = chosen.framing, chosen.body, standing_still()
+    check = FrameCheck()
+    chosen.render((still, still), 0, check)
+    assert check.hand_outside == ([], [])
+    for offset in framing.offsets:
+        rows = framing.project(body.pose(still, 0, offset, body.hand_rows)[0].astype(float))[:, 1]
+        assert rows.max() < framing.height - 5
