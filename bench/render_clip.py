@@ -2,11 +2,13 @@
 
 Prints, for the human body in the default head framing and in the paper's chin crop, and the
 mannequin, side by side in one run, interleaved so that all see the same machine load, the wall time as a
-ratio to the clip's 12 s (goal: <= 0.5), split into pose processing, skinning (posing the
-vertices), rendering and encoding (time spent waiting on ffmpeg), for the full stimulus
-(MP4 + WebM + poster) and for the MP4 alone, plus the process's peak memory. It also prints
-the CPU seconds the clip took in this process (Python, numpy and llvmpipe's threads) and in
-ffmpeg: on 2 cores shared with other work, that total is what the wall time follows.
+ratio to the clip's 12 s (goal: <= 0.5), split into pose processing (retargeting), the frame
+loop (skinning on a second thread overlapped with GL drawing; skinning alone, serially, is shown
+apart) and encoding (time spent waiting on ffmpeg), for the full stimulus (MP4 + WebM + poster)
+and for the MP4 alone, plus the process's peak memory. It also prints the CPU seconds per clip in
+this process (Python, numpy and llvmpipe's threads) and in ffmpeg, and the load average over the
+runs: on 2 cores shared with other work, the wall time follows the machine's load, the CPU
+seconds much less.
 With --antialias it instead compares the anti-aliasing options on one frame: milliseconds
 per frame and the error against a 4×4 supersampled reference.
 Run: .venv/bin/python bench/render_clip.py [--antialias] [--runs N] [DATA_DIR]
@@ -66,6 +68,7 @@ def speed(data, runs):
     with tempfile.TemporaryDirectory() as out:
         for label, webm in (("MP4+WebM+poster", True), ("MP4+poster only", False)):
             ratios: dict[str, list] = {name: [] for name in stages}
+            loads = []
             for _ in range(runs):
                 for name, (settings, stage) in stages.items():  # interleaved, so all see the same load
                     t0, (own, children) = time.perf_counter(), cpu_seconds()
@@ -73,15 +76,19 @@ def speed(data, runs):
                                          Path(out) / "clip.webm" if webm else None)
                     ratio = (time.perf_counter() - t0) / settings.seconds
                     ratios[name].append((ratio, result, np.subtract(cpu_seconds(), (own, children))))
+                    loads.append(os.getloadavg()[0])
+            print(f"{label}: load average {min(loads):.1f}-{max(loads):.1f} over these runs")
             for name, (settings, stage) in stages.items():
                 poses = (pose_for(spec.left, settings), pose_for(spec.right, settings))
                 skin = skinning_seconds(stage, poses, settings.frame_count)
                 values = sorted(r for r, _, _ in ratios[name])
                 _, best, cpu = min(ratios[name], key=lambda item: item[0])
+                least = min(ratios[name], key=lambda item: item[2].sum())[2]
                 print(f"{label:16s} {name:27s} ratio {values[0]:.2f}-{values[-1]:.2f} ({runs} runs: "
                       f"{', '.join(f'{r:.2f}' for r, _, _ in ratios[name])})  best split: pose {best.pose_s:.2f} s, "
-                      f"skinning {skin:.2f} s, GL render {best.render_s - skin:.2f} s, "
-                      f"encode wait {best.encode_s:.2f} s; CPU {cpu[0]:.2f} s here + {cpu[1]:.2f} s ffmpeg")
+                      f"frame loop {best.render_s:.2f} s (skinning alone {skin:.2f} s), "
+                      f"encode wait {best.encode_s:.2f} s; CPU per clip (least of the runs) {least.sum():.2f} s: "
+                      f"{least[0]:.2f} s here + {least[1]:.2f} s ffmpeg")
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"peak memory of the rendering process: {peak:.0f} MB; load average {os.getloadavg()[0]:.1f} at the end")
     for _, stage in stages.values():

@@ -6,7 +6,7 @@ import pytest
 
 from stimuli import scene
 from stimuli.clip import ClipSpec, Excerpt, RenderSettings, render_clip
-from stimuli.encode import EncodeError, EncodeSettings
+from stimuli.encode import ClipEncoder, EncodeError, EncodeSettings
 from stimuli.errors import InputError
 from stimuli.overlay import attention_overlay
 from tests.conftest import gt, prediction, speech, truncated_text
@@ -130,6 +130,18 @@ def test_a_failed_encode_leaves_nothing_behind(tmp_path, stage):
     with pytest.raises(EncodeError, match="cpu-used"):
         render_clip(stage, spec, bad, tmp_path / "x.mp4", tmp_path / "x.webm")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_encoder_takes_its_own_copy_of_each_frame(tmp_path):
+    """Frames reach ffmpeg from a thread of their own; the renderer reuses its buffer at once."""
+    encoder = ClipEncoder(64, 32, 30, 0.5, tmp_path / "grey.mp4")
+    frame = np.zeros((32, 64, 4), np.uint8)
+    for value in range(15):
+        frame[...] = 16 * value
+        encoder.write(frame)
+    encoder.close()
+    levels = decode_frames(tmp_path / "grey.mp4").mean(axis=(1, 2, 3))
+    assert np.abs(levels - 16 * np.arange(15)).max() < 3
 
 
 def test_motion_shorter_than_the_clip_is_refused_before_anything_is_written(tmp_path, stage):

@@ -170,6 +170,16 @@ def test_a_hand_raised_in_the_input_appears_higher_and_on_the_speakers_right(sta
     assert not (appeared[:, stage.framing.width // 2:]).any()  # and nothing changed on the right avatar
 
 
+def test_frames_drawn_in_turn_are_what_render_draws_frame_by_frame(stage):
+    """``frames`` poses the next frame on a second thread while GL draws: the pixels and checks are the same."""
+    pose, still = pose_of(gt(), seconds=1.0), standing_still()
+    serial_check, check = FrameCheck(), FrameCheck()
+    serial = [stage.render((pose, still), frame, serial_check).copy() for frame in range(12)]
+    drawn = [pixels.copy() for pixels in stage.frames((pose, still), 12, check)]
+    assert len(drawn) == 12 and all(np.array_equal(a, b) for a, b in zip(serial, drawn))
+    assert check == serial_check
+
+
 def test_memory_stays_flat_over_hundreds_of_frames(stage):
     pose = pose_of(gt(), seconds=10.0)
 
