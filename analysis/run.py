@@ -27,7 +27,8 @@ PARTICIPANTS_FILE = "participants.csv"
 def run(export: str | Path, out: str | Path, margin: float | None = None, alpha: float | None = None,
         margin_note: str | None = None, participants: str | Path | None = None,
         study_file: str | Path | None = None, rules: Rules | Mapping[str, object] | None = None,
-        pool_systems: bool = False, now: datetime | None = None, **exclusions: object) -> Results:
+        pool_systems: bool = False, now: datetime | None = None, source: str | None = None,
+        **exclusions: object) -> Results:
     """Analyses an export and writes its report into ``out``: report.html, report.md, results.json and the figures,
     all made first and then moved in at once (nothing half-written; on any error nothing is written).
 
@@ -38,7 +39,8 @@ def run(export: str | Path, out: str | Path, margin: float | None = None, alpha:
     ``min_median_response_ms``, ``keep_uninformative``; None or left out: study.json's, else the default;
     ``max_hidden_ms=math.inf`` keeps every hidden trial), or ``rules``: those options as a mapping, or Rules used
     as they are. ``pool_systems``: also each task pooled over the systems. ``now``: when it is analysed (default:
-    the clock), in ``Results.analysed_at`` beside ``participants_analysed`` and ``trials_analysed``.
+    the clock), in ``Results.analysed_at`` beside ``participants_analysed`` and ``trials_analysed``. ``source``: what
+    the report's title says it analysed (default: the responses file's path).
     Raises AnalysisError, before writing anything, for bad input or nothing to analyse."""
     export = Path(export)
     responses = export / RESPONSES_FILE if export.is_dir() else export
@@ -54,7 +56,7 @@ def run(export: str | Path, out: str | Path, margin: float | None = None, alpha:
     table = read_participants(participants) if participants else read_participants(beside) if beside.is_file() \
         else None
     results = analyse(frame, settings, table, pool_systems=pool_systems, analysed_at=now or datetime.now(UTC))
-    write_report(results, out, source=str(responses))
+    write_report(results, out, source=source or str(responses))
     return results
 
 

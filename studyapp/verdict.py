@@ -55,7 +55,7 @@ def analyse(study, by: str, now) -> Verdict:
     (folder / "study.json").write_text(json.dumps(export.study_settings(study), ensure_ascii=False, indent=1) + "\n",
                                        encoding="utf-8")
     try:
-        results = run(responses, folder)
+        results = run(responses, folder, now=now, source=f"study {study.slug}'s export of {now:%Y-%m-%d %H:%M} UTC")
     except AnalysisError as error:
         raise NothingToAnalyse(str(error)) from None
     e = results.exclusions
