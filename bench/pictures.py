@@ -132,7 +132,7 @@ def contact_sheet(data):
 
 
 def main():
-    data = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT.parent.parent / "shared" / "data" / "gestures-from-speech"
+    data = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT.parent / "shared" / "data" / "gestures-from-speech"
     OUT.mkdir(parents=True, exist_ok=True)
     raised_hand(data)
     arm_across(data)
