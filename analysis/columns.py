@@ -81,6 +81,9 @@ PARTICIPANT = (
     Column("user_agent", TEXT, optional=True),
     Column("sound_check", TEXT, optional=True),
     Column("sound_check_attempts", INTEGER, optional=True),
+    # The experimenter's previews and the participants marked as test runs, in an export that asked for them: never
+    # analysed.
+    Column("test_run", BOOLEAN, optional=True),
 )
 
 RESPONSE_COLUMNS = [column.name for column in RESPONSE]

@@ -176,6 +176,18 @@ def as_text(frame: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(text, index=frame.index).astype(str)
 
 
+def without_test_runs(frame: pd.DataFrame, participants: pd.DataFrame | None
+                      ) -> tuple[pd.DataFrame, pd.DataFrame | None, int, int]:
+    """(responses, participants.csv, test runs, their responses) without the participants participants.csv marks as
+    test runs (the experimenter's previews and marks): they are never data, whatever the other rules."""
+    if participants is None or "test_run" not in participants.columns:
+        return frame, participants, 0, 0
+    marked = participants.test_run.astype(str).str.strip().str.lower() == "true"
+    test_runs = set(participants.participant[marked])
+    responses = frame.participant.isin(test_runs)
+    return frame[~responses], participants[~marked], len(test_runs), int(responses.sum())
+
+
 def read_participants(path: str | Path) -> pd.DataFrame:
     """participants.csv of the export, for the participant flow; needs only participant and status."""
     path = Path(path)
@@ -244,6 +256,10 @@ class Exclusions:
     fast_participants: int = 0
     """Excluded by the validity rule on the response time."""
     uninformative_responses: int = 0
+    test_runs: int = 0
+    """Participants participants.csv marks as test runs, left out before anything else (their responses:
+    ``test_run_responses``, not in ``responses``)."""
+    test_run_responses: int = 0
 
 
 def _recorded(frame: pd.DataFrame, name: str) -> bool:

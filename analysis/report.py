@@ -181,6 +181,8 @@ def _flow(results: Results) -> list[str]:
               f"{f.without_test_responses}",
               f"- **analysed: {f.analysed}**", "",
               "### Exclusions (before any test; never by performance)", "",
+              *([f"- test runs (previews, participants marked as tests), never analysed: {e.test_runs} "
+                 f"({e.test_run_responses} responses, not counted below)"] if e.test_runs else []),
               f"- responses in the export: {e.responses}",
               f"- training trials: {e.training}",
               f"- attention-check trials: {e.attention_trials}",

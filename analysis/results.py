@@ -18,7 +18,7 @@ import pandas as pd
 from stimuli.tasks import TESTED, Task
 
 from . import glmm, stats
-from .data import AnalysisError, Exclusions, Flow, apply_exclusions, participant_flow
+from .data import AnalysisError, Exclusions, Flow, apply_exclusions, participant_flow, without_test_runs
 from .power import design_power
 from .settings import Settings
 
@@ -756,7 +756,9 @@ def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants:
     systems, each task's analysis pooled over them all (system ``all``, outside the Holm family of the systems).
     ``analysed_at``: when, for the report (timezone-aware). Raises AnalysisError when nobody is left."""
     settings = settings or Settings()
+    frame, participants, test_runs, test_run_responses = without_test_runs(frame, participants)
     kept, exclusions = apply_exclusions(frame, rules=settings.rules, participants=participants)
+    exclusions = replace(exclusions, test_runs=test_runs, test_run_responses=test_run_responses)
     flow = participant_flow(frame, exclusions, participants)
     tested_names = [task.name for task in TESTED]
     if not kept.task.isin(tested_names).any():

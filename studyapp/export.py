@@ -62,7 +62,7 @@ def participant_rows(study: Study, include_test: bool = False) -> Iterator[Row]:
             "trials": trials.count(), "answered": trials.filter(answered_at__isnull=False).count(),
             "attention_failures": p.attention_failures, "user_agent": p.user_agent,
             "sound_check": {True: "passed", False: "failed", None: ""}[p.sound_check_passed],
-            "sound_check_attempts": p.sound_check_attempts,
+            "sound_check_attempts": p.sound_check_attempts, "test_run": _flag(p.is_test),
         })
 
 

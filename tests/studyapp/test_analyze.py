@@ -4,6 +4,7 @@ import pytest
 from django.core.management import call_command
 from django.core.management.base import CommandError
 
+from analysis.run import run
 from tests.studyapp.conftest import Walker, attentive
 
 # The test client answers the instant a clip ends, which the response-time rule rightly takes for a speeder.
@@ -69,3 +70,27 @@ def test_the_validity_rules_declared_with_the_study_reach_the_analysis(study, tm
     recorded = "recorded with the study (study.json)"
     assert rules["sources"]["max_side_share"] == rules["sources"]["max_hidden_ms"] == recorded
     assert rules["sources"]["min_median_response_ms"] == "given as an option"
+
+
+def test_test_runs_in_an_export_that_asked_for_them_are_never_analysed(study, tmp_path):
+    for k in range(4):
+        Walker(study, worker=f"W{k}", assignment=f"A{k}").run(attentive)
+    for k in range(2):
+        walker = Walker(study, worker=f"T{k}", assignment=f"TA{k}")
+        walker.run(attentive)
+        type(walker.participant).objects.filter(pk=walker.participant.pk).update(is_test=True)
+    results = {}
+    for name, include_test in (("real", False), ("with-tests", True)):
+        out = tmp_path / name
+        call_command("export_responses", "demo", "--out", str(out / "responses.csv"),
+                     *(["--include-test"] if include_test else []))
+        results[name] = run(out, out, min_median_response_ms=0, now=study.created_at).to_dict()
+    real, with_tests = results["real"], results["with-tests"]
+    assert with_tests["exclusions"]["test_runs"] == 2 and real["exclusions"]["test_runs"] == 0
+    assert with_tests["exclusions"]["test_run_responses"] > 0
+    for key in ("tests", "rates", "decisions", "participant_flow"):
+        assert with_tests[key] == real[key]
+    others = [{k: v for k, v in r["exclusions"].items() if not k.startswith("test_run")} for r in (real, with_tests)]
+    assert others[0] == others[1]
+    assert "test runs (previews, participants marked as tests), never analysed: 2" in (
+        tmp_path / "with-tests" / "report.md").read_text(encoding="utf-8")
