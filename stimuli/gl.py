@@ -69,10 +69,6 @@ class AvatarShaderCache:
             program.delete()
         self._programs = {}
 
-    @property
-    def program_count(self) -> int:
-        return len(self._programs)
-
 
 class FrameRenderer:
     """Renders a pyrender scene to RGBA pixels with the avatar shader."""

@@ -170,8 +170,14 @@ def test_a_hand_raised_in_the_input_appears_higher_and_on_the_speakers_right(sta
     assert not (appeared[:, stage.framing.width // 2:]).any()  # and nothing changed on the right avatar
 
 
-def test_memory_stays_flat_over_hundreds_of_frames(stage):
+def test_memory_stays_flat_over_hundreds_of_frames(stage, monkeypatch):
+    from OpenGL.GL import shaders  # after stimuli.gl, which chooses PyOpenGL's platform
+
     pose = pose_of(gt(), seconds=10.0)
+    compiled, link = [], shaders.compileProgram
+    # pyrender's own program cache would link a new program for every draw on OSMesa (its context key never
+    # repeats): count the programs GL is asked to link, through the call pyrender links them with.
+    monkeypatch.setattr(shaders, "compileProgram", lambda *ids, **kw: compiled.append(ids) or link(*ids, **kw))
 
     def rss_mb():
         with open("/proc/self/status") as status:
@@ -183,7 +189,7 @@ def test_memory_stays_flat_over_hundreds_of_frames(stage):
     for frame in range(50, 300):
         stage.render((pose, pose), frame, FrameCheck())
     assert rss_mb() - start < 15
-    assert stage.renderer.shaders.program_count == 1
+    assert compiled == []
 
 
 @pytest.mark.parametrize("crop", scene.FRAMINGS)
