@@ -99,6 +99,7 @@ def test_bad_input_stops_before_anything_is_written(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.renders_set  # through the set's pool of render processes
 def test_an_input_error_in_a_render_worker_comes_back_as_itself(tmp_path):
     settings = RenderSettings(seconds=1.0, width=400, height=144, webm=False)
     source = write_source(tmp_path / "source.csv", source_rows(["1845"]))

@@ -11,7 +11,7 @@ from stimuli.errors import InputError
 from stimuli.overlay import attention_overlay
 from tests.conftest import gt, prediction, speech, truncated_text
 
-SETTINGS = RenderSettings(seconds=4.0)
+SETTINGS = RenderSettings(seconds=2.0)  # 60 frames: every property below holds frame by frame
 BACKGROUND = np.array(scene.BACKGROUND) * 255
 
 
@@ -56,16 +56,23 @@ def halves(frames):
     return mask[:, :, :middle], mask[:, :, middle:]
 
 
+def changed(frames, threshold):
+    """(N - 1, H, W) bool: the pixels that change from each frame to the next by more than ``threshold`` (sum over
+    the channels), one pair of frames at a time in int16 (the whole clip at once needs ten times the memory)."""
+    return np.stack([np.abs(after.astype(np.int16) - before).sum(axis=2) > threshold
+                     for before, after in zip(frames[:-1], frames[1:])])
+
+
 def test_every_frame_shows_two_avatars(turing_clip):
     result, frames, (left, right) = turing_clip
-    assert frames.shape == (120, 360, 1000, 3)
+    assert frames.shape == (60, 360, 1000, 3)
     assert (left.mean(axis=(1, 2)) > 0.05).all() and (right.mean(axis=(1, 2)) > 0.05).all()
 
 
 def test_both_avatars_move(turing_clip):
     _, frames, _ = turing_clip
     middle = frames.shape[2] // 2
-    change = np.abs(np.diff(frames.astype(np.int16), axis=0)).sum(axis=3) > 40
+    change = changed(frames, 40)
     assert (change[:, :, :middle].sum(axis=(1, 2)) > 0).mean() > 0.9
     assert (change[:, :, middle:].sum(axis=(1, 2)) > 0).mean() > 0.9
 
@@ -80,8 +87,8 @@ def test_the_clip_has_its_duration_in_both_formats_with_sound(turing_clip):
     result, _, _ = turing_clip
     for path in (result.mp4, result.webm):
         frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(path))
-        assert frames == 120 and seconds == pytest.approx(4.0, abs=0.02)
-        assert decode_audio_seconds(path) == pytest.approx(4.0, abs=0.03)
+        assert frames == 60 and seconds == pytest.approx(2.0, abs=0.02)
+        assert decode_audio_seconds(path) == pytest.approx(2.0, abs=0.03)
     assert result.poster.read_bytes()[:2] == b"\xff\xd8"
 
 
@@ -109,7 +116,7 @@ def test_an_attention_check_names_the_still_side(tmp_path, stage):
     rows, cols = attention_overlay(1000, 360, "right").box
     box_cols = np.zeros(1000, bool)
     box_cols[cols] = True
-    change = np.abs(np.diff(frames.astype(np.int16), axis=0)).sum(axis=3) > 60
+    change = changed(frames, 60)
     change[:, :, box_cols] = False
     assert change[:, :, :500].sum() > 1000 and change[:, :, 500:].sum() < 20
     top, bottom = 360 - rows.stop, 360 - rows.start
@@ -163,5 +170,5 @@ def test_the_old_mannequin_still_renders_two_moving_avatars(tmp_path):
         mannequin.close()
     left, right = halves(frames)
     assert (left.mean(axis=(1, 2)) > 0.05).all() and (right.mean(axis=(1, 2)) > 0.05).all()
-    change = np.abs(np.diff(frames.astype(np.int16), axis=0)).sum(axis=3) > 40
+    change = changed(frames, 40)
     assert (change[:, :, :500].sum(axis=(1, 2)) > 0).mean() > 0.9

@@ -104,8 +104,8 @@ def test_the_head_never_enters_the_chin_crop(chin_stage, path):
     framing, avatar = chin_stage.framing, chin_stage.body
     for frame in range(pose.frame_count):
         for offset in framing.offsets:
-            vertices, _ = avatar.pose(pose, frame, offset)
-            rows = framing.project(vertices[avatar.head_rows])[:, 1]
+            head, _ = avatar.pose(pose, frame, offset, avatar.head_rows)
+            rows = framing.project(head)[:, 1]
             assert rows.max() < 0, f"head visible in frame {frame}"
 
 

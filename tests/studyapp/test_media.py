@@ -107,6 +107,7 @@ def _fastest_by_side(server, urls, sides, rng, batches, requests=5):
 BATCHES = 4  # up to 20 requests per clip: what an attacker on a busy machine would take
 
 
+@pytest.mark.montecarlo  # hundreds of timed requests, for the false-alarm rate and the power to find a leak
 def test_clip_response_times_do_not_tell_the_conditions_apart(live_server, clip_urls, monkeypatch):
     urls, rng = sorted(clip_urls), random.Random(5)
     _time_to_headers(live_server, urls, 1, rng)  # warm-up: the first request of each trial also records it
