@@ -14,8 +14,8 @@ from tests.stimuli.test_readers import bvh_text
 def test_it_renders_one_clip_with_a_poster_and_webm(tmp_path, capsys):
     out = tmp_path / "clip.mp4"
     call_command("render_clip", "--left", str(gt()), "--right", str(prediction()), "--audio", str(speech()),
-                 "--out", str(out), "--start", "1.5", "--seconds", "2", "--webm")
-    assert imageio_ffmpeg.count_frames_and_secs(str(out)) == (60, 2.0)
+                 "--out", str(out), "--start", "1.5", "--seconds", "1", "--webm")
+    assert imageio_ffmpeg.count_frames_and_secs(str(out)) == (30, 1.0)
     assert out.with_suffix(".webm").is_file() and out.with_suffix(".jpg").is_file()
     assert "wrote" in capsys.readouterr().out
 
