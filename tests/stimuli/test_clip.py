@@ -58,7 +58,7 @@ def halves(frames):
 
 def changed(frames, threshold):
     """(N - 1, H, W) bool: the pixels that change from each frame to the next by more than ``threshold`` (sum over
-    the channels), one pair of frames at a time in int16 (the whole clip at once needs ten times the memory)."""
+    the channels), one pair of frames at a time in int16 (the whole clip at once makes copies of ~130 MB each)."""
     return np.stack([np.abs(after.astype(np.int16) - before).sum(axis=2) > threshold
                      for before, after in zip(frames[:-1], frames[1:])])
 
