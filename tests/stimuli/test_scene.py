@@ -104,8 +104,8 @@ def test_the_head_never_enters_the_chin_crop(chin_stage, path):
     framing, avatar = chin_stage.framing, chin_stage.body
     for frame in range(pose.frame_count):
         for offset in framing.offsets:
-            vertices, _ = avatar.pose(pose, frame, offset)
-            rows = framing.project(vertices[avatar.head_rows])[:, 1]
+            head, _ = avatar.pose(pose, frame, offset, avatar.head_rows)
+            rows = framing.project(head)[:, 1]
             assert rows.max() < 0, f"head visible in frame {frame}"
 
 
@@ -180,8 +180,14 @@ def test_frames_drawn_in_turn_are_what_render_draws_frame_by_frame(stage):
     assert check == serial_check
 
 
-def test_memory_stays_flat_over_hundreds_of_frames(stage):
+def test_memory_stays_flat_over_hundreds_of_frames(stage, monkeypatch):
+    from OpenGL.GL import shaders  # after stimuli.gl, which chooses PyOpenGL's platform
+
     pose = pose_of(gt(), seconds=10.0)
+    compiled, link = [], shaders.compileProgram
+    # pyrender's own program cache would link a new program for every draw on OSMesa (its context key never
+    # repeats): count the programs GL is asked to link, through the call pyrender links them with.
+    monkeypatch.setattr(shaders, "compileProgram", lambda *ids, **kw: compiled.append(ids) or link(*ids, **kw))
 
     def rss_mb():
         with open("/proc/self/status") as status:
@@ -193,7 +199,7 @@ def test_memory_stays_flat_over_hundreds_of_frames(stage):
     for frame in range(50, 300):
         stage.render((pose, pose), frame, FrameCheck())
     assert rss_mb() - start < 15
-    assert stage.renderer.shaders.program_count == 1
+    assert compiled == []
 
 
 @pytest.mark.parametrize("crop", scene.FRAMINGS)
