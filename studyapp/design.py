@@ -87,6 +87,50 @@ class Shown:
             self._motions.setdefault((m.condition, m.speaker, m.fragment), []).append(m)
 
 
+class Overlaps:
+    """The distinct motions of a set, numbered, and which overlap which (Motion.overlaps): found once per design by
+    a sweep over each condition's spans of a fragment, so that a draw's thousands of questions "does this pair
+    repeat a motion?" are lookups of small ints."""
+
+    def __init__(self, motions):
+        groups: dict[tuple[str, str, str], list[Motion]] = {}
+        self.number: dict[Motion, int] = {}
+        for m in motions:
+            if m not in self.number:
+                self.number[m] = len(self.number)
+                groups.setdefault((m.condition, m.speaker, m.fragment), []).append(m)
+        self.of: list[set[int]] = [set() for _ in self.number]  # by number: those it overlaps, itself included
+        for group in groups.values():
+            group.sort(key=lambda m: m.start_s)
+            for i, m in enumerate(group):
+                for other in group[i:]:
+                    if other.start_s >= m.start_s + m.duration_s - TOLERANCE_S:
+                        break  # this one, and every one after it, starts once m has ended
+                    if m.overlaps(other):
+                        self.of[self.number[m]].add(self.number[other])
+                        self.of[self.number[other]].add(self.number[m])
+
+    def numbers(self, motions) -> tuple[int, ...]:
+        return tuple(self.number[m] for m in motions)
+
+
+class _Drawn:
+    """Shown, for one draw over a set's numbered motions (Overlaps): the windows given so far, and the numbers of
+    the motions that overlap one given."""
+
+    def __init__(self, overlaps):
+        self.windows: set[Any] = set()
+        self._of, self._met = overlaps.of, set()
+
+    def repeats(self, numbers) -> int:
+        return sum(n in self._met for n in numbers)
+
+    def add(self, window, numbers):
+        self.windows.add(window)
+        for n in numbers:
+            self._met |= self._of[n]
+
+
 def motion_seen(candidates) -> list[bool]:
     """For each of one participant's trials in order: whether it shows a motion an earlier trial showed."""
     shown, flags = Shown(), []
@@ -205,12 +249,10 @@ def _chain(cells, moves, over, under):
     return None
 
 
-def _pick_pairs(pairs, count, shown, rng, windows=None, used=None, motions=None):
+def _pick_pairs(pairs, count, shown, rng, windows, used, motions):
     """count pairs split as evenly as they allow across systems, then speakers; pairs repeating fewest motions of
     ``used`` first, then those of windows not in it, then least shown first. ``pairs`` are (pair, speaker, system);
-    ``used`` (a Shown) gains the chosen pairs' windows and motions."""
-    windows, motions = windows or {}, motions or {}
-    used = Shown() if used is None else used
+    ``used`` (a _Drawn) gains the chosen pairs' windows and motions ({pair: numbers})."""
     if not pairs or count <= 0:
         return []
     by_cell: dict[tuple[str, str], list[str]] = {}
@@ -301,9 +343,15 @@ def design(stimuli, counts, shown, seed):
     shown   : {pair: how many active participants were given it}
     """
     by_pair = _by_pair(stimuli)
+    overlaps = Overlaps(m for candidate in stimuli for m in candidate.motions)
+    pools = {}
+    for count in DRAWS_ON:
+        pairs, windows, motions = _pairs_for(by_pair, count)
+        pools[count] = pairs, windows, {p: overlaps.numbers(shows) for p, shows in motions.items()}
     best, best_harm = None, None
     for attempt in range(ATTEMPTS):
-        plan = _draw(by_pair, counts, shown, random.Random(seed if attempt == 0 else f"{seed}:{attempt}"))
+        plan = _draw(by_pair, pools, overlaps, counts, shown,
+                     random.Random(seed if attempt == 0 else f"{seed}:{attempt}"))
         flags = motion_seen([candidate for _, candidate in plan])
         analysed = [f for (b, c), f in zip(plan, flags) if not BY_NAME[b].training and tasks.task(c.task).tested]
         harm = (sum(analysed), sum(flags))
@@ -314,13 +362,14 @@ def design(stimuli, counts, shown, seed):
     return [(block, candidate.stimulus) for block, candidate in best or []]
 
 
-def _draw(by_pair, counts, shown, rng):
-    """One greedy draw of the design: [(block, Candidate)]."""
-    used = Shown()
+def _draw(by_pair, pools, overlaps, counts, shown, rng):
+    """One greedy draw of the design: [(block, Candidate)]. ``pools``: {count: _pairs_for(by_pair, count)}, the
+    motions as their numbers in ``overlaps``."""
+    used = _Drawn(overlaps)
     blocks: dict[str, list[Candidate]] = {}
 
     def pick(block):
-        pairs, windows, motions = _pairs_for(by_pair, block.count_field)
+        pairs, windows, motions = pools[block.count_field]
         picked = _pick_pairs(pairs, counts[block.count_field], shown, rng, windows, used, motions)
         blocks[block.name] = [by_pair[(block.task.name, block.training, p)][side]
                               for p, side in zip(picked, _balanced_sides(len(picked), rng))]
@@ -330,7 +379,7 @@ def _draw(by_pair, counts, shown, rng):
         if not block.training:
             pick(block)
     # Checks' speech is not counted as heard: their motions are what a later trial could give away.
-    pairs, windows, motions = _pairs_for(by_pair, ATTENTION)
+    pairs, windows, motions = pools[ATTENTION]
     for k, pair in enumerate(_pick_pairs(pairs, counts[ATTENTION], shown, rng, {}, used, motions)):
         into = blocks[TEST_BLOCKS[k % len(TEST_BLOCKS)]]
         lefts = sum(c.target_side == "left" for c in into)
