@@ -16,6 +16,16 @@ if TYPE_CHECKING:
     from .models import Participant  # noqa: F401 - the queryset's model, for the type checker
 
 
+def client_address(request) -> str:
+    """The client's address: the header a trusted proxy overwrites with it (CLIENT_ADDRESS_HEADER) when the request
+    comes from one of TRUSTED_PROXIES, the connection's otherwise, so that a client reaching the server directly cannot
+    choose what it is counted as. The enrolment limit counts it, and django-axes (AXES_CLIENT_IP_CALLABLE)."""
+    connection = request.META.get("REMOTE_ADDR", "")
+    if settings.CLIENT_ADDRESS_HEADER and connection in settings.TRUSTED_PROXIES:
+        return request.headers.get(settings.CLIENT_ADDRESS_HEADER, "").strip()[:64] or connection
+    return connection
+
+
 def address_key(address: str) -> str:
     """A keyed hash of a client's address: enough to count its enrolments, not to tell where it is."""
     return hmac.new(settings.SECRET_KEY.encode(), f"address:{address}".encode(), hashlib.sha256).hexdigest()[:16]
@@ -59,9 +69,10 @@ class ParticipantQuerySet(models.QuerySet["Participant"]):
         if existing:
             return existing
         statuses = self.model
+        candidates = None if declined else study.candidates()  # read before the lock: the set is fixed
         try:
             with transaction.atomic():
-                type(study).objects.select_for_update().filter(pk=study.pk).first()
+                type(study).objects.select_for_update().filter(pk=study.pk).values_list("pk").first()
                 limit = settings.ENROLMENTS_PER_ADDRESS
                 if address and limit and self.filter(
                         address=address,
@@ -78,7 +89,7 @@ class ParticipantQuerySet(models.QuerySet["Participant"]):
                     seed=secrets.randbits(48), created_at=now, last_seen_at=now, address=address,
                     user_agent=user_agent[:500].replace("\x00", ""))
                 if not declined:
-                    participant.allocate(now)
+                    participant.allocate(now, candidates)
         except IntegrityError:  # the same worker enrolling twice at once: the first one wins
             return self.returning(study, identity)
         return participant

@@ -8,6 +8,7 @@ machine). They take the time as an argument, so tests can fix it. Everything is 
 import hashlib
 import hmac
 import secrets
+from collections import Counter
 from datetime import timedelta
 
 from django.conf import settings
@@ -142,9 +143,10 @@ class Study(models.Model):
         if self.duration_minutes:
             return self.duration_minutes
         seconds = SECONDS_BEFORE_TRIALS
-        for count, (task, training) in DRAWS_ON.items():
-            clip_s = self.stimuli.filter(task=task, training=training).aggregate(s=models.Avg("duration_s"))["s"]
-            seconds += getattr(self, count) * ((clip_s or 0) + SECONDS_PER_ANSWER)
+        clip_s = {(task, training): s for task, training, s in self.stimuli.values_list("task", "training").annotate(
+            s=models.Avg("duration_s")).order_by().values_list("task", "training", "s")}
+        for count, draws_on in DRAWS_ON.items():
+            seconds += getattr(self, count) * ((clip_s.get(draws_on) or 0) + SECONDS_PER_ANSWER)
         return max(1, round(seconds / 60))
 
     def consent(self):
@@ -161,15 +163,22 @@ class Study(models.Model):
         return {name: getattr(self, name) for name in COUNTS}
 
     def candidates(self):
-        return [design.Candidate.of(s) for s in Stimulus.objects.filter(study=self)]
+        # The renderer's per-side figures are the largest field and the design never reads them.
+        return [design.Candidate.of(s) for s in Stimulus.objects.filter(study=self).defer("sides")]
 
     def pair_counts(self, now, exclude=None):
         """{pair: how many participants still active were given it}, leaving out ``exclude``."""
         active = Participant.objects.active(now).filter(study=self)
         if exclude is not None:
             active = active.exclude(pk=exclude.pk)
-        return dict(Trial.objects.filter(participant__in=active).values_list("stimulus__pair")
-                    .annotate(n=Count("id")).values_list("stimulus__pair", "n"))
+        # Counted per stimulus and summed per pair here: grouping the trials by their stimulus's pair in the database
+        # joins every active trial to its stimulus, under the study's lock.
+        pair_of = dict(self.stimuli.values_list("id", "pair"))
+        counts: Counter[str] = Counter()
+        for stimulus, n in (Trial.objects.filter(participant__in=active).order_by().values_list("stimulus_id")
+                            .annotate(n=Count("id")).values_list("stimulus_id", "n")):
+            counts[pair_of[stimulus]] += n
+        return dict(counts)
 
 
 class Stimulus(models.Model):
@@ -393,14 +402,15 @@ class Participant(models.Model):
         """A misclicked decline, taken back from the page that followed it: consented, with trials allocated."""
         if self.status != self.DECLINED or now - self.created_at > timedelta(minutes=UNDO_DECLINE_MINUTES):
             raise TooLateToUndo("this decline can no longer be undone")
+        candidates = self.study.candidates()
         with transaction.atomic():
-            Study.objects.select_for_update().filter(pk=self.study_id).first()
+            Study.objects.select_for_update().filter(pk=self.study_id).values_list("pk").first()
             if Participant.objects.select_for_update().filter(pk=self.pk).values_list("status", flat=True).get() \
                     != self.DECLINED:
                 return  # undone by a request that took the lock first (a double click, two tabs)
             self.status, self.last_seen_at = self.CONSENTED, now
             self.save(update_fields=["status", "last_seen_at"])
-            self.allocate(now)
+            self.allocate(now, candidates)
 
     def mark_submitted(self, now):
         """The platform was told the participant finished (MTurk's form, Prolific's return link)."""
@@ -410,10 +420,11 @@ class Participant(models.Model):
             return True
         return False
 
-    def allocate(self, now):
-        """Creates this participant's trials: the study's counts of the least-shown pairs (studyapp.design)."""
-        plan = design.design(self.study.candidates(), self.study.counts(), self.study.pair_counts(now, exclude=self),
-                             self.seed)
+    def allocate(self, now, candidates=None):
+        """Creates this participant's trials: the study's counts of the least-shown pairs (studyapp.design).
+        ``candidates``: the study's (Study.candidates()), when read before the study's lock was taken."""
+        candidates = self.study.candidates() if candidates is None else candidates
+        plan = design.design(candidates, self.study.counts(), self.study.pair_counts(now, exclude=self), self.seed)
         seen = set()
         trials = []
         repeats = design.motion_seen([design.Candidate.of(stimulus) for _, stimulus in plan])

@@ -37,6 +37,6 @@ def example_poster(participant, block):
     """The URL of a still from the participant's own practice of this block's task, or of the block's first trial:
     the poster the trial page shows anyway, so it reveals nothing new."""
     names = [b.name for b in BLOCKS if b.task == block.task and b.training] + [block.name]
-    trial = (participant.trials.filter(block__in=names).exclude(stimulus__poster="")
-             .order_by("index").only("media_token").first())
-    return reverse("trial_media", args=[trial.media_token, "poster.jpg"]) if trial else ""
+    media_token = (participant.trials.filter(block__in=names).exclude(stimulus__poster="")
+                   .order_by("index").values_list("media_token", flat=True).first())
+    return reverse("trial_media", args=[media_token, "poster.jpg"]) if media_token else ""
