@@ -72,6 +72,7 @@ AXES_FAILURE_LIMIT = int(os.getenv("AXES_FAILURE_LIMIT", "5"))
 AXES_COOLOFF_TIME = float(os.getenv("AXES_COOLOFF_HOURS", "1"))
 AXES_LOCKOUT_PARAMETERS = ["ip_address", "username"]
 AXES_RESET_ON_SUCCESS = True
+AXES_CLIENT_IP_CALLABLE = "studyapp.enrolment.client_address"  # behind bin/serve, the client's, not nginx's
 
 ROOT_URLCONF = "studyapp.urls"
 WSGI_APPLICATION = "studyapp.wsgi.application"
@@ -137,8 +138,10 @@ MEDIA_ALLOWANCE = float(os.getenv("MEDIA_ALLOWANCE", "1.25"))
 # address; a lab behind one NAT sends a few), far below a script's forged enrolments. 0 turns the limit off.
 ENROLMENTS_PER_ADDRESS = int(os.getenv("ENROLMENTS_PER_ADDRESS", "30"))
 ENROLMENT_WINDOW_MINUTES = int(os.getenv("ENROLMENT_WINDOW_MINUTES", "10"))
-# The request header a proxy in front (deploy/nginx.conf) puts the client's address in; empty: the connection's.
+# The request header a proxy in front (deploy/nginx.conf) puts the client's address in, believed only from the
+# proxies' own addresses (TRUSTED_PROXIES); empty: the connection's address.
 CLIENT_ADDRESS_HEADER = os.getenv("CLIENT_ADDRESS_HEADER", "")
+TRUSTED_PROXIES = envlist("TRUSTED_PROXIES", "127.0.0.1,::1")
 MTURK_FRAME_ANCESTORS = "https://worker.mturk.com https://workersandbox.mturk.com https://www.mturk.com"
 
 # Behind an HTTPS proxy (e.g. nginx setting X-Forwarded-Proto), for real deployments.

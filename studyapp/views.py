@@ -22,7 +22,7 @@ from django.views.decorators.csrf import csrf_exempt
 from django.views.decorators.http import require_GET, require_http_methods, require_POST
 
 from . import clock, media, path, soundcheck
-from .enrolment import address_key
+from .enrolment import address_key, client_address
 from .identity import PARAMETERS, Identity
 from .models import Participant, Study, Trial
 from .refusals import (
@@ -103,21 +103,13 @@ def entry(request, slug):
     try:
         participant = Participant.objects.enroll(study, identity, timezone.now(),
                                                  request.headers.get("User-Agent", ""), declined,
-                                                 address_key(_client_address(request)))
+                                                 address_key(client_address(request)))
     except AlreadyTookPart:  # the same worker enrolling under another session at the same moment
         return _taken_part(request, study)
     except TooManyEnrolments as error:
         return _message(request, study, "busy", "Too many people are starting from your network",
                         f"Our limit is {error}. Please try again in a few minutes.", status=TooManyEnrolments.status)
     return redirect("participant", token=participant.token)
-
-
-def _client_address(request):
-    """The client's address: the proxy's header when one is configured in front (it overwrites any the client
-    sent), the connection's otherwise."""
-    if settings.CLIENT_ADDRESS_HEADER:
-        return request.headers.get(settings.CLIENT_ADDRESS_HEADER, "").strip()[:64]
-    return request.META.get("REMOTE_ADDR", "")
 
 
 def _taken_part(request, study):
