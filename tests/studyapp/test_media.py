@@ -105,18 +105,12 @@ def _fastest_by_side(server, urls, sides, rng, batches, requests=5):
 
 
 BATCHES = 4  # up to 20 requests per clip: what an attacker on a busy machine would take
+TRIES = 3  # measurements, each judged by whether the same probe finds a 1-ms leak right after it
 
 
 def test_clip_response_times_do_not_tell_the_conditions_apart(live_server, clip_urls, monkeypatch):
     urls, rng = sorted(clip_urls), random.Random(5)
     _time_to_headers(live_server, urls, 1, rng)  # warm-up: the first request of each trial also records it
-    *_, groups = _fastest_by_side(live_server, urls, clip_urls, rng, BATCHES)
-    assert min(len(groups["left"]), len(groups["right"])) >= 20
-    # A strict threshold, so that chance alone fails this one run in 10,000.
-    assert mannwhitneyu(groups["left"], groups["right"]).pvalue > 1e-4
-
-    # The same measurement, at the same threshold and with no more requests, finds a 1-ms difference had the server
-    # one; on a quiet machine within the first batch, under heavy load (other work on both cores) in a later one.
     left_files = {stimulus.mp4 for stimulus in Stimulus.objects.filter(study__slug="timing", target_side="left")}
     serve = media.serve
 
@@ -125,13 +119,26 @@ def test_clip_response_times_do_not_tell_the_conditions_apart(live_server, clip_
             time.sleep(0.001)
         return serve(request, relative, *args, **kwargs)
 
-    monkeypatch.setattr(media, "serve", leaky)
-    pvalues = []
-    for leaked in _fastest_by_side(live_server, urls, clip_urls, rng, BATCHES):
-        pvalues.append(mannwhitneyu(leaked["left"], leaked["right"]).pvalue)
-        if pvalues[-1] < 1e-4:
-            break
-    assert pvalues[-1] < 1e-4, pvalues
+    tries = []
+    for _ in range(TRIES):
+        monkeypatch.setattr(media, "serve", serve)
+        *_, groups = _fastest_by_side(live_server, urls, clip_urls, rng, BATCHES)
+        assert min(len(groups["left"]), len(groups["right"])) >= 20
+        # A strict threshold, so that chance alone fails this one run in 10,000 (a few in 10,000 over the tries).
+        assert mannwhitneyu(groups["left"], groups["right"]).pvalue > 1e-4
+
+        # The same measurement, at the same threshold and with no more requests, finds a 1-ms difference had the
+        # server one: on a quiet machine within the first batch, under heavy load in a later one. Where it does not,
+        # the machine was too busy for the measurement above to show anything, and both are made again.
+        monkeypatch.setattr(media, "serve", leaky)
+        pvalues = []
+        for leaked in _fastest_by_side(live_server, urls, clip_urls, rng, BATCHES):
+            pvalues.append(mannwhitneyu(leaked["left"], leaked["right"]).pvalue)
+            if pvalues[-1] < 1e-4:
+                return
+        tries.append(pvalues)
+    pytest.fail(f"in {TRIES} tries the probe never found a 1-ms leak (p-values by batch: {tries}), so the machine was "
+                "too busy for its measurements to show that the conditions take equal time")
 
 
 def _body(response):
