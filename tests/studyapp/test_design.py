@@ -5,7 +5,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from studyapp.blocks import BLOCKS, DRAWS_ON, TEST_BLOCKS
-from studyapp.design import Candidate, Unbalanced, check_balance, design
+from studyapp.design import Candidate, Motion, Overlaps, Unbalanced, check_balance, design
 
 COUNTS = {"training_turing": 3, "training_match": 3, "turing": 8, "match": 6, "attention": 2}
 
@@ -201,3 +201,16 @@ def test_the_refusal_says_which_system_is_short_and_what_count_would_do():
     with pytest.raises(Unbalanced, match=r"^--match 4 .* 4 trials need 2 pairs of every system, but late has 1; "
                                          r"use --match 3 or fewer"):
         check_balance(stimuli, {**counts, "turing": 0, "match": 4})
+
+
+motions = st.builds(Motion, st.sampled_from(["ground_truth", "gan"]), st.just("gruber"),
+                    st.sampled_from(["1845", "3821"]), st.integers(0, 40).map(lambda k: k / 4),
+                    st.sampled_from([0.5, 1.0, 2.0, 12.0]))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(motions, max_size=40))
+def test_the_overlaps_found_by_the_sweep_are_those_motion_overlaps_finds(shown):
+    overlaps = Overlaps(shown)
+    for m in shown:
+        assert {overlaps.number[o] for o in shown if m.overlaps(o)} == overlaps.of[overlaps.number[m]]
