@@ -7,7 +7,8 @@
   participant's whole path.
 - allocation: one enrolment (Participant.objects.enroll: the study's lock, the design, the trials written) on a set of
   800 stimuli planned over the demo data (two systems, 1-s windows every 0.5 s; not rendered), with the paper's counts
-  and --active participants already in the study; CPU ms, best of 5, and how long the study's lock is held.
+  and --active participants already in the study: the design's CPU ms on fixed seeds, and an enrolment's CPU ms and
+  how long it holds the study's lock (the lock's time is wall time, which the machine's load lengthens).
 The set for the path is bench/soak.py's paced one (12-s clips, 7 trials), rendered once (about 3 min) or given with
 --set MANIFEST. With --baseline REV (e.g. main), the same is measured on that revision (git archive into a temporary
 folder) at the same time, in a second process, and printed beside this tree's figures.
@@ -150,18 +151,25 @@ def large_set(tmp):
     return study, len(entries)
 
 
-def allocation(tmp, active):
-    """CPU ms of one enrolment on the large set (best of 5) with ``active`` participants in the study, and the ms
-    from taking the study's lock to the commit (best of 5)."""
+def allocation(tmp, active, enrolments=10, seeds=20):
+    """On the large set with ``active`` participants in the study: the design's CPU ms for the same ``seeds`` (its
+    draws depend on the seed, so every tree is timed on the same ones), and over ``enrolments`` new participants
+    (their seeds random) the mean CPU ms of an enrolment and the mean ms from taking the study's lock to the commit."""
     from django.db import connection
     from django.utils import timezone
 
+    from studyapp import design
     from studyapp.models import Identity, Participant
 
     study, stimuli = large_set(tmp)
     now = timezone.now()
     for k in range(active):
         Participant.objects.enroll(study, Identity("mturk", f"ACTIVE{k}", f"A{k}", "H"), now)
+    candidates, counts, shown = study.candidates(), study.counts(), study.pair_counts(now)
+    started = time.process_time()
+    for seed in range(seeds):
+        design.design(candidates, counts, shown, seed)
+    design_cpu = (time.process_time() - started) / seeds
     locked = []
 
     def lock_taken(execute, sql, params, many, context):  # SQLite's BEGIN IMMEDIATE, PostgreSQL's FOR UPDATE
@@ -170,14 +178,15 @@ def allocation(tmp, active):
         return execute(sql, params, many, context)
 
     cpu, held = [], []
-    for k in range(5):
+    for k in range(enrolments):
         locked.clear()
         started = time.process_time()
         with connection.execute_wrapper(lock_taken):
             Participant.objects.enroll(study, Identity("mturk", f"NEW{k}", f"N{k}", "H"), now)
         cpu.append(time.process_time() - started)
         held.append(time.perf_counter() - locked[0])  # enroll returns as it commits
-    return {"stimuli": stimuli, "active": active, "cpu": min(cpu), "held": min(held)}
+    return {"stimuli": stimuli, "active": active, "design": design_cpu, "cpu": statistics.mean(cpu),
+            "held": statistics.mean(held), "enrolments": enrolments, "seeds": seeds}
 
 
 def measure(options):
@@ -240,9 +249,10 @@ def report(results):
         if "error" in a:
             print(f"allocation ({name}): not measured ({a['error']})")
         else:
-            print(f"allocation ({name}): {a['stimuli']} stimuli, {a['active']} participants active: "
-                  f"{1000 * a['cpu']:.1f} ms CPU, the study's lock held {1000 * a['held']:.1f} ms (best of 5)")
-
+            print(f"allocation ({name}): {a['stimuli']} stimuli, {a['active']} participants active: the design "
+                  f"{1000 * a['design']:.1f} ms CPU (mean of {a['seeds']} seeds); an enrolment "
+                  f"{1000 * a['cpu']:.1f} ms CPU, the study's lock held {1000 * a['held']:.1f} ms "
+                  f"(means of {a['enrolments']})")
 
 def main():
     parser = argparse.ArgumentParser()
@@ -263,7 +273,8 @@ def main():
         running["this tree"] = start(ROOT, args)
         results = {name: finish(process) for name, process in running.items()}
     print(f"{args.participants} participants' paths through the paced soak's study (7 trials of 12-s clips), "
-          f"one after another, in process; CPU of this process (median), SQLite")
+          f"one after another, in process; CPU of this process (median), SQLite; load average "
+          f"{os.getloadavg()[0]:.1f}")
     report(results)
 
 
