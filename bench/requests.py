@@ -79,8 +79,8 @@ def walk_path(manifest, participants):
     cpu, queries = defaultdict(list), defaultdict(list)
 
     def request(client, method, path, **data):
-        view = resolve(path.split("?")[0]).url_name
-        view = {"participant": "page", "entry": f"entry {method.upper()}"}.get(view, view)
+        name = resolve(path.split("?")[0]).url_name or path
+        view = {"participant": "page", "entry": f"entry {method.upper()}"}.get(name, name)
         with CaptureQueriesContext(connection) as captured:
             started = time.process_time()
             response = getattr(client, method)(path, **data)
@@ -170,7 +170,7 @@ def allocation(tmp, active, enrolments=10, seeds=20):
     for seed in range(seeds):
         design.design(candidates, counts, shown, seed)
     design_cpu = (time.process_time() - started) / seeds
-    locked = []
+    locked: list[float] = []
 
     def lock_taken(execute, sql, params, many, context):  # SQLite's BEGIN IMMEDIATE, PostgreSQL's FOR UPDATE
         if not locked and (sql.startswith("BEGIN") or "FOR UPDATE" in sql):
