@@ -193,10 +193,10 @@ def measure(options):
     with tempfile.TemporaryDirectory() as tmp:
         setup(options["tree"], Path(tmp))
         out = walk_path(options["set"], options["participants"])
-        try:
+        if (Path(options["tree"]) / "stimuli" / "stimulus.py").is_file():
             out["allocation"] = allocation(Path(tmp), options["active"])
-        except ImportError as error:  # a revision from before the set planner's modules
-            out["allocation"] = {"error": str(error)}
+        else:  # a revision from before the module that plans the large set
+            out["allocation"] = {"error": "this revision has no stimuli/stimulus.py"}
     return out
 
 
