@@ -1,6 +1,9 @@
 """Writing a ``Results`` as a report: results.json, report.md, report.html (the Markdown through the ``markdown``
-package), rates.png, stimuli.png, participants.png. Everything is made in memory first, so a failure writes nothing."""
+package), rates.svg, stimuli.svg, participants.svg. Everything is made in memory first, so a failure writes nothing."""
 import json
+import os
+import shutil
+import tempfile
 from pathlib import Path
 from typing import Protocol
 
@@ -9,9 +12,10 @@ import markdown
 from stimuli.tasks import task as task_named
 
 from . import figures
-from .data import SIDE_RULE_TRIALS
+from .data import SIDE_RULE_TRIALS, AnalysisError
 from .results import ComponentsTest, EquivalenceTest, HeadlineTest, Results, Test, named
 
+FIGURES = ("rates.svg", "stimuli.svg", "participants.svg")
 # The tests table's columns: each a Test attribute's name, as results.json has them.
 TEST_COLUMNS = ["task", "speaker", "method", "estimate", "CI level", "ci_low", "ci_high", "pvalue", "df",
                 "n_responses", "n_participants", "n_stimuli", "decision"]
@@ -83,6 +87,11 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
         ["| " + " | ".join(cells) + " |" for cells in rows] + [""]
 
 
+RULE_NAMES = {"max_side_share": "one side (max_side_share)",
+              "min_median_response_ms": "median response time (min_median_response_ms)",
+              "max_hidden_ms": "out of sight (max_hidden_ms)"}
+
+
 def _share(value: float | None) -> str:
     return "– (rule not applied)" if value is None else f"{100 * value:g}%"
 
@@ -108,7 +117,11 @@ def _plan(results: Results) -> list[str]:
              f"(one side in ≥ {_share(rules.max_side_share)} of their test trials, judged from {SIDE_RULE_TRIALS} test "
              f"trials on; median response time after the "
              f"clip under {_ms(rules.min_median_response_ms)}); participants who never finished; trials never "
-             "fetched or interrupted. All relaxed in the sensitivity analysis.",
+             "fetched or interrupted" + (f", or out of sight over {rules.max_hidden_ms:g} ms" if rules.max_hidden_ms
+                                         is not None else "") + ". All relaxed in the sensitivity analysis.",
+             *(["- Where the rules came from: " + "; ".join(f"{RULE_NAMES[key]}: {source}"
+                                                            for key, source in s.rule_sources.items()) + "."]
+               if s.rule_sources else []),
              "- Positive-control gate: equivalence is claimed only where the positive-control task, on the same "
              "participants' answers, shows its expected effect (rate above 50%, p < α).",
              "- Multiplicity families: "
@@ -117,8 +130,11 @@ def _plan(results: Results) -> list[str]:
                 if families else "")
              + "; per task, each speaker's headline test, Holm across "
              + ("systems × speakers" if len(results.systems) > 1 else "speakers")
-             + ("; per task, the pairwise comparisons of systems, Bonferroni across the pairs (intervals at the "
-                "adjusted level)" if len(results.systems) > 1 else "") + ".",
+             + ("; the pairwise comparisons of systems, intervals at the adjusted level: "
+                + "; ".join(results.pairwise_families) if results.pairwise_families else "") + ".",
+             *(["- Systems not tested (too few effective stimuli or participants, or no computable test) are "
+                "neither decided, ranked nor compared, and count in no family."] if len(results.systems) > 1
+               else []),
              "- The GLMM is descriptive only; the variance-components test is a cross-check.", ""]
     return lines
 
@@ -165,6 +181,8 @@ def _flow(results: Results) -> list[str]:
               f"{f.without_test_responses}",
               f"- **analysed: {f.analysed}**", "",
               "### Exclusions (before any test; never by performance)", "",
+              *([f"- test runs (previews, participants marked as tests), never analysed: {e.test_runs} "
+                 f"({e.test_run_responses} responses, not counted below)"] if e.test_runs else []),
               f"- responses in the export: {e.responses}",
               f"- training trials: {e.training}",
               f"- attention-check trials: {e.attention_trials}",
@@ -259,8 +277,10 @@ def _comparisons(results: Results) -> list[str]:
 
 
 def _markdown(results: Results, source: str) -> str:
-    lines = [f"# Analysis{' of ' + source if source else ''}", ""] + _plan(results) + _margin(results) + \
-        ["## Decisions", ""]
+    when = f" at {results.analysed_at}" if results.analysed_at else ""
+    lines = [f"# Analysis{' of ' + source if source else ''}", "",
+             f"{results.participants_analysed} participants' {results.trials_analysed} test trials analysed{when}.",
+             ""] + _plan(results) + _margin(results) + ["## Decisions", ""]
     for decision in results.decisions.values():
         family = f"; adjusted across {decision.family}" if decision.family and "none" not in decision.family else ""
         lines += [f"**{_label(results, decision)}** (hypothesis: {decision.hypothesis}; decided by "
@@ -307,7 +327,7 @@ def _markdown(results: Results, source: str) -> str:
                     [[_label(results, p), str(p.n), f"{p.min:.2f}", f"{p.q1:.2f} / {p.median:.2f} / "
                       f"{p.q3:.2f}", f"{p.max:.2f}", str(p.all_zero), str(p.all_one),
                       f"{p.responses_median:g}"] for p in results.participants.values()])
-    lines += ["![per-participant rates](participants.png)", "", "## Allocation: responses per stimulus", "",
+    lines += ["![per-participant rates](participants.svg)", "", "## Allocation: responses per stimulus", "",
               "Effective stimuli = (Σn)²/Σn² (Kish): equal to the stimuli shown when each has as many responses.", ""]
     lines += _table(["task", "speaker", "stimuli", "responses per stimulus", "effective stimuli", "balance"],
                     [[_label(results, r, short=True), _speaker(r.speaker), str(r.stimuli),
@@ -322,7 +342,7 @@ def _markdown(results: Results, source: str) -> str:
                           f"{r.exact_low:.2f}–{r.exact_high:.2f}",
                           f"{r.pvalue:.3g}", f"{r.pvalue_holm:.3g}"]
                          for r in sorted(rows, key=lambda r: (r.system, r.pair))])
-    lines += ["![rates](rates.png)", "", "![stimuli](stimuli.png)", "", "## Software", "",
+    lines += ["![rates](rates.svg)", "", "![stimuli](stimuli.svg)", "", "## Software", "",
               ", ".join(f"{name} {version or 'unknown'}" for name, version in results.software.items()), ""]
     return "\n".join(lines)
 
@@ -337,15 +357,30 @@ def render(results: Results, source: str = "") -> dict[str, bytes]:
     overall = {r.task: r.estimate for r in results.rates if r.speaker is None and len(results.systems) < 2}
     return {"results.json": json.dumps(data, indent=2, allow_nan=False, ensure_ascii=False).encode("utf-8"),
             "report.md": text.encode("utf-8"), "report.html": page.encode("utf-8"),
-            "rates.png": figures.rates(results.rates),
-            "stimuli.png": figures.stimuli(results.stimuli, overall),
-            "participants.png": figures.participants(results.participants)}
+            "rates.svg": figures.rates(results.rates),
+            "stimuli.svg": figures.stimuli(results.stimuli, overall),
+            "participants.svg": figures.participants(results.participants)}
 
 
 def write_report(results: Results, out_dir: str | Path, source: str = "") -> Path:
+    """Writes every file of the report into a temporary folder beside ``out_dir``, then renames that folder to
+    ``out_dir``; where ``out_dir`` exists (it may hold the export), moves each file into it whole, report.html
+    last. Nothing is half-written: on an error the temporary folder is removed and ``out_dir`` left as it was."""
     files = render(results, source)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    for name, content in files.items():
-        (out / name).write_bytes(content)
+    if out.exists() and not out.is_dir():
+        raise AnalysisError(f"{out}: not a folder, so the report cannot be written there")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    partial = Path(tempfile.mkdtemp(prefix=f".partial-{out.name}-", dir=out.parent))
+    try:
+        partial.chmod(0o755)  # mkdtemp's 0700 would keep a web server from the renamed folder
+        for name, content in files.items():
+            (partial / name).write_bytes(content)
+        if not out.exists():
+            partial.rename(out)
+            return out
+        for name in sorted(files, key=lambda name: name == "report.html"):
+            os.replace(partial / name, out / name)
+    finally:
+        shutil.rmtree(partial, ignore_errors=True)
     return out

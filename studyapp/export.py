@@ -1,5 +1,5 @@
 """The export: one row per answered trial, and one per participant, each as its row type in analysis/columns.py
-declares it. Worker ids appear only as keyed hashes."""
+declares it. Worker ids appear only as keyed hashes. Test runs (testruns) are left out unless asked for."""
 import csv
 from collections.abc import Iterable, Iterator
 from dataclasses import asdict
@@ -24,9 +24,11 @@ def _flag(value: bool | None) -> str:
     return "" if value is None else str(bool(value)).lower()
 
 
-def response_rows(study: Study) -> Iterator[Row]:
-    trials = (Trial.objects.filter(participant__study=study, answered_at__isnull=False)
-              .select_related("participant", "stimulus").order_by("participant_id", "index"))
+def response_rows(study: Study, include_test: bool = False) -> Iterator[Row]:
+    trials = Trial.objects.filter(participant__study=study, answered_at__isnull=False)
+    if not include_test:
+        trials = trials.filter(participant__is_test=False)
+    trials = trials.select_related("participant", "stimulus").order_by("participant_id", "index")
     for trial in trials:
         s, p = trial.stimulus, trial.participant
         reference, answered = trial.ended_at or trial.started_at, trial.answered_at
@@ -45,8 +47,11 @@ def response_rows(study: Study) -> Iterator[Row]:
         })
 
 
-def participant_rows(study: Study) -> Iterator[Row]:
-    for p in Participant.objects.filter(study=study).order_by("created_at"):
+def participant_rows(study: Study, include_test: bool = False) -> Iterator[Row]:
+    participants = Participant.objects.filter(study=study)
+    if not include_test:
+        participants = participants.filter(is_test=False)
+    for p in participants.order_by("created_at"):
         trials = p.trials.all()
         end = p.completed_at
         yield columns.row(columns.PARTICIPANT, {
@@ -57,7 +62,7 @@ def participant_rows(study: Study) -> Iterator[Row]:
             "trials": trials.count(), "answered": trials.filter(answered_at__isnull=False).count(),
             "attention_failures": p.attention_failures, "user_agent": p.user_agent,
             "sound_check": {True: "passed", False: "failed", None: ""}[p.sound_check_passed],
-            "sound_check_attempts": p.sound_check_attempts,
+            "sound_check_attempts": p.sound_check_attempts, "test_run": _flag(p.is_test),
         })
 
 
@@ -83,7 +88,12 @@ def write_csv(handle: IO[str], header: list[str], rows: Iterable[Row]) -> int:
     return count
 
 
+VALIDITY_RULES = ("max_side_share", "min_median_response_ms", "max_hidden_ms", "keep_uninformative")
+
+
 def study_settings(study: Study) -> Row:
-    """What the analysis reads from study.json: the equivalence margin and why it was chosen, as recorded."""
+    """What the analysis reads from study.json: the equivalence margin and why it was chosen, and the pre-declared
+    response-validity rules, as recorded."""
     return {"study": study.slug, "equivalence_margin": study.equivalence_margin,
-            "margin_justification": study.margin_justification, "study_created_at": _time(study.created_at)}
+            "margin_justification": study.margin_justification, "study_created_at": _time(study.created_at),
+            **{name: getattr(study, name) for name in VALIDITY_RULES}}

@@ -74,7 +74,13 @@ class Study(models.Model):
     description = models.TextField(default=texts.DESCRIPTION)
     platform = models.CharField(max_length=10, choices=PLATFORMS, default="pilot")
     created_at = models.DateTimeField(auto_now_add=True)
-    is_open = models.BooleanField(default=True, help_text="Closed studies take no new participants.")
+    OPEN, PAUSED, CLOSED = "open", "paused", "closed"
+    STATES = [(OPEN, "open"), (PAUSED, "paused"), (CLOSED, "closed")]
+    state = models.CharField(max_length=6, choices=STATES, default=OPEN, help_text=(
+        "Open: takes newcomers. Paused: newcomers are asked to come back later. Closed: takes no newcomers. "
+        "Either way those already inside finish."))
+    target_participants = models.PositiveIntegerField(
+        null=True, blank=True, help_text="How many participants the study needs: the dashboard's target.")
     consent_text = models.TextField(default=texts.CONSENT)
     instructions_text = models.TextField(default=texts.INSTRUCTIONS)
     question_turing = models.TextField(default=tasks.TURING.question)
@@ -94,6 +100,22 @@ class Study(models.Model):
                   "Fix it before data collection; the analysis reads it from the export's study.json.")
     margin_justification = models.TextField(
         blank=True, default="", help_text="Why this margin, written before data collection; the report quotes it.")
+    # The pre-declared response-validity rules; the analysis reads them from the export's study.json (blank: the
+    # rule is not applied), and its options override them for a sensitivity run.
+    max_side_share = models.FloatField(
+        null=True, blank=True, default=0.9, validators=[MinValueValidator(0.501), MaxValueValidator(1.0)],
+        help_text="Exclude participants who chose one side in at least this share of their test trials (their answers "
+                  "carry no information); blank: not applied.")
+    min_median_response_ms = models.FloatField(
+        null=True, blank=True, default=200, validators=[MinValueValidator(0)],
+        help_text="Exclude participants whose median answer came sooner than this after the clip ended; blank: not "
+                  "applied.")
+    max_hidden_ms = models.FloatField(
+        null=True, blank=True, default=500, validators=[MinValueValidator(0)],
+        help_text="Exclude trials whose clip played out of sight (tab hidden, screen covered) longer than this; "
+                  "blank: kept.")
+    keep_uninformative = models.BooleanField(
+        default=False, help_text="Keep participants the two response-validity rules above would exclude.")
     question_attention = models.TextField(default=tasks.ATTENTION.question)
     block_training_turing = models.TextField(default=tasks.TURING.training_text)
     block_training_match = models.TextField(default=tasks.MATCH.training_text)
@@ -155,8 +177,15 @@ class Study(models.Model):
     def summary(self):
         return self.description.replace("{minutes}", str(self.minutes()))
 
-    def participant_url(self):
-        return settings.SITE_URL + reverse("entry", args=[self.slug])
+    @property
+    def is_open(self):
+        return self.state == self.OPEN
+
+    def participant_url(self, request=None):
+        """The link to hand out: SITE_URL's host, else the host the request came to (links.site_url)."""
+        from .links import site_url
+
+        return site_url(request) + reverse("entry", args=[self.slug])
 
     def counts(self):
         """{count: n} for every count in blocks.COUNTS: how many trials of each block, and attention checks."""
@@ -168,7 +197,7 @@ class Study(models.Model):
 
     def pair_counts(self, now, exclude=None):
         """{pair: how many participants still active were given it}, leaving out ``exclude``."""
-        active = Participant.objects.active(now).filter(study=self)
+        active = Participant.objects.active(now).filter(study=self, is_test=False)
         if exclude is not None:
             active = active.exclude(pk=exclude.pk)
         # Counted per stimulus and summed per pair here: grouping the trials by their stimulus's pair in the database
@@ -199,9 +228,13 @@ class Stimulus(models.Model):
     mp4 = models.CharField(max_length=300, help_text="Path below MEDIA_ROOT.")
     webm = models.CharField(max_length=300, blank=True, default="")
     poster = models.CharField(max_length=300, blank=True, default="")
+    contact = models.CharField(max_length=300, blank=True, default="", help_text=(
+        "Its contact-sheet row (frames across the clip, labelled): for experimenters only."))
     sides = models.JSONField(default=dict, blank=True, help_text=(
         "Per side (left, right): the condition shown there and the renderer's figures for it (frames, "
         "hand_outside_frames, finger_snaps, frames at each joint limit), as the manifest has them."))
+    checked_at = models.DateTimeField(null=True, blank=True, help_text="When the experimenter marked it checked.")
+    checked_by = models.CharField(max_length=150, blank=True, default="")
 
     class Meta:
         constraints = [models.UniqueConstraint(fields=["study", "key"], name="unique_stimulus_key")]
@@ -272,6 +305,9 @@ class Participant(models.Model):
                                                          help_text="The count the current attempt's audio holds.")
     sound_check_attempts = models.PositiveSmallIntegerField(default=0)
     sound_check_passed = models.BooleanField(null=True, blank=True)
+    is_test = models.BooleanField(default=False, verbose_name="test run", help_text=(
+        "A preview or a pilot by the experimenter: never counted in the allocation, the dashboard's counts or the "
+        "exports (unless they are asked to include test runs)."))
 
     objects = ParticipantQuerySet.as_manager()
 

@@ -170,6 +170,16 @@ def test_a_hand_raised_in_the_input_appears_higher_and_on_the_speakers_right(sta
     assert not (appeared[:, stage.framing.width // 2:]).any()  # and nothing changed on the right avatar
 
 
+def test_frames_drawn_in_turn_are_what_render_draws_frame_by_frame(stage):
+    """``frames`` poses the next frame on a second thread while GL draws: the pixels and checks are the same."""
+    pose, still = pose_of(gt(), seconds=1.0), standing_still()
+    serial_check, check = FrameCheck(), FrameCheck()
+    serial = [stage.render((pose, still), frame, serial_check).copy() for frame in range(12)]
+    drawn = [pixels.copy() for pixels in stage.frames((pose, still), 12, check)]
+    assert len(drawn) == 12 and all(np.array_equal(a, b) for a, b in zip(serial, drawn))
+    assert check == serial_check
+
+
 def test_memory_stays_flat_over_hundreds_of_frames(stage):
     pose = pose_of(gt(), seconds=10.0)
 
@@ -297,3 +307,16 @@ def test_a_sleeve_across_the_chest_stands_out_against_the_shirt(stage):
     assert sleeve.sum() > 150 and surround.sum() > 20
     contrast = np.linalg.norm(rgb[sleeve].mean(axis=0) - rgb[surround].mean(axis=0))
     assert contrast > 25, contrast
+
+
+@pytest.mark.parametrize("crop", scene.FRAMINGS)
+def test_the_still_figures_resting_hands_are_in_the_picture(stage, chin_stage, crop):
+    """The attention checks' still figure, arms hanging: its hands at the hips, above the bottom edge."""
+    chosen = stage if crop == "head" else chin_stage
+    framing, body, still = chosen.framing, chosen.body, standing_still()
+    check = FrameCheck()
+    chosen.render((still, still), 0, check)
+    assert check.hand_outside == ([], [])
+    for offset in framing.offsets:
+        rows = framing.project(body.pose(still, 0, offset, body.hand_rows)[0].astype(float))[:, 1]
+        assert rows.max() < framing.height - 5
