@@ -82,8 +82,8 @@ def test_run(request, slug):
 @never_cache
 @require_GET
 def live(request, slug):
-    """The live monitor's figures (monitor.snapshot), polled by the dashboard."""
-    return JsonResponse(monitor.snapshot(_study(slug), timezone.now()))
+    """The live monitor's figures (monitor.live), polled by the dashboard."""
+    return JsonResponse(monitor.live(_study(slug), timezone.now()))
 
 
 def _gallery_url(study, data):

@@ -8,7 +8,7 @@ from django.db.models import Count, Q
 from django.http import FileResponse, Http404, HttpResponse, JsonResponse
 from django.shortcuts import get_object_or_404, render
 
-from . import control, export, links, media
+from . import control, export, links, media, monitor
 from . import gallery as gallery_filters
 from .models import Stimulus, Study
 
@@ -26,15 +26,13 @@ def index(request):
 @staff_member_required
 def study(request, slug):
     """The console: control, links and the live monitor (console.js draws console.live's figures)."""
-    from analysis.data import DEFAULT_MAX_SIDE_SHARE, DEFAULT_MIN_MEDIAN_RESPONSE_MS
-
     study = get_object_or_404(Study, slug=slug)
     context = {
         "study": study, "states": Study.STATES, "design_locked": control.design_locked(study),
         "design_open": control.DESIGN_OPEN,
         "participant_url": study.participant_url(request), "site_url_warning": links.site_url_warning(),
         "refresh_ms": REFRESH_MS, "abandon_minutes": settings.ABANDON_AFTER_MINUTES,
-        "speeder_ms": f"{DEFAULT_MIN_MEDIAN_RESPONSE_MS:g}", "side_share": f"{DEFAULT_MAX_SIDE_SHARE:.0%}",
+        "validity_note": monitor.validity_note(study),
     }
     return render(request, "studyapp/dashboard/study.html", context)
 

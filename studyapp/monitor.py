@@ -1,5 +1,6 @@
 """The live monitor's figures for one study, at a given time: what the dashboard polls. Real participants only
 (test runs are counted apart); plain values, serialised once by the view."""
+import time
 from collections import Counter, defaultdict
 from dataclasses import asdict, dataclass
 from datetime import datetime, timedelta
@@ -14,13 +15,32 @@ from .blocks import BLOCKS, BY_NAME
 from .models import Participant, Trial
 
 ACTIVE_WITHIN = timedelta(minutes=2)  # a participant page is fetched at least once per trial: seen this recently
+# A console left open polls every few seconds, and on a large study a snapshot costs seconds of CPU: each process
+# reuses its last snapshot until recomputing would take more than this share of one core, so that watching a study
+# never takes the server from its participants (a small study's snapshot, milliseconds, is fresh at every poll).
+CPU_SHARE = 0.1
+_last: dict[tuple, tuple[float, float, dict]] = {}  # study: (monotonic time computed, seconds valid, snapshot)
 
 
-def _analysis_thresholds():
-    """The analysis's response-validity rules, so that the monitor flags whom the analysis would leave out."""
-    from analysis.data import DEFAULT_MAX_SIDE_SHARE, DEFAULT_MIN_MEDIAN_RESPONSE_MS, SIDE_RULE_TRIALS
+def _validity_rules(study):
+    """The study's pre-declared response-validity rules as the analysis applies them (None: a rule not applied), so
+    that the monitor flags whom the analysis will leave out: (min median response ms, max side share, the fewest
+    test trials the side rule judges)."""
+    from analysis.data import SIDE_RULE_TRIALS
 
-    return DEFAULT_MIN_MEDIAN_RESPONSE_MS, DEFAULT_MAX_SIDE_SHARE, SIDE_RULE_TRIALS
+    if study.keep_uninformative:
+        return None, None, SIDE_RULE_TRIALS
+    return study.min_median_response_ms, study.max_side_share, SIDE_RULE_TRIALS
+
+
+def validity_note(study) -> str:
+    """What the speeder and one-sided flags mean for this study, in a sentence for the console."""
+    min_ms, max_share, _ = _validity_rules(study)
+    speeder = (f"Speeder: median answer under {min_ms:g} ms after the clip" if min_ms is not None
+               else "Speeder: not flagged (the study declares no response-time rule)")
+    one_sided = (f"one-sided: one side in {max_share:.0%} of test trials or more" if max_share is not None
+                 else "one-sided: not flagged (the study declares no side rule)")
+    return f"{speeder}; {one_sided}. The analysis leaves those flagged out, as the study declares (admin: Analysis)."
 
 
 def device(user_agent: str) -> str:
@@ -83,7 +103,7 @@ def _tested(trial):
 
 def participant_rows(study, now, include_test=True) -> list[Row]:
     """Every participant (newest first), with their trials' figures."""
-    min_ms, max_share, side_trials = _analysis_thresholds()
+    min_ms, max_share, side_trials = _validity_rules(study)
     people = Participant.objects.filter(study=study).order_by("-created_at")
     if not include_test:
         people = people.filter(is_test=False)
@@ -103,9 +123,9 @@ def participant_rows(study, now, include_test=True) -> list[Row]:
         rows.append(Row(
             p.pk, p.pseudonym, p.platform, p.status, why_stopped(p, now), device(p.user_agent), p.trials_answered,
             p.trials_total, p.attention_failures, sum(x.stalls for x in played), sum(x.hidden_ms for x in played),
-            None if middle is None else round(middle), middle is not None and middle < min_ms,
-            None if left is None else round(left, 3),
-            left is not None and len(tested) >= side_trials and max(left, 1 - left) >= max_share,
+            None if middle is None else round(middle), None not in (middle, min_ms) and middle < min_ms,
+            None if left is None else round(left, 3), None not in (left, max_share) and len(tested) >= side_trials
+            and max(left, 1 - left) >= max_share,
             p.last_seen_at.isoformat(), p.is_test))
     return rows
 
@@ -166,3 +186,16 @@ def snapshot(study, now) -> dict:
                           "chose_left": sides[block.name]["chose_left"]} for block in BLOCKS],
         "people": [asdict(row) for row in participant_rows(study, now)],
     }
+
+
+def live(study, now) -> dict:
+    """``snapshot``, or this process's last one of the study while recomputing it would exceed CPU_SHARE of a core
+    (its "at" says when it was taken)."""
+    key = (study.pk, study.created_at)  # a study made again under a reused id is another study
+    held = _last.get(key)
+    if held is not None and time.monotonic() < held[0] + held[1]:
+        return held[2]
+    started, cpu = time.monotonic(), time.process_time()
+    figures = snapshot(study, now)
+    _last[key] = (started, (time.process_time() - cpu) / CPU_SHARE, figures)
+    return figures

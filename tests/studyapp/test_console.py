@@ -246,3 +246,30 @@ def test_why_stopped_and_the_device_say_what_happened():
     assert monitor.device(iphone) == "phone, Safari"
     assert monitor.device("Mozilla/5.0 (X11; Linux x86_64) Chrome/120.0 Safari/537.36") == "computer, Chrome"
     assert monitor.device("") == "unknown"
+
+
+def test_the_monitor_flags_by_the_rules_the_study_declares(study, experimenter):
+    Walker(study, worker="W1", assignment="A1").run(attentive)
+    row = monitor.participant_rows(study, timezone.now())[0]
+    assert row.speeder  # the walker answers the moment the clip ends: under the default 200 ms
+    study.min_median_response_ms = None
+    study.save()
+    assert not monitor.participant_rows(study, timezone.now())[0].speeder
+    assert "not flagged (the study declares no response-time rule)" in monitor.validity_note(study)
+    study.min_median_response_ms, study.keep_uninformative = 200, True
+    study.save()
+    assert not monitor.participant_rows(study, timezone.now())[0].speeder
+    assert "not flagged" in experimenter.get("/dashboard/demo/").content.decode()
+
+
+def test_a_costly_snapshot_is_reused_so_watching_takes_a_bounded_share_of_a_core(study, monkeypatch):
+    Walker(study, worker="W1", assignment="A1").run(attentive)
+    first = monitor.live(study, timezone.now())
+    Walker(study, worker="W2", assignment="A2").run(attentive)
+    monkeypatch.setattr(monitor, "CPU_SHARE", 1e-9)  # any snapshot now counts as costly
+    fresh = monitor.live(study, timezone.now())
+    assert fresh is not first and fresh["completed"] == 2  # the last one, cheap to make, was already stale
+    Walker(study, worker="W3", assignment="A3").run(attentive)
+    assert monitor.live(study, timezone.now()) is fresh  # reused: recomputing would exceed the share
+    monkeypatch.setattr(monitor, "_last", {})
+    assert monitor.live(study, timezone.now())["completed"] == 3
