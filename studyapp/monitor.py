@@ -120,12 +120,13 @@ def participant_rows(study, now, include_test=True) -> list[Row]:
         times = [ms for ms in map(_response_ms, tested) if ms is not None]
         middle = median(times) if times else None
         left = sum(t.chosen_side == "left" for t in tested) / len(tested) if tested else None
+        speeder = middle is not None and min_ms is not None and middle < min_ms
+        one_sided = (left is not None and max_share is not None and len(tested) >= side_trials
+                     and max(left, 1 - left) >= max_share)
         rows.append(Row(
             p.pk, p.pseudonym, p.platform, p.status, why_stopped(p, now), device(p.user_agent), p.trials_answered,
             p.trials_total, p.attention_failures, sum(x.stalls for x in played), sum(x.hidden_ms for x in played),
-            None if middle is None else round(middle), None not in (middle, min_ms) and middle < min_ms,
-            None if left is None else round(left, 3), None not in (left, max_share) and len(tested) >= side_trials
-            and max(left, 1 - left) >= max_share,
+            None if middle is None else round(middle), speeder, None if left is None else round(left, 3), one_sided,
             p.last_seen_at.isoformat(), p.is_test))
     return rows
 
