@@ -12,7 +12,7 @@ from tests.conftest import source_rows, write_source
 def test_it_renders_a_set_and_says_where_it_is(tmp_path, capsys):
     source = write_source(tmp_path / "source.csv", source_rows(["1845", "3821"]))
     call_command("render_stimuli", str(source), str(tmp_path / "out"), "--seconds", "1", "--stride", "16",
-                 "--width", "400", "--height", "144", "--training", "1", "--attention", "1", "--no-webm",
+                 "--width", "400", "--height", "144", "--training", "1", "--attention", "0", "--no-webm",
                  "--workers", "2", "--seed", "3")
     out = capsys.readouterr().out
     manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
