@@ -398,14 +398,19 @@ def assert_fits(layout):
             f"{name} is not inside the {layout['width']}x{layout['height']} window: {layout}"
 
 
-def to_first_trial(page, url, worker):
-    enter(page, url, worker=worker)
-    page.click("text=I agree to take part")
+def pass_sound_check(page, url):
+    """From the instructions through the sound check, the tones counted from the audio the page fetched."""
     page.click("button:has-text('Start')")
     page.wait_for_selector("text=Sound check")
     play_tones(page)
     page.fill("#count", str(heard_tones(page, url)))
     page.click("#send-count")
+
+
+def to_first_trial(page, url, worker):
+    enter(page, url, worker=worker)
+    page.click("text=I agree to take part")
+    pass_sound_check(page, url)
     page.click("button:has-text('Begin')")
     page.wait_for_selector("#clip")
     return Participant.objects.get(worker_id=worker).current_trial()

@@ -16,11 +16,10 @@ from tests.studyapp.test_browser import (  # noqa: F401 - fixtures, used by name
     browser,
     choose_for,
     enter,
-    heard_tones,
     leftover_sessions_cut,
     live_study,
     marker,
-    play_tones,
+    pass_sound_check,
     snap,
     wait_until,
 )
@@ -49,11 +48,7 @@ def walk(page, url, participant):
     ``participant()`` reads their row."""
     if marker(page) == "consent":
         page.click("text=I agree to take part")
-    page.click("button:has-text('Start')")
-    page.wait_for_selector("text=Sound check")
-    play_tones(page)
-    page.fill("#count", str(heard_tones(page, url)))
-    page.click("#send-count")
+    pass_sound_check(page, url)
     blocks = 0
     for _ in range(participant().trials_total):
         if marker(page) == "block":
