@@ -1,7 +1,9 @@
 import csv
+import fcntl
 import os
 import shutil
 import wave
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -17,6 +19,9 @@ FRAGMENTS = ("1845", "3821", "3838")
 SET_FRAGMENTS = ("1845", "3821")
 SET_SETTINGS = {"seconds": 1.0, "width": 320, "height": 116}
 SET_OPTIONS = {"stride": 7.0, "training_windows": 2, "attention_pairs": 1}
+# Sets the tests render are kept here between sessions: a stimulus's ID hashes the renderer's own files, so a change
+# to the renderer renders them again, as it would an experimenter's set.
+RENDERS = Path(os.environ.get("TEST_RENDERS", ROOT / "var" / "test-renders"))
 
 
 def gt(fragment="1845"):
@@ -105,14 +110,30 @@ class RenderedSet:
         return target
 
 
+@contextmanager
+def kept_render(name: str):
+    """A folder under RENDERS for one set's inputs and OUT_DIR, held under a lock: test processes render it one at a
+    time, and the later ones find it rendered."""
+    folder = RENDERS / name
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(RENDERS / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield folder
+
+
 @pytest.fixture(scope="session")
 def rendered_set(tmp_path_factory):
-    """The one set rendered per session: read it where it is, write only into ``copy_to``'s copy."""
+    """The one set rendered for the tests (kept between sessions, see RENDERS): read it where it is, write only into
+    ``copy_to``'s copy."""
     from stimuli.build import build_stimulus_set
     from stimuli.clip import RenderSettings
 
-    root = tmp_path_factory.mktemp("rendered-set")
-    source = write_source(root / "source.csv", source_rows(SET_FRAGMENTS))
+    rows = write_source(tmp_path_factory.mktemp("rendered-set") / "source.csv", source_rows(SET_FRAGMENTS))
     settings = RenderSettings(**SET_SETTINGS)
-    summary = build_stimulus_set(source, root / "out", settings, workers=2, **SET_OPTIONS)
-    return RenderedSet(source, root / "out", summary, settings, dict(SET_OPTIONS))
+    with kept_render("session-set") as folder:
+        source = folder / "source.csv"
+        if not source.is_file() or source.read_bytes() != rows.read_bytes():
+            shutil.copyfile(rows, folder / ".partial-source.csv")
+            (folder / ".partial-source.csv").replace(source)
+        summary = build_stimulus_set(source, folder / "out", settings, workers=2, **SET_OPTIONS)
+    return RenderedSet(source, folder / "out", summary, settings, dict(SET_OPTIONS))

@@ -24,7 +24,7 @@ import pytest
 from django.core.management import CommandError, call_command
 
 from studyapp.models import Participant, Study
-from tests.conftest import ROOT, delayed, gt, prediction, speech
+from tests.conftest import ROOT, delayed, gt, kept_render, prediction, speech
 
 FRAGMENTS = ("1845", "3821", "3838")
 TRUE_RATES = {"gan": (0.5, 0.7), "late": (0.2, 0.55)}  # (taken for real, matched chosen)
@@ -46,13 +46,14 @@ def researchers_folder(root):
 
 
 @pytest.fixture
-def two_systems(tmp_path):
-    source = tmp_path / "source.csv"
-    call_command("make_source", str(researchers_folder(tmp_path / "study")), "--out", str(source))
-    call_command("render_stimuli", str(source), str(tmp_path / "set"), "--seconds", "1", "--width", "320",
-                 "--height", "116", "--stride", "5", "--training", "2", "--attention", "1", "--workers", "2",
-                 "--no-webm", verbosity=0)
-    return tmp_path / "set" / "manifest.json"
+def two_systems():
+    with kept_render("end-to-end") as folder:
+        source = folder / "source.csv"
+        call_command("make_source", str(researchers_folder(folder / "study")), "--out", str(source))
+        call_command("render_stimuli", str(source), str(folder / "set"), "--seconds", "1", "--width", "320",
+                     "--height", "116", "--stride", "5", "--training", "2", "--attention", "1", "--workers", "2",
+                     "--no-webm", verbosity=0)
+    return folder / "set" / "manifest.json"
 
 
 @pytest.mark.renders_set

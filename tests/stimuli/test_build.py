@@ -34,7 +34,7 @@ def built(rendered_set):
 def test_the_manifest_lists_every_stimulus_with_its_labels(built):
     _, out, summary, manifest = built
     stimuli = manifest["stimuli"]
-    assert summary.stimuli == len(stimuli) == 26 and summary.rendered == 26
+    assert summary.stimuli == len(stimuli) == summary.rendered + summary.reused == 26
     assert all(KEYS <= set(s) for s in stimuli)
     tasks = [s["task"] for s in stimuli]
     assert tasks.count("turing") == tasks.count("match") == 12 and tasks.count("attention") == 2
