@@ -9,8 +9,6 @@ its peak (see tests/stimuli/test_motion.py). Resampling to the video rate is a c
 spline through the smoothed samples.
 """
 import numpy as np
-from scipy.interpolate import CubicSpline
-from scipy.signal import savgol_filter
 
 from .skeleton import JOINT_INDEX
 
@@ -45,6 +43,8 @@ def smooth(keypoints: np.ndarray, fps: float) -> np.ndarray:
         return keypoints.copy()
     present = np.isfinite(keypoints).all(axis=(0, 2))
     out = keypoints.copy()
+    from scipy.signal import savgol_filter  # here: importing scipy.signal costs every command ~1 s, rendering or not
+
     out[:, present] = savgol_filter(keypoints[:, present], window, SMOOTH_ORDER, axis=0, mode="interp")
     return out
 
@@ -55,6 +55,8 @@ def resample(keypoints: np.ndarray, fps: float, times: np.ndarray) -> np.ndarray
     times = np.clip(times, 0.0, source_times[-1])
     present = np.isfinite(keypoints).all(axis=(0, 2))
     out = np.full((len(times),) + keypoints.shape[1:], np.nan)
+    from scipy.interpolate import CubicSpline  # here, as savgol_filter above
+
     out[:, present] = CubicSpline(source_times, keypoints[:, present], axis=0)(times)
     return out
 

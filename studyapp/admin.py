@@ -1,5 +1,6 @@
 from django import forms
 from django.contrib import admin
+from django.db import models
 
 from stimuli.tasks import TASKS
 
@@ -8,12 +9,20 @@ from .blocks import BLOCKS, COUNTS, question_field
 from .models import Participant, Stimulus, Study, Trial
 
 
+URL_FIELD = {"assume_scheme": "https"}  # Prolific's links are https (and Django 6 assumes so)
+
+
+def _formfield(field, **kwargs):
+    return field.formfield(**({**URL_FIELD, **kwargs} if isinstance(field, models.URLField) else kwargs))
+
+
 class StudyForm(forms.ModelForm):
     """Refuses what control.refused_edits refuses, each on its field with the reason."""
 
     class Meta:
         model = Study
         fields = "__all__"
+        formfield_callback = _formfield
 
     def clean(self):
         cleaned = super().clean() or {}
@@ -30,6 +39,7 @@ class StudyForm(forms.ModelForm):
 @admin.register(Study)
 class StudyAdmin(admin.ModelAdmin):
     form = StudyForm
+    formfield_overrides = {models.URLField: URL_FIELD}  # the admin builds its form with its own callback
     list_display = ("slug", "platform", "state", "created_at")
     fieldsets = [
         (None, {"fields": ("slug", "title", "description", "platform", "state", "target_participants")}),

@@ -11,6 +11,8 @@ from loadtest.recipe import Served, healthz_latencies, slow_clients
 
 SLOW_CLIENTS = 32
 
+pytestmark = pytest.mark.servers
+
 
 def test_slow_clients_do_not_delay_the_server_behind_nginx(tmp_path):
     with Served(tmp_path) as served:

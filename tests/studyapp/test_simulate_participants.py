@@ -17,6 +17,8 @@ from studyapp.importing import import_study
 from studyapp.models import Participant, Trial
 from tests.studyapp.conftest import COUNTS
 
+pytestmark = pytest.mark.servers
+
 
 @pytest.fixture
 def live_study(transactional_db, tiny_manifest, settings, tmp_path):
