@@ -8,7 +8,6 @@ from . import control, export
 from .blocks import BLOCKS, COUNTS, question_field
 from .models import Participant, Stimulus, Study, Trial
 
-
 URL_FIELD = {"assume_scheme": "https"}  # Prolific's links are https (and Django 6 assumes so)
 
 
