@@ -28,6 +28,8 @@ class AnalysisError(ValueError):
 _tested = {task.name: task.tested for task in TASKS}
 _outcome_is_target = {task.name: task.outcome_is_target for task in TASKS}
 _fixed_target = {task.name: task.target is not None for task in TASKS}
+_TESTED_NAMES = [task.name for task in TASKS if task.tested]
+_ON_TARGET_NAMES = [task.name for task in TASKS if task.outcome_is_target]
 
 
 def _line(mask: pd.Series) -> int:
@@ -262,43 +264,52 @@ class Exclusions:
     test_run_responses: int = 0
 
 
+def _given(values: pd.Series) -> np.ndarray:
+    """(n,) bool: which values are not blank text (a missing value counts as given, as ``str.strip() != ""`` has
+    it); one pass over the strings, without building stripped copies."""
+    return np.fromiter((not isinstance(value, str) or not value.isspace() and value != ""
+                        for value in values.to_numpy(dtype=object)), dtype=bool, count=len(values))
+
+
 def _recorded(frame: pd.DataFrame, name: str) -> bool:
     """Whether the export records ``name``: older exports lack the column, or leave it empty throughout."""
     if name not in frame.columns:
         return False
     values = frame[name]
-    return bool(values.notna().any()) if values.dtype.kind == "f" else bool((values.str.strip() != "").any())
+    return bool(values.notna().any()) if values.dtype.kind == "f" else bool(_given(values).any())
 
 
-def _finished(frame: pd.DataFrame, participants: pd.DataFrame | None) -> tuple[set, str]:
-    """(participants who finished, how that was known): participants.csv's status when it lists them; otherwise
-    (or for those it does not list) whoever answered as many trials as anyone did, the study's whole plan."""
-    answered = frame.groupby("participant").size()
-    inferred = set(answered.index[answered == answered.max()])
+def _finished(frame: pd.DataFrame, participants: pd.DataFrame | None, who: np.ndarray, names: pd.Index
+              ) -> tuple[np.ndarray, str]:
+    """(whether each of ``names`` finished, how that was known): participants.csv's status when it lists them;
+    otherwise (or for those it does not list) whoever answered as many trials as anyone did, the study's whole plan.
+    ``who``: each response's participant, as an index into ``names``."""
+    answered = np.bincount(who, minlength=len(names))
+    most = int(answered.max()) if len(answered) else 0
+    inferred = answered == most
     if participants is None:
         return inferred, (f"participants.csv not given: inferred from the responses (finished = answered all "
-                          f"{int(answered.max())} trials, the most anyone answered)")
+                          f"{most} trials, the most anyone answered)")
     status = participants.status.str.strip().str.lower()
-    listed = set(participants.participant)
-    finished = set(participants.participant[status.isin(COMPLETED_STATUSES)])
-    unlisted = set(answered.index) - listed
+    unlisted = ~names.isin(participants.participant)
+    finished = names.isin(participants.participant[status.isin(COMPLETED_STATUSES)])
     how = f"from participants.csv (status {' or '.join(COMPLETED_STATUSES)})"
-    if unlisted:
+    if unlisted.any():
         finished |= inferred & unlisted
-        how += (f"; {len(unlisted)} participant(s) it does not list inferred from the responses (answered all "
-                f"{int(answered.max())} trials)")
+        how += (f"; {int(unlisted.sum())} participant(s) it does not list inferred from the responses (answered all "
+                f"{most} trials)")
     return finished, how
 
 
-def _threshold(frame: pd.DataFrame, name: str, limit: float | None, option: str) -> pd.Series:
+def _threshold(frame: pd.DataFrame, name: str, limit: float | None, option: str) -> np.ndarray:
     if limit is None:
-        return pd.Series(False, index=frame.index)
+        return np.zeros(len(frame), dtype=bool)
     if not _recorded(frame, name):
         raise AnalysisError(f"{option} was given, but the responses have no {name} values (an export from before "
                             f"the server recorded it): drop the option")
     if limit < 0:
         raise AnalysisError(f"{option} must be at least 0, not {limit:g}")
-    return (frame[name] > limit).fillna(False).astype(bool)
+    return (frame[name] > limit).fillna(False).to_numpy(dtype=bool)
 
 
 def apply_exclusions(frame: pd.DataFrame, relaxed: bool = False, rules: Rules | None = None,
@@ -313,10 +324,14 @@ def apply_exclusions(frame: pd.DataFrame, relaxed: bool = False, rules: Rules | 
     rules = rules or Rules()
     stall = _threshold(frame, "stall_ms", rules.max_stall_ms, "--max-stall-ms")
     strict = not relaxed
-    failed_checks = frame[~frame.task.map(_tested) & ~frame.chose_target].participant
-    failed = set(failed_checks) | set(frame[frame.attention_failed].participant)
-    one_sided, fast = uninformative(frame, rules)
-    one_sided, fast = one_sided - failed, fast - failed - one_sided
+    # Each rule is decided per participant (a bool per one of ``names``) and spread to the responses by ``who``.
+    who, names = pd.factorize(frame.participant, use_na_sentinel=False)
+    tested = frame.task.isin(_TESTED_NAMES).to_numpy()
+    training = frame.training.to_numpy(dtype=bool)
+    chose_target = frame.chose_target.to_numpy(dtype=bool)
+    failed = _any_of(who, names, (~tested & ~chose_target) | frame.attention_failed.to_numpy(dtype=bool))
+    one_sided, fast = _uninformative(frame, rules, who, names, ~training & tested)
+    one_sided, fast = one_sided & ~failed, fast & ~failed & ~one_sided
     not_applied = []
     hidden_limit = rules.max_hidden_ms
     if hidden_limit == DEFAULT_MAX_HIDDEN_MS and not _recorded(frame, "hidden_ms"):
@@ -325,74 +340,84 @@ def apply_exclusions(frame: pd.DataFrame, relaxed: bool = False, rules: Rules | 
                            "hidden_ms (it predates the page reporting it).")
     hide = _threshold(frame, "hidden_ms", hidden_limit, "--max-hidden-ms")
     if rules.include_incomplete:
-        finished, completion = set(frame.participant), "not applied (--include-incomplete)"
+        finished, completion = np.ones(len(names), dtype=bool), "not applied (--include-incomplete)"
     else:
-        finished, completion = _finished(frame, participants)
+        finished, completion = _finished(frame, participants, who, names)
     if rules.keep_unfetched:
-        fetched = pd.Series(True, index=frame.index)
+        fetched = np.ones(len(frame), dtype=bool)
     elif _recorded(frame, "media_requested_at"):
-        fetched = frame.media_requested_at.str.strip() != ""
+        fetched = _given(frame.media_requested_at)
     else:
-        fetched = pd.Series(True, index=frame.index)
+        fetched = np.ones(len(frame), dtype=bool)
         not_applied.append("Trials whose clip was never fetched could not be excluded: the export has no "
                            "media_requested_at (it predates the server recording fetches).")
-    training = frame.training
-    attention = ~training & ~frame.task.map(_tested)
+    attention = ~training & ~tested
     test = ~training & ~attention
-    by_failed = test & frame.participant.isin(failed) & strict
-    by_validity = test & ~by_failed & frame.participant.isin(one_sided | fast) & strict
+    by_failed = test & failed[who] & strict
+    by_validity = test & ~by_failed & (one_sided | fast)[who] & strict
     by_failed_or_validity = by_failed | by_validity
-    incomplete = test & ~by_failed_or_validity & ~frame.participant.isin(finished) & strict
+    incomplete = test & ~by_failed_or_validity & ~finished[who] & strict
     unfetched = test & ~by_failed_or_validity & ~incomplete & ~fetched & strict
     rest = test & ~by_failed_or_validity & ~incomplete & ~unfetched
     if "motion_seen" in frame.columns:
-        seen = frame.motion_seen.fillna(False).astype(bool)
+        seen = frame.motion_seen.fillna(False).to_numpy(dtype=bool)
     else:
-        seen = pd.Series(False, index=frame.index)
+        seen = np.zeros(len(frame), dtype=bool)
         not_applied.append("Trials showing a motion met in an earlier trial could not be excluded: the export has no "
                            "motion_seen (it predates the server recording it).")
-    interrupted = rest & frame.interrupted & strict
+    interrupted = rest & frame.interrupted.to_numpy(dtype=bool) & strict
     repeated = rest & ~interrupted & seen & strict
     stalled = rest & ~interrupted & ~repeated & stall & strict
     hidden = rest & ~interrupted & ~repeated & ~stalled & hide & strict
-    dropped = (training | attention | by_failed_or_validity | incomplete | unfetched | interrupted | repeated | stalled
-               | hidden)
-    kept = frame[~dropped].copy()
-    kept["chose_left"] = kept.chosen_side == "left"
+    keep = ~(training | attention | by_failed_or_validity | incomplete | unfetched | interrupted | repeated | stalled
+             | hidden)
+    kept = frame[keep]
+    kept["chose_left"] = (frame.chosen_side == "left").to_numpy()[keep]
     # The outcome each hypothesis is about: choosing the target, or the other side (task 1: generated taken for real).
-    on_target = kept.task.map(_outcome_is_target).to_numpy(bool)
-    kept["outcome"] = np.where(on_target, kept.chose_target, ~kept.chose_target).astype(int)
+    on_target = frame.task.isin(_ON_TARGET_NAMES).to_numpy()[keep]
+    kept["outcome"] = np.where(on_target, chose_target[keep], ~chose_target[keep]).astype(int)
     # +0.5 when the outcome's option was on the left, for the side covariate.
-    outcome_left = np.where(on_target, kept.target_side == "left", kept.target_side == "right")
+    outcome_left = np.where(on_target, (frame.target_side == "left").to_numpy()[keep],
+                            (frame.target_side == "right").to_numpy()[keep])
     kept["outcome_side"] = np.where(outcome_left, 0.5, -0.5)
-    unfinished = set(frame.participant.unique()) - finished - failed - (one_sided | fast if strict else set())
-    return kept, Exclusions(len(frame), int(training.sum()), int(attention.sum()), len(failed),
-                            int(by_failed.sum()), int(interrupted.sum()), len(kept),
-                            int(frame.participant.nunique()), int(kept.participant.nunique()),
-                            len(unfinished), int(incomplete.sum()), int(unfetched.sum()), int(stalled.sum()),
-                            int(hidden.sum()), int(repeated.sum()), completion, tuple(not_applied),
-                            len(one_sided) if strict else 0, len(fast) if strict else 0, int(by_validity.sum()))
+    unfinished = ~finished & ~failed & ~((one_sided | fast) & strict)
+    return kept, Exclusions(len(frame), int(training.sum()), int(attention.sum()), int(failed.sum()),
+                            int(by_failed.sum()), int(interrupted.sum()), len(kept), len(names),
+                            int(_any_of(who, names, keep).sum()), int(unfinished.sum()), int(incomplete.sum()),
+                            int(unfetched.sum()), int(stalled.sum()), int(hidden.sum()), int(repeated.sum()),
+                            completion, tuple(not_applied), int(one_sided.sum()) if strict else 0,
+                            int(fast.sum()) if strict else 0, int(by_validity.sum()))
 
 
-def uninformative(frame: pd.DataFrame, rules: Rules) -> tuple[set, set]:
-    """(participants who chose one side in at least ``rules.max_side_share`` of their test trials (of at least
-    ``SIDE_RULE_TRIALS``), those whose
-    median response_ms is under ``rules.min_median_response_ms``): answers that carry no information about the
-    motion, whatever they say about it."""
-    test = frame[~frame.training & frame.task.map(_tested)]
-    one_sided: set = set()
+def _any_of(who: np.ndarray, names: pd.Index, responses: np.ndarray) -> np.ndarray:
+    """(len(names),) bool: which participants have any of ``responses`` (n,) bool."""
+    return np.bincount(who[responses], minlength=len(names)) > 0
+
+
+def _uninformative(frame: pd.DataFrame, rules: Rules, who: np.ndarray, names: pd.Index, test: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """(whether each participant chose one side in at least ``rules.max_side_share`` of their test trials (of at
+    least ``SIDE_RULE_TRIALS``), whether their median response_ms is under ``rules.min_median_response_ms``), per
+    one of ``names``: answers that carry no information about the motion, whatever they say about it. ``test``:
+    (n,) bool, the test responses."""
+    one_sided = np.zeros(len(names), dtype=bool)
     if rules.max_side_share is not None:
         if not 0.5 < rules.max_side_share <= 1:
             raise AnalysisError(f"--max-side-share must lie above 0.5 and at most 1, not {rules.max_side_share:g}")
-        left = (test.chosen_side == "left").groupby(test.participant).agg(["mean", "size"])
-        judged = left[left["size"] >= SIDE_RULE_TRIALS]["mean"]
-        one_sided = set(judged.index[np.maximum(judged, 1 - judged) >= rules.max_side_share])
-    fast: set = set()
+        trials = np.bincount(who[test], minlength=len(names))
+        left = np.bincount(who[test & (frame.chosen_side == "left").to_numpy()], minlength=len(names))
+        judged = trials >= SIDE_RULE_TRIALS
+        share = left[judged] / trials[judged]
+        one_sided[judged] = np.maximum(share, 1 - share) >= rules.max_side_share
+    fast = np.zeros(len(names), dtype=bool)
     if rules.min_median_response_ms is not None:
-        times = pd.to_numeric(test.response_ms.astype(str).str.strip(), errors="coerce")
-        if times.notna().any():
-            median = times.groupby(test.participant).median()
-            fast = set(median.index[median < rules.min_median_response_ms])
+        # Converted once per distinct value: a study records few distinct response times per thousand trials.
+        codes, distinct = pd.factorize(frame.response_ms[test], use_na_sentinel=False)
+        times = pd.to_numeric(pd.Series(distinct).astype(str).str.strip(), errors="coerce").to_numpy(dtype=float)
+        times = times[codes]
+        if not np.isnan(times).all():
+            median = pd.Series(times).groupby(who[test]).median()
+            fast[median.index[median < rules.min_median_response_ms]] = True
     return one_sided, fast
 
 

@@ -90,31 +90,38 @@ def responses(participants: int, stimuli_per_task: int, turing_rate: float, matc
     shown = {(name, k): np.zeros(n, dtype=int) for name, n in counts.items() for k in range(len(names))}
     weights = {name: extra.permutation(np.geomspace(1, 6, n)) if allocation == "skewed" else None
                for name, n in counts.items()}
-    on_target = {task.name: task.outcome_is_target for task in TASKS}
-    parts = []
-    for p in range(participants):
+    code = {task.name: k for k, task in enumerate(TASKS)}
+    check = code[CHECK.name]
+    target_is_outcome_of = np.array([task.outcome_is_target for task in TASKS])
+    # Each trial's logit rate and stimulus effect, by task, system and stimulus (0 for attention checks).
+    rate_of = np.zeros((len(TASKS), len(names)))
+    effect_of = np.zeros((len(TASKS), len(names), max(counts.values())))
+    for name in tested:
+        rate_of[code[name]] = rates[name]
+        effect_of[code[name], :, :counts[name]] = effects[name]
+    # A plan's rows: (task, training, stimulus index, system); training first, each task's in the order of TESTED.
+    trained = np.array([(code[name], 1, k, 0) for name in tested for k in range(training)], dtype=int).reshape(-1, 4)
+    test_tasks = np.tile([code[name] for name in tested], len(names))
+    test_systems = np.repeat(np.arange(len(names)), len(tested))
+    plans, target_lefts, chose_targets, cuts = [], [], [], []
+    for _ in range(participants):
         u = rng.normal(0, sd_participant)
         kind = "attentive"
         if rng.random() < inattentive:
             kind = "random" if rng.random() < 0.5 else "left"
-        plan = [(name, True, k, 0) for name in tested for k in range(training)]
-        for system in range(len(names)):
-            draws = rng if system == 0 else others
-            if per_participant is None:
-                plan += [(name, False, k, system) for name in tested for k in draws.permutation(counts[name])]
-            else:
-                for name in tested:
-                    plan += [(name, False, k, system) for k in _allocate(extra, counts[name], per_participant,
-                                                                         shown[name, system], weights[name])]
-        lead = len(tested) * training
+        seen = [draws.permutation(counts[name]) if per_participant is None else
+                _allocate(extra, counts[name], per_participant, shown[name, system], weights[name])
+                for system, draws in enumerate([rng] + [others] * (len(names) - 1)) for name in tested]
+        sizes = [len(stimuli) for stimuli in seen]
+        plan = np.concatenate([trained, np.column_stack([np.repeat(test_tasks, sizes), np.zeros(sum(sizes), dtype=int),
+                                                         np.concatenate(seen), np.repeat(test_systems, sizes)])])
         for k in range(attention):
-            plan.insert(lead + int(rng.integers(0, len(plan) - lead + 1)), (CHECK.name, False, k, 0))
-        task = np.array([t for t, _, _, _ in plan])
-        is_training = np.array([tr for _, tr, _, _ in plan])
-        index = np.array([kk for _, _, kk, _ in plan])
-        of = np.array([system for _, _, _, system in plan])
-        is_check = task == CHECK.name
-        target_is_outcome = np.array([on_target[t] for t in task], dtype=bool)
+            at = len(trained) + int(rng.integers(0, len(plan) - len(trained) + 1))
+            plan = np.insert(plan, at, (check, 0, k, 0), axis=0)
+        task, is_training, index, of = plan.T
+        is_training = is_training.astype(bool)
+        is_check = task == check
+        target_is_outcome = target_is_outcome_of[task]
         target_left = rng.random(len(plan)) < 0.5
         coin = rng.random(len(plan)) < 0.5
         if kind == "random":
@@ -122,12 +129,10 @@ def responses(participants: int, stimuli_per_task: int, turing_rate: float, matc
         elif kind == "left":
             chose_target = target_left
         else:
+            test = ~is_training & ~is_check
             effect = np.zeros(len(plan))
-            rate = np.zeros(len(plan))
-            for name in tested:
-                test = (task == name) & ~is_training
-                effect[test] = effects[name][of[test], index[test]]
-                rate[task == name] = rates[name][of[task == name]]
+            effect[test] = effect_of[task[test], of[test], index[test]]
+            rate = rate_of[task, of]
             if side_bias:
                 # A left bias favours whichever option is on the left: the outcome's when it is there.
                 outcome_left = np.where(target_is_outcome, target_left, ~target_left)
@@ -142,51 +147,77 @@ def responses(participants: int, stimuli_per_task: int, turing_rate: float, matc
         if dropout and extra.random() < dropout:
             length = min(length, int(extra.integers(1, len(plan))))
         cut = extra.random(len(plan)) < interrupted if interrupted else np.zeros(len(plan), dtype=bool)
-        parts.append({"participant": np.full(length, f"p{p:04d}"), "trial_index": np.arange(length),
-                      "task": task[:length], "is_training": is_training[:length], "k": index[:length],
-                      "target_left": target_left[:length], "chose_target": chose_target[:length],
-                      "interrupted": (cut & ~is_check & ~is_training)[:length], "of": of[:length],
-                      "order": np.full(length, p)})
-    frame = {name: np.concatenate([part[name] for part in parts]) for name in parts[0]}
-    n = len(frame["task"])
-    is_check = frame["task"] == CHECK.name
-    failed = np.unique(frame["participant"][is_check & ~frame["chose_target"]])
-    system = np.array(names)[frame["of"]]
-    fragment = np.char.add("f", np.char.zfill(frame["k"].astype(str), 3))
-    pair = np.char.add(np.char.add(np.where(frame["is_training"], "train-", ""), frame["task"]),
-                       np.char.add(np.char.add("-", system), "-") if len(names) > 1 else "-")
-    pair = np.char.add(pair, np.char.zfill(frame["k"].astype(str), 3))
-    target = np.where(frame["target_left"], "left", "right")
-    other = np.where(frame["target_left"], "right", "left")
-    fixed = {task.name: task.target for task in TASKS}  # None: the system's own motion
-    condition = np.array([fixed[t] or "" for t in frame["task"]], dtype=object)
-    target_condition = np.where(condition == "", system, condition).astype(str)
+        plans.append(plan[:length])
+        target_lefts.append(target_left[:length])
+        chose_targets.append(chose_target[:length])
+        cuts.append((cut & ~is_check & ~is_training)[:length])
+    lengths = np.array([len(plan) for plan in plans])
+    task, is_training, index, of = np.concatenate(plans).T
+    is_training = is_training.astype(bool)
+    target_left, chose_target = np.concatenate(target_lefts), np.concatenate(chose_targets)
+    order = np.repeat(np.arange(participants), lengths)
+    trial_index = np.arange(len(order)) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+    n = len(order)
+    is_check = task == check
+    failed = np.zeros(participants, dtype=bool)
+    failed[order[is_check & ~chose_target]] = True
+    system = np.array(names, dtype=object)[of]
+    several = len(names) > 1
+
+    def pair(training: int, task: int, system: int, k: int) -> str:
+        of_system = f"-{names[system]}-" if several else "-"
+        return f"{'train-' if training else ''}{TASKS[task].name}{of_system}{k:03d}"
+
+    trials = np.column_stack([is_training, task, of, index])
+    sides = np.array(["right", "left"], dtype=object)
+    target, other = sides[target_left.astype(int)], sides[(~target_left).astype(int)]
+    # The target's condition: the task's fixed one, or the system's own motion (None).
+    target_condition = _labels(np.column_stack([task, of]), lambda t, s: TASKS[t].target or names[s])
     playback = np.random.default_rng([seed, 2])  # its own stream, as the options' draws
-    test = ~frame["is_training"] & ~is_check
+    test = ~is_training & ~is_check
     never = test & (playback.random(n) < unfetched)
     stall = np.where(test & ~never & (playback.random(n) < stalled), playback.integers(500, 8000, n), 0)
     away = np.where(test & ~never & (playback.random(n) < hidden), playback.integers(500, 20000, n), 0)
-    served = START + (1200 * frame["order"] + 20 * frame["trial_index"]).astype("timedelta64[s]")
-
-    def iso(times: np.ndarray) -> np.ndarray:
-        return np.char.add(np.datetime_as_string(times, unit="s"), "+00:00")
-
-    started = iso(served + np.timedelta64(1, "s"))
+    served = 1200 * order + 20 * trial_index  # seconds after START
+    started = _iso(served + 1)
     simulated: dict[str, Any] = {
-        "participant": frame["participant"], "trial_index": frame["trial_index"].astype(str),
-        "training": frame["is_training"], "task": frame["task"], "speaker": np.array(SPEAKERS)[frame["k"] % 2],
-        "fragment": fragment, "stimulus": np.char.add(np.char.add(pair, "-"), target), "pair": pair,
-        "left": np.where(frame["target_left"], target_condition, system),
-        "right": np.where(frame["target_left"], system, target_condition), "target_side": target,
-        "chosen_side": np.where(frame["chose_target"], target, other), "chose_target": frame["chose_target"],
-        "served_at": iso(served), "started_at": started, "ended_at": iso(served + np.timedelta64(13, "s")),
-        "answered_at": iso(served + np.timedelta64(15, "s")), "interrupted": frame["interrupted"],
-        "attention_failed": np.isin(frame["participant"], failed),
+        "participant": _labels(order[:, None], lambda p: f"p{p:04d}"),
+        "trial_index": _labels(trial_index[:, None], str), "training": is_training,
+        "task": np.array([task.name for task in TASKS], dtype=object)[task],
+        "speaker": np.array(SPEAKERS, dtype=object)[index % 2], "fragment": _labels(index[:, None], "f{:03d}".format),
+        "stimulus": _labels(np.column_stack([trials, target_left]),
+                            lambda *trial: f"{pair(*trial[:4])}-{'left' if trial[4] else 'right'}"),
+        "pair": _labels(trials, pair), "left": np.where(target_left, target_condition, system),
+        "right": np.where(target_left, system, target_condition), "target_side": target,
+        "chosen_side": np.where(chose_target, target, other), "chose_target": chose_target,
+        "served_at": _iso(served), "started_at": started, "ended_at": _iso(served + 13),
+        "answered_at": _iso(served + 15), "interrupted": np.concatenate(cuts), "attention_failed": failed[order],
         "media_requested_at": np.where(never, "", started), "media_bytes": np.where(never, 0, 1_800_000),
         "stalls": (stall > 0).astype(int), "stall_ms": stall, "hidden_ms": away,
         "system": np.where(is_check, "", system),
     }
     return _typed(simulated, n)
+
+
+def _labels(rows: np.ndarray, label: Callable[..., str]) -> np.ndarray:
+    """``label(*row)`` for each row of ``rows`` (n, m) int, as an object array (n,) of str: each distinct row is
+    formatted once (a study has a few hundred distinct stimuli, participants or trial numbers, not thousands)."""
+    shape = tuple(rows.max(axis=0) + 1)
+    distinct, inverse = np.unique(np.ravel_multi_index(tuple(rows.T), shape), return_inverse=True)
+    return np.array([label(*row) for row in zip(*np.unravel_index(distinct, shape))], dtype=object)[inverse]
+
+
+_CLOCK = np.array([f"T{hour:02d}:{minute:02d}:" for hour in range(24) for minute in range(60)], dtype=object)
+_SECONDS = np.array([f"{second:02d}+00:00" for second in range(60)], dtype=object)
+
+
+def _iso(seconds: np.ndarray) -> np.ndarray:
+    """START + ``seconds`` (n,) int as the export writes a time (ISO 8601 to the second, with the offset), as an
+    object array of str: the date and the clock from tables, not one formatted datetime each."""
+    midnight = START.astype("datetime64[D]")
+    day, second = np.divmod(seconds + (START - midnight).astype(int), 86400)
+    dates = np.datetime_as_string(midnight + np.arange(day.max() + 1), unit="D").astype(object)
+    return dates[day] + _CLOCK[second // 60] + _SECONDS[second % 60]
 
 
 def _typed(simulated: dict[str, Any], n: int) -> pd.DataFrame:
@@ -206,9 +237,10 @@ def _typed(simulated: dict[str, Any], n: int) -> pd.DataFrame:
         elif column.kind == columns.COUNT:
             data[column.name] = np.full(n, float(value)) if isinstance(value, str) else np.asarray(value, float)
         else:
-            data[column.name] = np.full(n, value, dtype=object) if isinstance(value, str) else value
-    return pd.DataFrame(data).astype({name: str for name, value in data.items()
-                                      if not isinstance(value, np.ndarray) or value.dtype.kind not in "bf"})
+            text = np.full(n, value, dtype=object) if isinstance(value, str) else np.asarray(value)
+            # Typed as text here, once: converting the frame's columns afterwards costs more than simulating them.
+            data[column.name] = text if text.dtype.kind in "bf" else pd.array(text, dtype="str")
+    return pd.DataFrame(data)
 
 
 def simulate(*args: Any, **options: Any) -> pd.DataFrame:

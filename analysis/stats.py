@@ -144,7 +144,10 @@ def _check_variation(y: np.ndarray) -> None:
 def _two_way_covariance(fit: GLMResults, groups: np.ndarray) -> tuple[np.ndarray, str | None]:
     """V_participant + V_stimulus − V_both (Cameron, Gelbach & Miller 2011); when that is not positive definite
     (it can go negative with few stimuli), the larger of the two one-way variances, as they suggest."""
-    both, by_participant, by_stimulus = cov_cluster_2groups(fit, groups)
+    # The scores and the inverse Hessian as statsmodels takes them from ``fit``, computed once for its three
+    # clusterings instead of once each.
+    sandwich = fit.model.score_obs(fit.params), np.linalg.inv(fit.model.hessian(fit.params))
+    both, by_participant, by_stimulus = cov_cluster_2groups(sandwich, groups)
     if np.all(np.linalg.eigvalsh(both) > 0):
         return both, None
     participant_larger = by_participant[0, 0] >= by_stimulus[0, 0]
