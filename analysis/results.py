@@ -3,6 +3,7 @@
 Every row is a small frozen dataclass with documented attributes, to the end: the report reads them, and
 ``Results.to_dict()`` turns them into results.json's objects once, at the edge.
 """
+import functools
 import math
 import platform
 import subprocess
@@ -692,8 +693,15 @@ def _power(task: Task, system: str, data: pd.DataFrame, headline: stats.Clustere
     at = design_power(headline.logit_se, headline.df, settings.margin, alpha, task.equivalence)
     return Power(task=task.name, system=system, participants=int(data.participant.nunique()),
                  stimuli=int(data.pair.nunique()),
-                 per_participant=float(data.groupby("participant").pair.nunique().median()), alpha=alpha,
+                 per_participant=_stimuli_per_participant(data), alpha=alpha,
                  headline=at.headline, equivalence=at.equivalence, minimum_detectable=at.minimum_detectable)
+
+
+def _stimuli_per_participant(data: pd.DataFrame) -> float:
+    """The median number of distinct stimuli a participant answered."""
+    who, pair = pd.factorize(data.participant)[0], pd.factorize(data.pair)[0]
+    pairs = pair.max() + 1
+    return float(np.median(np.bincount(np.unique(who * pairs + pair) // pairs)))
 
 
 RELAXED = ("exclusions relaxed (attention failures, participants flagged by the response-validity rules, "
@@ -739,6 +747,14 @@ def _commit() -> str | None:
 
 
 def software() -> dict[str, str | None]:
+    """The versions of Python, the packages and the commit the analysis runs on."""
+    return dict(_software())
+
+
+@functools.cache
+def _software() -> tuple[tuple[str, str | None], ...]:
+    """Read once per process (the code and packages a process runs do not change under it): a git call and the
+    packages' metadata cost more than a small study's analysis."""
     versions: dict[str, str | None] = {"python": platform.python_version()}
     for name in SOFTWARE:
         try:
@@ -746,7 +762,7 @@ def software() -> dict[str, str | None]:
         except metadata.PackageNotFoundError:
             versions[name] = None
     versions["commit"] = _commit()
-    return versions
+    return tuple(versions.items())
 
 
 def analyse(frame: pd.DataFrame, settings: Settings | None = None, participants: pd.DataFrame | None = None,

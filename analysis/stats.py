@@ -217,14 +217,13 @@ class VarianceComponents:
 
 
 def variance_components(frame: pd.DataFrame, outcome: str = "outcome") -> VarianceComponents:
-    data = pd.DataFrame({"y": frame[outcome].astype(float), "p": frame.participant, "s": frame.pair})
-    n = len(data)
-    n_participants, n_stimuli = data.p.nunique(), data.s.nunique()
+    y = frame[outcome].to_numpy(dtype=float)
+    p, s = _codes(frame.participant), _codes(frame.pair)
+    n = len(y)
+    n_participants, n_stimuli = len(np.unique(p)), len(np.unique(s))
     if min(n_participants, n_stimuli) < 3:
         raise TooFewClusters(f"needs at least 3 participants and 3 stimuli, has {n_participants} and {n_stimuli}")
-    _check_variation(data.y.to_numpy())
-    p, s = _codes(data.p), _codes(data.s)
-    y = data.y.to_numpy()
+    _check_variation(y)
     n_p, n_s = np.bincount(p).astype(float), np.bincount(s).astype(float)
     y_p, y_s = np.bincount(p, y), np.bincount(s, y)
     counts = np.zeros((len(n_p), len(n_s)))
@@ -258,7 +257,7 @@ def variance_components(frame: pd.DataFrame, outcome: str = "outcome") -> Varian
         variance = max(c_p * ms_p, c_s * ms_s, ms_e / n)
         terms = [(variance, df_p if variance == c_p * ms_p else df_s if variance == c_s * ms_s else df_e)]
     df = variance ** 2 / sum(t ** 2 / d for t, d in terms if t)
-    mean = data.y.mean()
+    mean = y.mean()
     se = float(np.sqrt(variance))
     pvalue = float(2 * stats.t.sf(abs(mean - 0.5) / se, df))
     return VarianceComponents(float(mean), se, float(df), pvalue, float(np.sqrt(var_p)), float(np.sqrt(var_s)))
@@ -334,10 +333,17 @@ def holm(pvalues: "list[float] | np.ndarray | pd.Series") -> list[float]:
 
 
 def per_stimulus(frame: pd.DataFrame, outcome: str = "outcome") -> pd.DataFrame:
-    """Per stimulus (pair): responses, rate, Wilson and Clopper–Pearson intervals, binomial p with Holm."""
-    table = (frame.groupby(["pair", "speaker"], sort=True)
-             .agg(fragment=("fragment", "first"), k=(outcome, "sum"), n=(outcome, "size")).reset_index())
-    k, n = table.k.to_numpy(), table.n.to_numpy()
+    """Per stimulus (pair): responses, rate, Wilson and Clopper–Pearson intervals, binomial p with Holm; sorted by
+    pair and speaker."""
+    pair, pairs = pd.factorize(frame.pair, sort=True)
+    speaker, speakers = pd.factorize(frame.speaker, sort=True)
+    groups, first, which = np.unique(pair * len(speakers) + speaker, return_index=True, return_inverse=True)
+    y = frame[outcome].to_numpy()
+    k = np.zeros(len(groups), dtype=y.dtype)
+    np.add.at(k, which, y)
+    n = np.bincount(which)
+    table = pd.DataFrame({"pair": pairs[groups // len(speakers)], "speaker": speakers[groups % len(speakers)],
+                          "fragment": frame.fragment.array[first], "n": n})
     rate = k / n
     table["rate"] = rate
     # Rounding puts a bound a hair inside a rate of 0 or 1 (0.9999999999999999 < 1): an interval holds its estimate.
@@ -346,12 +352,14 @@ def per_stimulus(frame: pd.DataFrame, outcome: str = "outcome") -> pd.DataFrame:
         table[f"{name}_low"], table[f"{name}_high"] = np.minimum(low, rate), np.maximum(high, rate)
     table["pvalue"] = binomial_pvalue(k, n)
     table["pvalue_holm"] = holm(table.pvalue)
-    return table.drop(columns="k")
+    return table
 
 
 def participant_rates(frame: pd.DataFrame, outcome: str = "outcome") -> pd.Series:
-    """Each participant's own rate (their share of outcomes), indexed by participant."""
-    return frame.groupby("participant")[outcome].mean()
+    """Each participant's own rate (their share of outcomes), indexed by participant (sorted)."""
+    who, names = pd.factorize(frame.participant, sort=True)
+    rates = np.bincount(who, frame[outcome].to_numpy(dtype=float), len(names)) / np.bincount(who, None, len(names))
+    return pd.Series(rates, index=pd.Index(names, name="participant"), name=outcome)
 
 
 def participant_spread(frame: pd.DataFrame, outcome: str = "outcome") -> float:
@@ -377,8 +385,13 @@ class Balance:
         return self.effective_stimuli / self.stimuli
 
 
+def _sizes(series: pd.Series) -> np.ndarray:
+    """How many times each distinct value occurs (in order of first occurrence)."""
+    return np.bincount(_codes(series))
+
+
 def balance(frame: pd.DataFrame) -> Balance:
-    by_stimulus, by_participant = frame.pair.value_counts().to_numpy(), frame.participant.value_counts().to_numpy()
+    by_stimulus, by_participant = _sizes(frame.pair), _sizes(frame.participant)
 
     def effective(n: np.ndarray) -> float:
         return float(n.sum() ** 2 / (n ** 2).sum())
