@@ -39,6 +39,7 @@ SPEAKERS = ("JO", "JG")
 START = np.datetime64("2026-01-01T00:00:00", "s")
 ALLOCATIONS = ("balanced", "skewed")
 CHECK = next(task for task in TASKS if not task.tested)  # the trials no hypothesis is tested on
+ATTENTIVE, RANDOM, LEFT = range(3)  # the kinds of participant: attentive, random clickers, always-left
 
 
 def _allocate(rng: np.random.Generator, count: int, per_participant: int | None, shown: np.ndarray,
@@ -101,62 +102,94 @@ def responses(participants: int, stimuli_per_task: int, turing_rate: float, matc
         effect_of[code[name], :, :counts[name]] = effects[name]
     # A plan's rows: (task, training, stimulus index, system); training first, each task's in the order of TESTED.
     trained = np.array([(code[name], 1, k, 0) for name in tested for k in range(training)], dtype=int).reshape(-1, 4)
+    streams = [rng] + [others] * (len(names) - 1)
     test_tasks = np.tile([code[name] for name in tested], len(names))
     test_systems = np.repeat(np.arange(len(names)), len(tested))
-    plans, target_lefts, chose_targets, cuts = [], [], [], []
-    for _ in range(participants):
-        u = rng.normal(0, sd_participant)
-        kind = "attentive"
+    # The loop makes each participant's draws, in the order studies have always drawn them; what follows from them
+    # is computed after it, for everyone at once.
+    u, kinds, seen, checks_at, lengths, leave = np.zeros(participants), [], [], [], [], []
+    sides, coins, outcomes, cuts = [], [], [], []
+    for p in range(participants):
+        u[p] = rng.normal(0, sd_participant)
+        kind = ATTENTIVE
         if rng.random() < inattentive:
-            kind = "random" if rng.random() < 0.5 else "left"
-        seen = [draws.permutation(counts[name]) if per_participant is None else
-                _allocate(extra, counts[name], per_participant, shown[name, system], weights[name])
-                for system, draws in enumerate([rng] + [others] * (len(names) - 1)) for name in tested]
-        sizes = [len(stimuli) for stimuli in seen]
-        plan = np.concatenate([trained, np.column_stack([np.repeat(test_tasks, sizes), np.zeros(sum(sizes), dtype=int),
-                                                         np.concatenate(seen), np.repeat(test_systems, sizes)])])
+            kind = RANDOM if rng.random() < 0.5 else LEFT
+        kinds.append(kind)
+        shown_now = [draws.permutation(counts[name]) if per_participant is None else
+                     _allocate(extra, counts[name], per_participant, shown[name, system], weights[name])
+                     for system, draws in enumerate(streams) for name in tested]
+        seen += shown_now
+        planned = len(trained) + sum(len(stimuli) for stimuli in shown_now)
+        at: list[int] = []  # where the attention checks end up, each inserted into the plan as it then was
         for k in range(attention):
-            at = len(trained) + int(rng.integers(0, len(plan) - len(trained) + 1))
-            plan = np.insert(plan, at, (check, 0, k, 0), axis=0)
-        task, is_training, index, of = plan.T
-        is_training = is_training.astype(bool)
-        is_check = task == check
-        target_is_outcome = target_is_outcome_of[task]
-        target_left = rng.random(len(plan)) < 0.5
-        coin = rng.random(len(plan)) < 0.5
-        if kind == "random":
-            chose_target = coin
-        elif kind == "left":
-            chose_target = target_left
-        else:
-            test = ~is_training & ~is_check
-            effect = np.zeros(len(plan))
-            effect[test] = effect_of[task[test], of[test], index[test]]
-            rate = rate_of[task, of]
-            if side_bias:
-                # A left bias favours whichever option is on the left: the outcome's when it is there.
-                outcome_left = np.where(target_is_outcome, target_left, ~target_left)
-                rate = rate + np.where(outcome_left, side_bias, -side_bias)
-            outcome = rng.random(len(plan)) < expit(rate + u + effect)
-            chose_target = np.where(target_is_outcome, outcome, ~outcome)
-            chose_target[is_check] = True
-        length = len(plan)
-        failures = np.flatnonzero(is_check & ~chose_target)
-        if len(failures) >= 2:
-            length = failures[1] + 1
-        if dropout and extra.random() < dropout:
-            length = min(length, int(extra.integers(1, len(plan))))
-        cut = extra.random(len(plan)) < interrupted if interrupted else np.zeros(len(plan), dtype=bool)
-        plans.append(plan[:length])
-        target_lefts.append(target_left[:length])
-        chose_targets.append(chose_target[:length])
-        cuts.append((cut & ~is_check & ~is_training)[:length])
-    lengths = np.array([len(plan) for plan in plans])
-    task, is_training, index, of = np.concatenate(plans).T
+            position = len(trained) + int(rng.integers(0, planned + k - len(trained) + 1))
+            at = [q + (q >= position) for q in at] + [position]
+        checks_at.append(at)
+        length = planned + attention
+        lengths.append(length)
+        sides.append(rng.random(length))
+        coins.append(rng.random(length))
+        if kind == ATTENTIVE:
+            outcomes.append(rng.random(length))
+        leave.append(int(extra.integers(1, length)) if dropout and extra.random() < dropout else length)
+        if interrupted:
+            cuts.append(extra.random(length))
+    lengths_of = np.array(lengths)
+    start = np.cumsum(lengths_of) - lengths_of
+    order = np.repeat(np.arange(participants), lengths_of)
+    position_of = np.arange(len(order)) - start[order]
+    check_rows = np.array([begin + q for begin, at in zip(start, checks_at) for q in at], dtype=int)
+    is_check = np.zeros(len(order), dtype=bool)
+    is_check[check_rows] = True
+    # Each participant's plan without the checks: the training rows, then the test rows (stimuli in the order seen).
+    sizes = np.array([len(stimuli) for stimuli in seen], dtype=int)
+    planned_of = lengths_of - attention
+    is_trained = np.arange(planned_of.sum()) - np.repeat(np.cumsum(planned_of) - planned_of, planned_of) < len(trained)
+    base = np.empty((planned_of.sum(), 4), dtype=int)
+    base[is_trained] = np.tile(trained, (participants, 1))
+    base[~is_trained] = np.column_stack([np.repeat(np.tile(test_tasks, participants), sizes),
+                                         np.zeros(sizes.sum(), dtype=int),
+                                         np.concatenate(seen) if seen else np.zeros(0, dtype=int),
+                                         np.repeat(np.tile(test_systems, participants), sizes)])
+    plan = np.empty((len(order), 4), dtype=int)
+    plan[~is_check] = base
+    plan[check_rows] = np.column_stack([np.full(len(check_rows), check), np.zeros(len(check_rows), dtype=int),
+                                        np.tile(np.arange(attention), participants),
+                                        np.zeros(len(check_rows), dtype=int)])
+    task, is_training, index, of = plan.T
     is_training = is_training.astype(bool)
-    target_left, chose_target = np.concatenate(target_lefts), np.concatenate(chose_targets)
-    order = np.repeat(np.arange(participants), lengths)
-    trial_index = np.arange(len(order)) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+    kind_of = np.array(kinds, dtype=int)[order]
+    target_is_outcome = target_is_outcome_of[task]
+    target_left = np.concatenate(sides) < 0.5
+    test = ~is_training & ~is_check
+    effect = np.zeros(len(order))
+    effect[test] = effect_of[task[test], of[test], index[test]]
+    rate = rate_of[task, of]
+    if side_bias:
+        # A left bias favours whichever option is on the left: the outcome's when it is there.
+        outcome_left = np.where(target_is_outcome, target_left, ~target_left)
+        rate = rate + np.where(outcome_left, side_bias, -side_bias)
+    attentive = kind_of == ATTENTIVE
+    drawn = np.zeros(len(order))
+    if outcomes:
+        drawn[attentive] = np.concatenate(outcomes)
+    outcome = drawn < expit(rate + u[order] + effect)
+    chose_target = np.where(target_is_outcome, outcome, ~outcome)
+    chose_target[attentive & is_check] = True
+    chose_target = np.where(kind_of == RANDOM, np.concatenate(coins) < 0.5,
+                            np.where(kind_of == LEFT, target_left, chose_target))
+    # Whoever fails a second attention check is stopped there; a dropout leaves at the trial drawn.
+    failing = is_check & ~chose_target
+    failures = np.cumsum(failing)
+    failures -= np.concatenate([[0], failures])[start][order]
+    stop = lengths_of.copy()
+    second = failing & (failures == 2)
+    stop[order[second]] = position_of[second] + 1
+    keep = position_of < np.minimum(stop, leave)[order]
+    cut = np.concatenate(cuts) < interrupted if interrupted else np.zeros(len(order), dtype=bool)
+    cut = (cut & ~is_check & ~is_training)[keep]
+    task, is_training, index, of, order = task[keep], is_training[keep], index[keep], of[keep], order[keep]
+    target_left, chose_target, trial_index = target_left[keep], chose_target[keep], position_of[keep]
     n = len(order)
     is_check = task == check
     failed = np.zeros(participants, dtype=bool)
@@ -191,7 +224,7 @@ def responses(participants: int, stimuli_per_task: int, turing_rate: float, matc
         "right": np.where(target_left, system, target_condition), "target_side": target,
         "chosen_side": np.where(chose_target, target, other), "chose_target": chose_target,
         "served_at": _iso(served), "started_at": started, "ended_at": _iso(served + 13),
-        "answered_at": _iso(served + 15), "interrupted": np.concatenate(cuts), "attention_failed": failed[order],
+        "answered_at": _iso(served + 15), "interrupted": cut, "attention_failed": failed[order],
         "media_requested_at": np.where(never, "", started), "media_bytes": np.where(never, 0, 1_800_000),
         "stalls": (stall > 0).astype(int), "stall_ms": stall, "hidden_ms": away,
         "system": np.where(is_check, "", system),
