@@ -264,3 +264,21 @@ def test_an_export_without_the_system_column_takes_each_trials_system_from_its_s
     mixed.loc[row, "left"], mixed.loc[row, "right"] = "A", "B"
     with pytest.raises(AnalysisError, match=f"line {row + 2}: no system column, and the two sides"):
         parse(mixed)
+
+
+def test_the_exclusions_of_a_study_with_every_reason_are_counted_as_they_always_were():
+    # Pinned counts (and the kept rows, hashed) from the rule-by-rule implementation: a faster one must agree.
+    from dataclasses import asdict
+
+    from tests.analysis.test_simulate import SKEWED, digest
+
+    kept, exclusions = apply_exclusions(responses(40, 16, 0.5, 0.6, 0.3, 0.5, **SKEWED))
+    assert asdict(exclusions) == {
+        "responses": 657, "training": 229, "attention_trials": 63, "failed_participants": 7,
+        "failed_participant_responses": 64, "interrupted": 16, "kept": 163, "participants": 40,
+        "participants_kept": 21, "incomplete_participants": 11, "incomplete_responses": 37, "unfetched": 30,
+        "stalled": 0, "hidden": 43, "motion_seen": 0, "not_applied": (), "one_sided_participants": 1,
+        "fast_participants": 0, "uninformative_responses": 12, "test_runs": 0, "test_run_responses": 0,
+        "completion": "participants.csv not given: inferred from the responses (finished = answered all 20 trials, "
+                      "the most anyone answered)"}
+    assert digest(kept) == "c72736c3e9996c99"

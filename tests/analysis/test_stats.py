@@ -185,3 +185,30 @@ def test_the_binomial_p_and_intervals_are_scipys():
         for method in ("exact", "wilson"):
             ci = reference.proportion_ci(0.95, method=method)
             assert result.confidence_interval(method=method) == pytest.approx((ci.low, ci.high), abs=1e-9)
+
+
+def test_the_statistics_of_a_skewed_study_are_the_numbers_they_always_were():
+    # Pinned from the pandas groupby implementations of these functions: a faster one must give the same numbers.
+    from dataclasses import asdict
+
+    from tests.analysis.test_simulate import SKEWED, digest
+
+    data = kept(responses(40, 16, 0.5, 0.6, 0.3, 0.5, **SKEWED))
+    turing = data[data.task == "turing"]
+    h = stats.clustered_logit(turing)
+    assert (h.logit_estimate, h.logit_se, h.df, h.pvalue, h.side_effect, h.side_pvalue) == pytest.approx(
+        (0.10013976153726709, 0.31535977757845834, 10.22807, 0.7572206685884194, -0.095310179804325,
+         0.868067802191051), rel=1e-12)
+    v = stats.variance_components(turing)
+    assert (v.estimate, v.se, v.df, v.pvalue, v.sd_participant, v.sd_stimulus) == pytest.approx(
+        (0.525, 0.06094097507552326, 7.921913785050267, 0.6925052366901292, 0.0, 0.09763359583693726), rel=1e-12)
+    assert asdict(stats.balance(turing)) == pytest.approx(
+        {"stimuli": 16, "responses_min": 1, "responses_max": 13, "effective_stimuli": 11.228070175438596,
+         "participants": 21, "effective_participants": 19.393939393939394}, rel=1e-12)
+    table = stats.per_stimulus(turing)
+    assert digest(table) == "46fd6379052e723c"
+    assert (table.pvalue_holm.sum(), table.exact_low.sum()) == pytest.approx((15.125, 2.0467562358181968), rel=1e-12)
+    rates = stats.participant_rates(turing)
+    assert rates.index[:3].tolist() == ["p0000", "p0001", "p0002"]
+    assert (rates.sum(), stats.participant_spread(turing)) == pytest.approx((11.083333333333332, 0.28310448274117483),
+                                                                            rel=1e-12)
