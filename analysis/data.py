@@ -264,11 +264,14 @@ class Exclusions:
     test_run_responses: int = 0
 
 
+def _is_given(value: object) -> bool:
+    """Whether a value is not blank text (a missing value counts as given, as ``str.strip() != ""`` has it)."""
+    return not isinstance(value, str) or value.strip() != ""
+
+
 def _given(values: pd.Series) -> np.ndarray:
-    """(n,) bool: which values are not blank text (a missing value counts as given, as ``str.strip() != ""`` has
-    it); one pass over the strings, without building stripped copies."""
-    return np.fromiter((not isinstance(value, str) or not value.isspace() and value != ""
-                        for value in values.to_numpy(dtype=object)), dtype=bool, count=len(values))
+    """(n,) bool: which values are given; one pass over the strings, without building stripped copies."""
+    return np.fromiter(map(_is_given, values.to_numpy(dtype=object)), dtype=bool, count=len(values))
 
 
 def _recorded(frame: pd.DataFrame, name: str) -> bool:
@@ -276,7 +279,7 @@ def _recorded(frame: pd.DataFrame, name: str) -> bool:
     if name not in frame.columns:
         return False
     values = frame[name]
-    return bool(values.notna().any()) if values.dtype.kind == "f" else bool(_given(values).any())
+    return bool(values.notna().any()) if values.dtype.kind == "f" else any(map(_is_given, values.to_numpy(object)))
 
 
 def _finished(frame: pd.DataFrame, participants: pd.DataFrame | None, who: np.ndarray, names: pd.Index
