@@ -24,7 +24,7 @@ import sys
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import integrate, stats
+from scipy import integrate, special, stats
 from scipy.special import expit, logit
 
 from stimuli.tasks import TESTED
@@ -64,7 +64,8 @@ def _tost_power(theta: float, se: float, df: float, bound: float, alpha: float) 
 
     def given(x: float) -> float:
         half = critical * se * np.sqrt(x / df)
-        inside = stats.norm.cdf((bound - half - theta) / se) - stats.norm.cdf((-bound + half - theta) / se)
+        # ndtr is the normal CDF stats.norm.cdf computes, without its argument checks (quad calls this often).
+        inside = special.ndtr((bound - half - theta) / se) - special.ndtr((-bound + half - theta) / se)
         return max(0.0, float(inside)) * float(stats.chi2.pdf(x, df))
 
     # Equivalence is possible only while the shrunk bounds still enclose something: x < df·(bound / (t·se))².
