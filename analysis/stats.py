@@ -337,12 +337,13 @@ def per_stimulus(frame: pd.DataFrame, outcome: str = "outcome") -> pd.DataFrame:
     pair and speaker."""
     pair, pairs = pd.factorize(frame.pair, sort=True)
     speaker, speakers = pd.factorize(frame.speaker, sort=True)
-    groups, first, which = np.unique(pair * len(speakers) + speaker, return_index=True, return_inverse=True)
+    width = max(1, len(speakers))
+    groups, first, which = np.unique(pair * width + speaker, return_index=True, return_inverse=True)
     y = frame[outcome].to_numpy()
     k = np.zeros(len(groups), dtype=y.dtype)
     np.add.at(k, which, y)
     n = np.bincount(which)
-    table = pd.DataFrame({"pair": pairs[groups // len(speakers)], "speaker": speakers[groups % len(speakers)],
+    table = pd.DataFrame({"pair": pairs[groups // width], "speaker": speakers[groups % width],
                           "fragment": frame.fragment.array[first], "n": n})
     rate = k / n
     table["rate"] = rate
