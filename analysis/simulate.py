@@ -180,8 +180,8 @@ def responses(participants: int, stimuli_per_task: int, turing_rate: float, matc
                             np.where(kind_of == LEFT, target_left, chose_target))
     # Whoever fails a second attention check is stopped there; a dropout leaves at the trial drawn.
     failing = is_check & ~chose_target
-    failures = np.cumsum(failing)
-    failures -= np.concatenate([[0], failures])[start][order]
+    failures = np.cumsum(failing, dtype=int)
+    failures = failures - np.concatenate([[0], failures])[start][order]  # each participant's own count
     stop = lengths_of.copy()
     second = failing & (failures == 2)
     stop[order[second]] = position_of[second] + 1
@@ -202,8 +202,8 @@ def responses(participants: int, stimuli_per_task: int, turing_rate: float, matc
         return f"{'train-' if training else ''}{TASKS[task].name}{of_system}{k:03d}"
 
     trials = np.column_stack([is_training, task, of, index])
-    sides = np.array(["right", "left"], dtype=object)
-    target, other = sides[target_left.astype(int)], sides[(~target_left).astype(int)]
+    side_names = np.array(["right", "left"], dtype=object)
+    target, other = side_names[target_left.astype(int)], side_names[(~target_left).astype(int)]
     # The target's condition: the task's fixed one, or the system's own motion (None).
     target_condition = _labels(np.column_stack([task, of]), lambda t, s: TASKS[t].target or names[s])
     playback = np.random.default_rng([seed, 2])  # its own stream, as the options' draws
