@@ -216,7 +216,7 @@ def responses(participants: int, stimuli_per_task: int, turing_rate: float, matc
     simulated: dict[str, Any] = {
         "participant": _labels(order[:, None], lambda p: f"p{p:04d}"),
         "trial_index": _labels(trial_index[:, None], str), "training": is_training,
-        "task": np.array([task.name for task in TASKS], dtype=object)[task],
+        "task": np.array([kind.name for kind in TASKS], dtype=object)[task],
         "speaker": np.array(SPEAKERS, dtype=object)[index % 2], "fragment": _labels(index[:, None], "f{:03d}".format),
         "stimulus": _labels(np.column_stack([trials, target_left]),
                             lambda *trial: f"{pair(*trial[:4])}-{'left' if trial[4] else 'right'}"),
