@@ -31,11 +31,13 @@ class Tally:
 
 
 class Browser:
-    """Plain requests, no cookies, nothing followed automatically."""
+    """Plain requests, no cookies, nothing followed automatically; one connection kept open between requests
+    (HTTP/1.1 keep-alive), as a browser keeps one to the study's host."""
 
     def __init__(self, base_url, tally, timeout=30):
         parts = urlsplit(base_url)
         self.host, self.port, self.tally, self.timeout = parts.hostname, parts.port or 80, tally, timeout
+        self.connection: http.client.HTTPConnection | None = None
 
     def request(self, method, path, body=None, kind="other", headers=None, patience_s=60.0):
         """One request; while the server is unreachable (restarting), tries again, as a participant reloads."""
@@ -51,7 +53,6 @@ class Browser:
                 time.sleep(0.5)
 
     def _request(self, method, path, body, kind, headers):
-        connection = http.client.HTTPConnection(self.host, self.port, timeout=self.timeout)
         data = json.dumps(body).encode() if isinstance(body, dict) else body
         headers = dict(headers or {})
         if isinstance(body, dict):
@@ -59,14 +60,37 @@ class Browser:
         elif body is not None:
             headers["Content-Type"] = "application/x-www-form-urlencoded"
         started = time.perf_counter()
+        kept = self.connection is not None
         try:
-            connection.request(method, path, body=data, headers=headers)
-            response = connection.getresponse()
-            content = response.read()
-        finally:
-            connection.close()
+            response, content = self._send(method, path, data, headers)
+        except (ConnectionResetError, BrokenPipeError, http.client.BadStatusLine):
+            if not kept:
+                raise
+            # The server closed the kept connection while it was idle, before reading this request: a browser sends
+            # it again on a new connection, and so does this one.
+            started = time.perf_counter()
+            response, content = self._send(method, path, data, headers)
         self.tally.record(kind, response.status, time.perf_counter() - started)
         return response.status, response.getheader("Location", ""), content
+
+    def _send(self, method, path, data, headers):
+        if self.connection is None:
+            self.connection = http.client.HTTPConnection(self.host, self.port, timeout=self.timeout)
+        try:
+            self.connection.request(method, path, body=data, headers=headers)
+            response = self.connection.getresponse()
+            content = response.read()
+        except BaseException:
+            self.close()
+            raise
+        if response.will_close:
+            self.close()
+        return response, content
+
+    def close(self):
+        if self.connection is not None:
+            self.connection.close()
+            self.connection = None
 
     def drop(self, method, path, body):
         """Sends a request and hangs up before the reply, like a phone losing its signal."""

@@ -46,6 +46,12 @@ class SimulatedParticipant:
         return location
 
     def run(self):
+        try:
+            self._walk()
+        finally:
+            self.browser.close()
+
+    def _walk(self):
         location = self.enter()
         self.token = location.strip("/").split("/")[-1]
         if self.fault():  # the study opened twice: the same participant is sent back to their own page
