@@ -21,7 +21,7 @@ from django.urls import reverse
 from stimuli import tasks
 
 from . import design, soundcheck, texts
-from .blocks import BY_NAME, COUNTS, DRAWS_ON, question_field
+from .blocks import BLOCKS, BY_NAME, COUNTS, DRAWS_ON, question_field
 from .enrolment import ParticipantQuerySet
 from .identity import ID_MAX_LENGTH, MTURK_SUBMIT_HOSTS, Identity
 from .refusals import (
@@ -343,8 +343,8 @@ class Participant(models.Model):
         public_id = cls.public_id_from_token(token)
         if public_id is None:
             return None
-        try:  # the manifest can be large, and no participant page reads it
-            return cls.objects.select_related("study").defer("study__manifest").get(public_id=public_id)
+        try:
+            return cls.objects.select_related("study").only(*PAGE_FIELDS).get(public_id=public_id)
         except cls.DoesNotExist:
             return None
 
@@ -352,7 +352,10 @@ class Participant(models.Model):
         """The first trial not yet answered, or None when all are."""
         if self.trials_answered >= self.trials_total:
             return None
-        return self.trials.select_related("stimulus").get(index=self.trials_answered)
+        trial = Trial.objects.select_related("stimulus").only(*TRIAL_PAGE_FIELDS).get(
+            participant_id=self.pk, index=self.trials_answered)
+        trial.participant = self
+        return trial
 
     def seen(self, now):
         """Keeps the allocation counted; written at most every 15 s, since every write takes SQLite's lock."""
@@ -472,6 +475,21 @@ class Participant(models.Model):
         Trial.objects.bulk_create(trials)
         self.trials_total = len(plan)
         self.save(update_fields=["trials_total"])
+
+
+# What the participant's pages read of the participant and their study, and of the current trial, and no more: the
+# ORM's work on a query grows with its columns (a study has ~50), and these run on every page.
+PAGE_FIELDS = (
+    "study", "public_id", "platform", "worker_id", "assignment_id", "turk_submit_to", "completion_code", "status",
+    "seed", "created_at", "last_seen_at", "attention_failures", "trials_total", "trials_answered", "block_seen",
+    "sound_check_tones", "sound_check_attempts", "sound_check_passed", *(f"study__{name}" for name in (
+        "slug", "title", "platform", "state", "sound_check", "min_viewport_px", "max_attention_failures",
+        "completion_code", "prolific_completion_url", "prolific_screened_out_code", "instructions_text", *COUNTS,
+        *(question_field(task) for task in tasks.TASKS), *(block.text_field for block in BLOCKS))))
+TRIAL_PAGE_FIELDS = (
+    "participant_id", "index", "block", "stimulus", "media_token", "served_at", "started_at", "ended_at",
+    "answered_at", "media_closed", "interrupted", "started_boot", "started_offset_s", "stimulus__task",
+    "stimulus__duration_s", "stimulus__webm", "stimulus__poster", "stimulus__target_side")
 
 
 class Hit(models.Model):

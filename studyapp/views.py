@@ -72,7 +72,7 @@ def _message(request, study, page, title, message, status=200):
 @participant_page
 @require_http_methods(["GET", "POST"])
 def entry(request, slug):
-    study = get_object_or_404(Study, slug=slug)
+    study = get_object_or_404(Study.objects.defer("manifest"), slug=slug)  # the manifest can be large
     data = request.POST if request.method == "POST" else request.GET
     if data.get("assignmentId") == PREVIEW or (data.get("assignmentId") and not data.get("workerId")):
         return render(request, "studyapp/preview.html", {"study": study})

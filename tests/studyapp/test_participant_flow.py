@@ -2,9 +2,12 @@ import re
 from datetime import timedelta
 
 import pytest
+from django.db import connection
+from django.test.utils import CaptureQueriesContext
 from django.urls import reverse
 from django.utils import timezone
 
+from loadtest.listen import count_tones
 from loadtest.pages import read_page
 from studyapp.models import Participant, Trial
 from tests.studyapp.conftest import Walker, attentive, inattentive
@@ -245,6 +248,54 @@ def test_each_step_of_a_trial_takes_few_queries(walker, django_assert_max_num_qu
         assert walker.answer(0, "A").status_code == 200
     participant = walker.participant
     assert participant.trials_answered == 1 and participant.current_trial().index == 1
+
+
+def selected_columns(queries):
+    """How many columns the SELECTs among captured queries read, in all."""
+    return sum(len(re.findall(r'"\."', q["sql"].split(" FROM ")[0])) for q in queries if q["sql"].startswith("SELECT"))
+
+
+def test_each_page_of_the_path_reads_few_queries_and_columns(walker, django_assert_max_num_queries):
+    """Every page reads the participant with their study, and the current trial with its stimulus, in a query each
+    and only the columns the pages show or decide on (a study row has ~50): a field those queries leave out costs a
+    query of its own wherever a page reads it, which the counts below catch."""
+    walker.enter()
+    walker.consent()
+    visits = {}
+    with CaptureQueriesContext(connection) as queries:
+        with django_assert_max_num_queries(1):
+            assert read_page(walker.page().content.decode()).kind == "instructions"
+        visits["instructions"] = selected_columns(queries)
+        with django_assert_max_num_queries(2):  # the participant; the status written
+            walker.post(f"/p/{walker.token}/instructions")
+    with django_assert_max_num_queries(2):  # the participant; the tones drawn
+        page = read_page(walker.page().content.decode())
+    assert page.kind == "soundcheck"
+    with django_assert_max_num_queries(1):
+        audio = walker.get(page.audio).content
+    with django_assert_max_num_queries(5):  # the participant; its row locked, read and written; savepoint, release
+        walker.post(page.action, {"count": count_tones(audio)})
+    with CaptureQueriesContext(connection) as queries:
+        with django_assert_max_num_queries(3):  # the participant; the current trial; the example's poster
+            page = read_page(walker.page().content.decode())
+        visits["block"] = selected_columns(queries)
+    assert page.kind == "block"
+    with django_assert_max_num_queries(3):  # the participant; the current trial; the block marked read
+        walker.post(page.action, dict(page.fields))
+    with CaptureQueriesContext(connection) as queries:
+        with django_assert_max_num_queries(4):  # the participant; the current trial; served_at; its place in the block
+            assert read_page(walker.page().content.decode()).kind == "trial"
+        visits["trial"] = selected_columns(queries)
+    for index in range(len(walker.participant.trials.all())):
+        walker.watch(index)
+        assert walker.answer(index, "A").status_code == 200
+    with CaptureQueriesContext(connection) as queries:
+        with django_assert_max_num_queries(1):
+            assert read_page(walker.page().content.decode()).kind == "done"
+        visits["done"] = selected_columns(queries)
+    # Whole rows would be 64 columns for the participant with their study (the manifest left out), 45 for the trial
+    # with its stimulus.
+    assert visits == {"instructions": 43, "block": 43 + 20 + 1, "trial": 43 + 20 + 2, "done": 43}, visits
 
 
 def test_each_page_names_itself_and_a_trial_page_carries_its_urls(walker):
