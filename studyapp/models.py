@@ -24,6 +24,7 @@ from . import design, soundcheck, texts
 from .blocks import BLOCKS, BY_NAME, COUNTS, DRAWS_ON, question_field
 from .enrolment import ParticipantQuerySet
 from .identity import ID_MAX_LENGTH, MTURK_SUBMIT_HOSTS, Identity
+from .lookups import Lookup
 from .refusals import (
     AlreadyAnswered,
     AlreadyStarted,
@@ -341,19 +342,15 @@ class Participant(models.Model):
     def from_token(cls, token):
         """The participant a token names, or None if it is forged, expired or unknown."""
         public_id = cls.public_id_from_token(token)
-        if public_id is None:
-            return None
-        try:
-            return cls.objects.select_related("study").only(*PAGE_FIELDS).get(public_id=public_id)
-        except cls.DoesNotExist:
-            return None
+        return PARTICIPANT_BY_PUBLIC_ID.first(public_id) if isinstance(public_id, str) else None
 
     def current_trial(self):
         """The first trial not yet answered, or None when all are."""
         if self.trials_answered >= self.trials_total:
             return None
-        trial = Trial.objects.select_related("stimulus").only(*TRIAL_PAGE_FIELDS).get(
-            participant_id=self.pk, index=self.trials_answered)
+        trial = CURRENT_TRIAL.first(self.pk, self.trials_answered)
+        if trial is None:
+            raise Trial.DoesNotExist(f"participant {self.pk} has no trial {self.trials_answered}")
         trial.participant = self
         return trial
 
@@ -490,6 +487,12 @@ TRIAL_PAGE_FIELDS = (
     "participant_id", "index", "block", "stimulus", "media_token", "served_at", "started_at", "ended_at",
     "answered_at", "media_closed", "interrupted", "started_boot", "started_offset_s", "stimulus__task",
     "stimulus__duration_s", "stimulus__webm", "stimulus__poster", "stimulus__target_side")
+PARTICIPANT_BY_PUBLIC_ID = Lookup(
+    lambda public_id: Participant.objects.select_related("study").only(*PAGE_FIELDS).filter(public_id=public_id)[:1],
+    "\x00public_id")
+CURRENT_TRIAL = Lookup(
+    lambda participant, index: Trial.objects.select_related("stimulus").only(*TRIAL_PAGE_FIELDS).filter(
+        participant_id=participant, index=index)[:1], 2**31 - 3, 2**31 - 2)
 
 
 class Hit(models.Model):

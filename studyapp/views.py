@@ -24,6 +24,7 @@ from django.views.decorators.http import require_GET, require_http_methods, requ
 from . import clock, media, path, soundcheck, testruns
 from .enrolment import address_key, client_address
 from .identity import PARAMETERS, Identity
+from .lookups import Lookup
 from .models import Participant, Study, Trial
 from .refusals import (
     AlreadyTookPart,
@@ -246,17 +247,20 @@ TRIAL_API_FIELDS = (
     "participant__study__sound_check")
 
 
+TRIAL_BY_TOKEN = Lookup(
+    lambda public_id, index: Trial.objects.select_related("stimulus", "participant__study").only(
+        *TRIAL_API_FIELDS).filter(participant__public_id=public_id, index=index)[:1], "\x00public_id", 2**31 - 2)
+
+
 def _trial(token, index):
     public_id = Participant.public_id_from_token(token)
-    if public_id is None:
+    if not isinstance(public_id, str):
         raise UnknownParticipant("unknown or expired participant token")
-    try:
-        trial = Trial.objects.select_related("stimulus", "participant__study").only(*TRIAL_API_FIELDS).get(
-            participant__public_id=public_id, index=index)
-    except Trial.DoesNotExist:
+    trial = TRIAL_BY_TOKEN.first(public_id, index)
+    if trial is None:
         if not Participant.objects.filter(public_id=public_id).exists():
-            raise UnknownParticipant("unknown or expired participant token") from None
-        raise NoSuchTrial("no such trial") from None
+            raise UnknownParticipant("unknown or expired participant token")
+        raise NoSuchTrial("no such trial")
     trial.participant.check_taking_part()
     return trial
 
@@ -364,16 +368,19 @@ def submitted(request, token):
     return JsonResponse({"ok": True})
 
 
+TRIAL_BY_MEDIA_TOKEN = Lookup(
+    lambda media_token: Trial.objects.select_related("stimulus").only(
+        "started_at", "answered_at", "media_closed", "media_requested_at", "media_bytes", "stimulus__mp4",
+        "stimulus__webm", "stimulus__poster").filter(media_token=media_token)[:1], "\x00media_token")
+
+
 @require_GET
 def trial_media(request, media_token, name):
     if "\x00" in media_token:
         raise Http404("no such media")
-    try:
-        trial = Trial.objects.select_related("stimulus").only(
-            "started_at", "answered_at", "media_closed", "media_requested_at", "media_bytes", "stimulus__mp4",
-            "stimulus__webm", "stimulus__poster").get(media_token=media_token)
-    except Trial.DoesNotExist:
-        raise Http404("no such media") from None
+    trial = TRIAL_BY_MEDIA_TOKEN.first(media_token)
+    if trial is None:
+        raise Http404("no such media")
     stimulus = trial.stimulus
     files = {"clip.mp4": stimulus.mp4, "clip.webm": stimulus.webm, "poster.jpg": stimulus.poster}
     if name not in files or not files[name]:
