@@ -490,6 +490,9 @@ TRIAL_PAGE_FIELDS = (
 PARTICIPANT_BY_PUBLIC_ID = Lookup(
     lambda public_id: Participant.objects.select_related("study").only(*PAGE_FIELDS).filter(public_id=public_id)[:1],
     "\x00public_id")
+# Every answer of one participant takes this row's lock (studyapp.trials).
+LOCKED_PARTICIPANT = Lookup(lambda pk: Participant.objects.select_for_update().only(
+    "status", "trials_answered", "trials_total", "attention_failures").filter(pk=pk)[:1], 2**31 - 3)
 CURRENT_TRIAL = Lookup(
     lambda participant, index: Trial.objects.select_related("stimulus").only(*TRIAL_PAGE_FIELDS).filter(
         participant_id=participant, index=index)[:1], 2**31 - 3, 2**31 - 2)

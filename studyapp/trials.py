@@ -15,6 +15,7 @@ from stimuli import tasks
 
 from . import clock
 from .blocks import BLOCKS, BY_NAME
+from .lookups import Lookup
 from .refusals import (
     AlreadyAnswered,
     AlreadyStarted,
@@ -239,14 +240,13 @@ class Trial(models.Model):
         if self.answered_at is not None:
             raise AlreadyAnswered("this trial has already been answered")
         with transaction.atomic():
-            stored = Trial.objects.select_for_update().filter(pk=self.pk).values(
-                "client_events", "event_batches", "answered_at").get()
-            if stored["answered_at"] is not None:
+            stored = LOCKED_EVENTS.first(self.pk)
+            if stored.answered_at is not None:
                 raise AlreadyAnswered("this trial has already been answered")
-            events, ids = _new(stored, batches)
+            events, ids = _new(stored.event_batches, batches)
             if ended and (events or not any(b.id for b in batches)):
                 events.append({"type": "ended-posted", "server": now.isoformat()})
-            Trial.objects.filter(pk=self.pk).update(client_events=_appended(stored["client_events"], events),
+            Trial.objects.filter(pk=self.pk).update(client_events=_appended(stored.client_events, events),
                                                     event_batches=ids)
 
     def answerable_from(self, reading=None):
@@ -275,29 +275,27 @@ class Trial(models.Model):
     def answer(self, choice, now, batches=(), user_agent="", reading=None):
         """Stores the answer once and moves the participant on: flagged after too many failed checks, completed
         at the end. An identical repeat is accepted; anything else for an answered trial is refused."""
-        from .models import Participant  # here, not above: models imports this module
+        from .models import LOCKED_PARTICIPANT, Participant  # here, not above: models imports this module
 
         side = self.side_for(choice, now, reading)
         if self.answered_at is not None:  # an identical repeat of a stored answer
             return
         with transaction.atomic():
             # Every answer of one participant passes this lock, so what is read below is the last committed state.
-            participant = Participant.objects.select_for_update().only(
-                "status", "trials_answered", "trials_total", "attention_failures").get(pk=self.participant_id)
-            stored = Trial.objects.select_for_update().filter(pk=self.pk).values(
-                "chosen_side", "client_events", "event_batches", "ended_at", "media_closed").get()
+            participant = LOCKED_PARTICIPANT.first(self.participant_id)
+            stored = LOCKED_ANSWER.first(self.pk)
             if self.index < participant.trials_answered:
-                if stored["chosen_side"] != side:
+                if stored.chosen_side != side:
                     raise AlreadyAnswered("this trial has already been answered")
                 return
             if self.index > participant.trials_answered:
                 raise NotCurrent("this is not the current trial")
             participant.check_taking_part()
-            ended_at = stored["ended_at"] if stored["ended_at"] is not None else min(now, self.clip_end(reading))
-            events, ids = _new(stored, batches)
+            ended_at = stored.ended_at if stored.ended_at is not None else min(now, self.clip_end(reading))
+            events, ids = _new(stored.event_batches, batches)
             Trial.objects.filter(pk=self.pk, answered_at__isnull=True).update(
                 chosen_side=side, answered_at=now, user_agent=user_agent[:500].replace("\x00", ""),
-                ended_at=ended_at, client_events=_appended(stored["client_events"], events), event_batches=ids)
+                ended_at=ended_at, client_events=_appended(stored.client_events, events), event_batches=ids)
             failures = participant.attention_failures + (
                 not self.task.tested and side != self.stimulus.target_side)
             update = {"last_seen_at": now, "attention_failures": failures, "trials_answered": self.index + 1}
@@ -308,9 +306,16 @@ class Trial(models.Model):
             Participant.objects.filter(pk=participant.pk).update(**update)
 
 
-def _new(stored, batches):
+# The rows the events and the answer lock and read (the lock: PostgreSQL's FOR UPDATE; SQLite's transaction).
+LOCKED_EVENTS = Lookup(lambda pk: Trial.objects.select_for_update().only(
+    "client_events", "event_batches", "answered_at").filter(pk=pk)[:1], 2**31 - 3)
+LOCKED_ANSWER = Lookup(lambda pk: Trial.objects.select_for_update().only(
+    "chosen_side", "client_events", "event_batches", "ended_at").filter(pk=pk)[:1], 2**31 - 3)
+
+
+def _new(stored_ids, batches):
     """The events of the batches not stored yet, and the ids of all stored batches then."""
-    ids = list(stored["event_batches"] or [])
+    ids = list(stored_ids or [])
     events = []
     for batch in batches:
         if not batch.events or (batch.id and batch.id in ids):

@@ -6,7 +6,8 @@ from django.db import connection
 
 from studyapp.importing import import_study
 from studyapp.lookups import Lookup
-from studyapp.models import CURRENT_TRIAL, PARTICIPANT_BY_PUBLIC_ID, Participant, Study, Trial
+from studyapp.models import CURRENT_TRIAL, LOCKED_PARTICIPANT, PARTICIPANT_BY_PUBLIC_ID, Participant, Study, Trial
+from studyapp.trials import LOCKED_ANSWER, LOCKED_EVENTS
 from studyapp.views import TRIAL_BY_MEDIA_TOKEN, TRIAL_BY_TOKEN
 from tests.studyapp.conftest import COUNTS, Walker
 
@@ -39,13 +40,17 @@ def walked(study):
 def cases(participants):
     for participant in participants:
         yield PARTICIPANT_BY_PUBLIC_ID, (participant.public_id,)
+        yield LOCKED_PARTICIPANT, (participant.pk,)
         for trial in Trial.objects.filter(participant=participant):
             yield CURRENT_TRIAL, (participant.pk, trial.index)
+            yield LOCKED_EVENTS, (trial.pk,)
+            yield LOCKED_ANSWER, (trial.pk,)
             yield TRIAL_BY_TOKEN, (participant.public_id, trial.index)
             yield TRIAL_BY_MEDIA_TOKEN, (trial.media_token,)
 
 
 def test_every_lookup_gives_what_its_queryset_gives(walked, django_assert_num_queries):
+    """Inside the test's transaction, as the locking ones run."""
     checked = 0
     for lookup, values in cases(walked):
         expected = lookup.queryset(*values).get()
@@ -54,7 +59,7 @@ def test_every_lookup_gives_what_its_queryset_gives(walked, django_assert_num_qu
         assert type(found) is type(expected) and loaded(found) == loaded(expected), (lookup, values)
         assert found.get_deferred_fields() == expected.get_deferred_fields()
         checked += 1
-    assert checked == 2 + 3 * Trial.objects.count()
+    assert checked == 2 * 2 + 5 * Trial.objects.count()
     assert loaded(PARTICIPANT_BY_PUBLIC_ID.first(walked[0].public_id))["study"]["title"] == Study.objects.get().title
 
 
