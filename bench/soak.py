@@ -60,7 +60,8 @@ class Probe(threading.Thread):
 
     def __init__(self, port):
         super().__init__(daemon=True)
-        self.port, self.latencies, self.running = port, [], True
+        self.port, self.latencies, self.times, self.running = port, [], [], True
+        self.started = time.perf_counter()
 
     def run(self):
         while self.running:
@@ -68,9 +69,18 @@ class Probe(threading.Thread):
             try:
                 urllib.request.urlopen(f"http://127.0.0.1:{self.port}/healthz", timeout=10).read()
                 self.latencies.append(time.perf_counter() - started)
+                self.times.append(started - self.started)
             except OSError:
                 pass
             time.sleep(0.05)
+
+    def slowest_windows(self, seconds=10, count=3):
+        """The windows of the run where the trivial view was slowest: (start s, p99 s), slowest first."""
+        windows = {}
+        for at, latency in zip(self.times, self.latencies):
+            windows.setdefault(int(at // seconds) * seconds, []).append(latency)
+        return sorted(((start, percentile(values, 99)) for start, values in windows.items()),
+                      key=lambda window: -window[1])[:count]
 
 
 def simulate(args, study, n, *extra):
@@ -123,7 +133,8 @@ def soak(env, args, study, label, arrival_s):
         print(run.stderr.strip()[-2000:])
     base50, base99 = percentile(probe.latencies, 50), percentile(probe.latencies, 99)
     print(f"trivial view during the run: p50 {1000 * base50:.0f} ms, p99 {1000 * base99:.0f} ms "
-          f"({len(probe.latencies)} requests)")
+          f"({len(probe.latencies)} requests); slowest 10-s windows: "
+          + ", ".join(f"from {start} s p99 {1000 * p99:.0f} ms" for start, p99 in probe.slowest_windows()))
     report = Report.read(args.logs / f"{study}.json")
     for kind in ("page", "answer"):
         latency = report.latencies[kind]
