@@ -137,3 +137,12 @@ def rendered_set(tmp_path_factory):
             (folder / ".partial-source.csv").replace(source)
         summary = build_stimulus_set(source, folder / "out", settings, workers=2, **SET_OPTIONS)
     return RenderedSet(source, folder / "out", summary, settings, dict(SET_OPTIONS))
+
+
+SLOW_KINDS = ("renders_set", "browser", "montecarlo", "servers")  # the markers of pyproject.toml
+
+
+def pytest_collection_modifyitems(items):
+    """The slow kinds first: the two test processes (bin/test) then share out the short tests at the end and finish
+    together, rather than one of them running a long test alone."""
+    items.sort(key=lambda item: not any(item.get_closest_marker(kind) for kind in SLOW_KINDS))
