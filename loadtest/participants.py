@@ -17,6 +17,10 @@ from .listen import count_tones
 from .pages import read_page
 
 FINAL_PAGES = ("done", "ended")  # the thank-you page, and the end after failed attention checks
+# How long a simulated participant takes to choose once the clip has ended: a quick person's time. The analysis takes
+# a median under 200 ms for answers that cannot follow what was seen, and how fast a server answers must not decide
+# whether simulated answers are analysed.
+CHOICE_S = 0.5
 
 
 class SimulatedParticipant:
@@ -97,6 +101,7 @@ class SimulatedParticipant:
                 time.sleep(playing_s)
                 self.browser.request("POST", page.events, {"token": self.token, "events": [{"type": "ended"}],
                                                            "ended": True}, kind="events")
+            time.sleep(CHOICE_S)
             location = self.answer(page)
         with self.tally.lock:
             self.tally.reached_final_page += 1
