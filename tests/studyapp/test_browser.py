@@ -130,7 +130,14 @@ def play_tones(page):
     page.evaluate("(tones => { tones.defaultPlaybackRate = tones.playbackRate = 16; })"
                   "(document.getElementById('tones'))")
     page.click("#play-tones")
-    wait_until(page, "!document.getElementById('count').disabled")
+    try:  # the audio comes from the live server, which the other test process may keep busy for seconds
+        wait_until(page, "!document.getElementById('count').disabled", timeout=30.0)
+    except AssertionError as error:
+        state = page.evaluate("(a => ({ready: a.readyState, network: a.networkState, time: a.currentTime, "
+                              "paused: a.paused, ended: a.ended, error: a.error && a.error.code}))"
+                              "(document.getElementById('tones'))")
+        raise AssertionError(f"{error}; the tones' audio: {state}; the page says "
+                             f"{page.text_content('body')[:300]!r}") from None
 
 
 def heard_tones(page, url):
