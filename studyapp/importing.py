@@ -104,10 +104,11 @@ def import_study(slug, manifest_path, counts, platform="pilot", link=False):
             study = Study.objects.create(
                 slug=slug, platform=platform, manifest={k: v for k, v in manifest.items() if k != "stimuli"},
                 sound_check=manifest.get("audio", True) is not False, **counts)
-            for entry in manifest["stimuli"]:
-                files = {kind: _store(manifest_path.parent / rel, storage, link) if rel else ""
-                         for kind, rel in entry["files"].items() if kind in ("mp4", "webm", "poster", "contact")}
-                _stimulus(entry, study=study, **files).save()
+            Stimulus.objects.bulk_create(
+                _stimulus(entry, study=study, **{kind: _store(manifest_path.parent / rel, storage, link) if rel else ""
+                                                 for kind, rel in entry["files"].items()
+                                                 if kind in ("mp4", "webm", "poster", "contact")})
+                for entry in manifest["stimuli"])
             check_servable(study)
     except BaseException:
         shutil.rmtree(storage, ignore_errors=True)

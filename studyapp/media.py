@@ -1,4 +1,5 @@
 """Serving clips with HTTP Range (206), so that Safari and iOS play them and players can seek."""
+import functools
 import os
 import re
 from pathlib import Path
@@ -13,10 +14,18 @@ CHUNK = 256 * 1024
 
 
 def media_path(relative):
-    path = (Path(settings.MEDIA_ROOT) / relative).resolve()
-    if not relative or Path(settings.MEDIA_ROOT).resolve() not in path.parents or not path.is_file():
+    root = _resolved(str(settings.MEDIA_ROOT))
+    path = (root / relative).resolve()
+    if not relative or root not in path.parents or not path.is_file():
         raise Http404("no such media")
     return path
+
+
+@functools.lru_cache(maxsize=8)
+def _resolved(root):
+    """MEDIA_ROOT's real path, looked up once (half of a clip request's path checks); a root whose link later
+    points elsewhere only refuses more, since each file's own path is still resolved."""
+    return Path(root).resolve()
 
 
 def file_size(relative):

@@ -109,6 +109,8 @@ if os.getenv("DATABASE_URL"):  # e.g. postgres://user:password@host:5432/name fo
 
     DATABASES = {"default": dj_database_url.parse(os.environ["DATABASE_URL"], conn_max_age=conn_max_age,
                                                   conn_health_checks=True)}
+    if DATABASES["default"]["ENGINE"] == "django.db.backends.postgresql":
+        DATABASES["default"]["ENGINE"] = "studyapp.postgresql"  # Django's, skipping a just-used connection's check
 
 LANGUAGE_CODE = "en-us"
 TIME_ZONE = "UTC"

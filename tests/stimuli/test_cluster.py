@@ -118,7 +118,7 @@ def test_a_worker_with_another_renderer_refuses(scheduler, tmp_path):
 
 
 def test_an_unreachable_scheduler_is_one_message(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(cluster, "CONNECT_TIMEOUT_S", 1.0)
+    monkeypatch.setattr(cluster, "CONNECT_TIMEOUT_S", 0.2)
     source = write_source(tmp_path / "source.csv", source_rows(["1845"]))
     arguments = ["render-set", str(source), str(tmp_path / "out"), "--seconds", "1", "--scheduler", "tcp://127.0.0.1:9"]
     assert cli.main(arguments) == 2
@@ -127,7 +127,7 @@ def test_an_unreachable_scheduler_is_one_message(tmp_path, monkeypatch, capsys):
 
 
 def test_a_scheduler_without_workers_is_one_message(tmp_path, monkeypatch):
-    monkeypatch.setattr(cluster, "CONNECT_TIMEOUT_S", 1.0)
+    monkeypatch.setattr(cluster, "CONNECT_TIMEOUT_S", 1.0)  # connecting must succeed on a busy machine
     source = write_source(tmp_path / "source.csv", source_rows(["1845"]))
     with LocalCluster(n_workers=0, processes=False, dashboard_address=":0") as empty:
         with pytest.raises(ClusterError, match=f"^--scheduler {empty.scheduler_address}: no worker joined within 1 s"):

@@ -30,8 +30,10 @@ def tiny_manifest(rendered_set, tmp_path_factory):
 
 @pytest.fixture
 def study(db, tiny_manifest, settings, tmp_path):
+    """The tiny set imported with hard links (create_study --link): no test writes a stored file, and copying is
+    tested by test_create_study."""
     settings.MEDIA_ROOT = tmp_path / "media"
-    return import_study("demo", tiny_manifest, COUNTS, platform="mturk")
+    return import_study("demo", tiny_manifest, COUNTS, platform="mturk", link=True)
 
 
 class Walker:

@@ -46,7 +46,7 @@ def test_it_rejects_bad_settings(tmp_path, option, message):
 
 
 def test_it_reports_a_scheduler_it_cannot_reach_as_one_command_error(tmp_path, monkeypatch):
-    monkeypatch.setattr(cluster, "CONNECT_TIMEOUT_S", 1.0)
+    monkeypatch.setattr(cluster, "CONNECT_TIMEOUT_S", 0.2)
     source = write_source(tmp_path / "source.csv", source_rows(["1845"]))
     with pytest.raises(CommandError, match=r"^--scheduler tcp://127.0.0.1:9: cannot connect \(") as raised:
         call_command("render_stimuli", str(source), str(tmp_path / "out"), "--seconds", "1",
