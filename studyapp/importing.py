@@ -22,12 +22,20 @@ class ManifestError(ValueError):
     pass
 
 
-def read_manifest(path):
+def manifest_file(path):
+    """The manifest.json given, or the one in a set's folder (OUT_DIR, as render_set and the audit take it)."""
     path = Path(path)
+    return path / "manifest.json" if path.is_dir() else path
+
+
+def read_manifest(path):
+    path = manifest_file(path)
     try:
         manifest = json.loads(path.read_text())
     except FileNotFoundError:
         raise ManifestError(f"{path}: manifest not found") from None
+    except OSError as error:
+        raise ManifestError(f"{path}: cannot be read ({error.strerror})") from None
     except (ValueError, UnicodeDecodeError) as error:
         raise ManifestError(f"{path}: not a readable manifest ({error})") from None
     stimuli = manifest.get("stimuli") if isinstance(manifest, dict) else None
@@ -89,8 +97,8 @@ def _stimulus(entry, **fields):
 
 
 def import_study(slug, manifest_path, counts, platform="pilot", link=False):
-    manifest_path = Path(manifest_path)
     manifest = read_manifest(manifest_path)
+    manifest_path = manifest_file(manifest_path)
     if Study.objects.filter(slug=slug).exists():
         raise ManifestError(f"a study named {slug!r} exists already")
     check_counts(manifest["stimuli"], counts)
@@ -104,11 +112,12 @@ def import_study(slug, manifest_path, counts, platform="pilot", link=False):
             study = Study.objects.create(
                 slug=slug, platform=platform, manifest={k: v for k, v in manifest.items() if k != "stimuli"},
                 sound_check=manifest.get("audio", True) is not False, **counts)
-            Stimulus.objects.bulk_create(
-                _stimulus(entry, study=study, **{kind: _store(manifest_path.parent / rel, storage, link) if rel else ""
-                                                 for kind, rel in entry["files"].items()
-                                                 if kind in ("mp4", "webm", "poster", "contact")})
-                for entry in manifest["stimuli"])
+            stimuli = []
+            for entry in manifest["stimuli"]:
+                files = {kind: _store(manifest_path.parent / rel, storage, link) if rel else ""
+                         for kind, rel in entry["files"].items() if kind in ("mp4", "webm", "poster", "contact")}
+                stimuli.append(_stimulus(entry, study=study, **files))
+            Stimulus.objects.bulk_create(stimuli)  # one INSERT, not one a stimulus
             check_servable(study)
     except BaseException:
         shutil.rmtree(storage, ignore_errors=True)

@@ -28,6 +28,19 @@ def test_it_imports_the_stimuli_and_prints_the_participant_url(db, tiny_manifest
     assert (tmp_path / "media" / stimulus.mp4).is_file()
 
 
+
+def test_the_sets_folder_stands_for_its_manifest_and_an_unreadable_one_is_one_message(db, tiny_manifest, settings,
+                                                                                     tmp_path):
+    settings.MEDIA_ROOT = tmp_path / "media"
+    small = ["--training-turing", "1", "--training-match", "1", "--turing", "2", "--match", "2", "--attention", "1"]
+    call_command("create_study", "from-folder", str(tiny_manifest.parent), *small)
+    assert Study.objects.get(slug="from-folder").stimuli.count() == 26
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "empty" / "manifest.json").mkdir()  # a folder where the file should be
+    with pytest.raises(CommandError, match=r"manifest.json: cannot be read \(Is a directory\)$"):
+        call_command("create_study", "unreadable", str(tmp_path / "empty"), *small)
+    assert not Study.objects.filter(slug="unreadable").exists()
+
 @pytest.mark.parametrize("arguments, message", [
     (["--turing", "20"], r"--turing 20 needs 20 pairs, but the manifest has 4 turing pairs"),
     (["--attention", "3"], r"--attention 3 needs 3 pairs, but the manifest has 1 attention pairs"),

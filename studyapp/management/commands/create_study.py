@@ -13,7 +13,7 @@ class Command(BaseCommand):
 
     def add_arguments(self, parser):
         parser.add_argument("name", help="the study's name (a slug: letters, digits, - and _)")
-        parser.add_argument("manifest", help="manifest.json written by render_stimuli")
+        parser.add_argument("manifest", help="manifest.json written by render_stimuli, or the folder holding it")
         for count in COUNTS:
             parser.add_argument(f"--{count.replace('_', '-')}", type=int, default=Study.default(count))
         parser.add_argument("--platform", choices=["mturk", "prolific", "pilot"], default="pilot")
