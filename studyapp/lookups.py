@@ -3,8 +3,8 @@
 Django builds and compiles a queryset anew every time it runs one. For the lookups every participant request makes
 (the participant with their study, the trial with its stimulus) that costs several times running the SQL
 (bench/requests.py), so a Lookup compiles its queryset once, runs the same SQL with other values, and builds the
-instances as the queryset would (select_related and deferred fields included). It relies on how Django 5.2's
-compiler hands rows to model instances (django.db.models.query.ModelIterable); tests/studyapp/test_lookups.py
+instances as the queryset would (select_related, deferred fields and annotations included). It relies on how Django
+5.2's compiler hands rows to model instances (django.db.models.query.ModelIterable); tests/studyapp/test_lookups.py
 compares every lookup with its queryset.
 """
 import threading
@@ -40,6 +40,8 @@ class Lookup:
         instance = compiled.model.from_db(compiled.db, compiled.init_list, row[compiled.start:compiled.end])
         for populator in compiled.populators:
             populator.populate(row, instance)
+        for name, column in compiled.annotations:
+            setattr(instance, name, row[column])
         return instance
 
     def _compiled(self):
@@ -69,3 +71,4 @@ class _Compiled:
         self.start, self.end = klass_info["select_fields"][0], klass_info["select_fields"][-1] + 1
         self.init_list = [s[0].target.attname for s in select[self.start:self.end]]
         self.populators = get_related_populators(klass_info, select, self.db)
+        self.annotations = tuple(self.compiler.annotation_col_map.items())

@@ -15,7 +15,7 @@ from django.conf import settings
 from django.core import signing
 from django.core.validators import MaxValueValidator, MinValueValidator
 from django.db import models, transaction
-from django.db.models import Count, Q
+from django.db.models import Count, Min, OuterRef, Q, Subquery
 from django.urls import reverse
 
 from stimuli import tasks
@@ -490,12 +490,20 @@ TRIAL_PAGE_FIELDS = (
 PARTICIPANT_BY_PUBLIC_ID = Lookup(
     lambda public_id: Participant.objects.select_related("study").only(*PAGE_FIELDS).filter(public_id=public_id)[:1],
     "\x00public_id")
-# Every answer of one participant takes this row's lock (studyapp.trials).
-LOCKED_PARTICIPANT = Lookup(lambda pk: Participant.objects.select_for_update().only(
-    "status", "trials_answered", "trials_total", "attention_failures").filter(pk=pk)[:1], 2**31 - 3)
+
+
+def _block_place():
+    """The first index and the number of trials of the trial's block, for the page's "Video 2 of 8": in the trial's
+    own query, not a round trip of their own."""
+    block = Trial.objects.filter(participant_id=OuterRef("participant_id"), block=OuterRef("block")).order_by() \
+        .values("participant_id")
+    return {"block_first": Subquery(block.annotate(first=Min("index")).values("first")),
+            "block_total": Subquery(block.annotate(total=Count("id")).values("total"))}
+
+
 CURRENT_TRIAL = Lookup(
-    lambda participant, index: Trial.objects.select_related("stimulus").only(*TRIAL_PAGE_FIELDS).filter(
-        participant_id=participant, index=index)[:1], 2**31 - 3, 2**31 - 2)
+    lambda participant, index: Trial.objects.select_related("stimulus").only(*TRIAL_PAGE_FIELDS).annotate(
+        **_block_place()).filter(participant_id=participant, index=index)[:1], 2**31 - 3, 2**31 - 2)
 
 
 class Hit(models.Model):

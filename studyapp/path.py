@@ -1,7 +1,6 @@
 """Where a participant is on their path: the part a block belongs to, a trial's place in it, a block's example."""
 from dataclasses import dataclass
 
-from django.db.models import Count, Min
 from django.urls import reverse
 
 from .blocks import BLOCKS, BY_NAME, TEST_BLOCKS
@@ -27,10 +26,10 @@ class Position:
         return f"{self.part} · Video {self.number} of {self.total}"
 
 
-def position(participant, trial):
-    """Where the trial stands in its block, as its page says it."""
-    place = participant.trials.filter(block=trial.block).aggregate(first=Min("index"), total=Count("id"))
-    return Position(part(BY_NAME[trial.block]), trial.index - place["first"] + 1, place["total"])
+def position(trial):
+    """Where the trial stands in its block, as its page says it (from the current trial's lookup, which reads its
+    block's first index and size)."""
+    return Position(part(BY_NAME[trial.block]), trial.index - trial.block_first + 1, trial.block_total)
 
 
 def example_poster(participant, block):

@@ -275,15 +275,15 @@ class Trial(models.Model):
     def answer(self, choice, now, batches=(), user_agent="", reading=None):
         """Stores the answer once and moves the participant on: flagged after too many failed checks, completed
         at the end. An identical repeat is accepted; anything else for an answered trial is refused."""
-        from .models import LOCKED_PARTICIPANT, Participant  # here, not above: models imports this module
+        from .models import Participant  # here, not above: models imports this module
 
         side = self.side_for(choice, now, reading)
         if self.answered_at is not None:  # an identical repeat of a stored answer
             return
         with transaction.atomic():
-            # Every answer of one participant passes this lock, so what is read below is the last committed state.
-            participant = LOCKED_PARTICIPANT.first(self.participant_id)
+            # Every answer of one participant passes its row's lock, so what is read below is the last committed state.
             stored = LOCKED_ANSWER.first(self.pk)
+            participant = stored.participant
             if self.index < participant.trials_answered:
                 if stored.chosen_side != side:
                     raise AlreadyAnswered("this trial has already been answered")
@@ -309,8 +309,10 @@ class Trial(models.Model):
 # The rows the events and the answer lock and read (the lock: PostgreSQL's FOR UPDATE; SQLite's transaction).
 LOCKED_EVENTS = Lookup(lambda pk: Trial.objects.select_for_update().only(
     "client_events", "event_batches", "answered_at").filter(pk=pk)[:1], 2**31 - 3)
-LOCKED_ANSWER = Lookup(lambda pk: Trial.objects.select_for_update().only(
-    "chosen_side", "client_events", "event_batches", "ended_at").filter(pk=pk)[:1], 2**31 - 3)
+# The answer locks its trial's row and its participant's in one query (one round trip on PostgreSQL).
+LOCKED_ANSWER = Lookup(lambda pk: Trial.objects.select_for_update().select_related("participant").only(
+    "chosen_side", "client_events", "event_batches", "ended_at", *(f"participant__{name}" for name in (
+        "status", "trials_answered", "trials_total", "attention_failures"))).filter(pk=pk)[:1], 2**31 - 3)
 
 
 def _new(stored_ids, batches):

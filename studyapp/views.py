@@ -159,7 +159,7 @@ def participant(request, token):
     reading = clock.read()
     trial.serve(now, reading)
     return render(request, "studyapp/trial.html", {
-        "study": study, "token": token, "trial": trial, "position": path.position(participant, trial),
+        "study": study, "token": token, "trial": trial, "position": path.position(trial),
         "question": study.question(trial.task.name),
         "training": trial.training,
         "playable": trial.may_stream() and trial.started_at is None,

@@ -2,11 +2,11 @@
 import threading
 
 import pytest
-from django.db import connection
+from django.db import OperationalError, connection, connections, transaction
 
 from studyapp.importing import import_study
 from studyapp.lookups import Lookup
-from studyapp.models import CURRENT_TRIAL, LOCKED_PARTICIPANT, PARTICIPANT_BY_PUBLIC_ID, Participant, Study, Trial
+from studyapp.models import CURRENT_TRIAL, PARTICIPANT_BY_PUBLIC_ID, Participant, Study, Trial
 from studyapp.trials import LOCKED_ANSWER, LOCKED_EVENTS
 from studyapp.views import TRIAL_BY_MEDIA_TOKEN, TRIAL_BY_TOKEN
 from tests.studyapp.conftest import COUNTS, Walker
@@ -40,7 +40,6 @@ def walked(study):
 def cases(participants):
     for participant in participants:
         yield PARTICIPANT_BY_PUBLIC_ID, (participant.public_id,)
-        yield LOCKED_PARTICIPANT, (participant.pk,)
         for trial in Trial.objects.filter(participant=participant):
             yield CURRENT_TRIAL, (participant.pk, trial.index)
             yield LOCKED_EVENTS, (trial.pk,)
@@ -57,9 +56,11 @@ def test_every_lookup_gives_what_its_queryset_gives(walked, django_assert_num_qu
         with django_assert_num_queries(1):
             found = lookup.first(*values)
         assert type(found) is type(expected) and loaded(found) == loaded(expected), (lookup, values)
+        annotations = lookup.queryset(*values).query.annotations
+        assert {a: getattr(found, a) for a in annotations} == {a: getattr(expected, a) for a in annotations}
         assert found.get_deferred_fields() == expected.get_deferred_fields()
         checked += 1
-    assert checked == 2 * 2 + 5 * Trial.objects.count()
+    assert checked == 2 + 5 * Trial.objects.count()
     assert loaded(PARTICIPANT_BY_PUBLIC_ID.first(walked[0].public_id))["study"]["title"] == Study.objects.get().title
 
 
@@ -113,3 +114,29 @@ def test_each_thread_runs_its_own_compiled_query(tiny_manifest, settings, tmp_pa
         thread.join()
     assert not errors
     assert found == {p.public_id: {p.worker_id} for p in participants}
+
+
+@pytest.mark.skipif(connection.vendor != "postgresql", reason="row locks: SQLite's transaction locks the whole file")
+@pytest.mark.django_db(transaction=True)
+def test_the_answers_lookup_locks_the_trial_and_its_participant(walked):
+    """The answer takes both rows' locks in its one query: another answer of the same participant waits for it."""
+    participant = walked[0]
+    trial = Trial.objects.get(participant=participant, index=participant.trials_answered)
+    rows = ((Participant._meta.db_table, participant.pk), (Trial._meta.db_table, trial.pk))
+    other = connections.create_connection("default")
+
+    def lock_free(table, pk):
+        try:
+            with other.cursor() as cursor:
+                cursor.execute(f"SELECT 1 FROM {table} WHERE id = %s FOR UPDATE NOWAIT", [pk])
+            return True
+        except OperationalError:  # psycopg's LockNotAvailable
+            return False
+
+    try:
+        with transaction.atomic():
+            LOCKED_ANSWER.first(trial.pk)
+            assert [lock_free(*row) for row in rows] == [False, False]
+        assert [lock_free(*row) for row in rows] == [True, True]
+    finally:
+        other.close()

@@ -49,6 +49,9 @@ def test_each_trial_names_its_part_and_the_attention_check_asks_to_follow_the_vi
         walker.answer(trial.index, "A" if trial.stimulus.target_side == "left" else "B")
     assert seen[0] == "Practice for part 1 · Video 1 of 1" and seen[1] == "Practice for part 2 · Video 1 of 1"
     assert seen[2].startswith("Part 1 of 2 · Video 1 of ") and seen[-1].startswith("Part 2 of 2 · Video ")
+    blocks = [trial.block for trial in walker.participant.trials.order_by("index")]
+    numbers = [(blocks[:k + 1].count(block), blocks.count(block)) for k, block in enumerate(blocks)]
+    assert [label.split(" · Video ")[1] for label in seen] == [f"{n} of {total}" for n, total in numbers]
 
 
 def test_a_prolific_participant_stopped_by_checks_gets_the_screened_out_code(study):

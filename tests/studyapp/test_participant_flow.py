@@ -226,8 +226,8 @@ def test_each_step_of_a_trial_takes_few_queries(walker, django_assert_max_num_qu
     walker.enter()
     walker.consent()
     walker.start()
-    # participant with study, current trial with stimulus, served_at, the trial's place in its block
-    with django_assert_max_num_queries(4):
+    # participant with study, current trial with stimulus and its place in its block, served_at
+    with django_assert_max_num_queries(3):
         html = walker.page().content.decode()
     with django_assert_max_num_queries(2):
         assert walker.post_json(f"/p/{walker.token}/trial/0/start", {"token": walker.token}).status_code == 200
@@ -241,8 +241,8 @@ def test_each_step_of_a_trial_takes_few_queries(walker, django_assert_max_num_qu
         events = walker.post_json(f"/p/{walker.token}/trial/0/events", {"token": walker.token, "ended": True,
                                                                           "events": [{"type": "ended"}]})
         assert events.status_code == 200
-    # trial; lock; stored state; trial and participant updates; the savepoint and its release
-    with django_assert_max_num_queries(7):
+    # trial; its row and its participant's locked and read; trial and participant updates; the savepoint and release
+    with django_assert_max_num_queries(6):
         assert walker.answer(0, "A").status_code == 200
     with django_assert_max_num_queries(1):  # an identical repeat
         assert walker.answer(0, "A").status_code == 200
@@ -251,8 +251,17 @@ def test_each_step_of_a_trial_takes_few_queries(walker, django_assert_max_num_qu
 
 
 def selected_columns(queries):
-    """How many columns the SELECTs among captured queries read, in all."""
-    return sum(len(re.findall(r'"\."', q["sql"].split(" FROM ")[0])) for q in queries if q["sql"].startswith("SELECT"))
+    """How many columns the SELECTs among captured queries read, in all; a subquery or a function reads one."""
+    count = 0
+    for query in queries:
+        sql = query["sql"]
+        if not sql.startswith("SELECT"):
+            continue
+        while (flat := re.sub(r"\([^()]*\)", "\x00", sql)) != sql:  # innermost parentheses first
+            sql = flat
+        select = sql.split(" FROM ")[0]
+        count += len(re.findall(r'"\."', select)) + select.count("\x00")
+    return count
 
 
 def test_each_page_of_the_path_reads_few_queries_and_columns(walker, django_assert_max_num_queries):
@@ -283,7 +292,7 @@ def test_each_page_of_the_path_reads_few_queries_and_columns(walker, django_asse
     with django_assert_max_num_queries(3):  # the participant; the current trial; the block marked read
         walker.post(page.action, dict(page.fields))
     with CaptureQueriesContext(connection) as queries:
-        with django_assert_max_num_queries(4):  # the participant; the current trial; served_at; its place in the block
+        with django_assert_max_num_queries(3):  # the participant; the current trial and its block's place; served_at
             assert read_page(walker.page().content.decode()).kind == "trial"
         visits["trial"] = selected_columns(queries)
     for index in range(len(walker.participant.trials.all())):
@@ -294,8 +303,8 @@ def test_each_page_of_the_path_reads_few_queries_and_columns(walker, django_asse
             assert read_page(walker.page().content.decode()).kind == "done"
         visits["done"] = selected_columns(queries)
     # Whole rows would be 64 columns for the participant with their study (the manifest left out), 45 for the trial
-    # with its stimulus.
-    assert visits == {"instructions": 43, "block": 43 + 20 + 1, "trial": 43 + 20 + 2, "done": 43}, visits
+    # with its stimulus; the current trial also reads its block's first index and size.
+    assert visits == {"instructions": 43, "block": 43 + 20 + 2 + 1, "trial": 43 + 20 + 2, "done": 43}, visits
 
 
 def test_each_page_names_itself_and_a_trial_page_carries_its_urls(walker):
