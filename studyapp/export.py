@@ -6,6 +6,8 @@ from dataclasses import asdict
 from datetime import datetime
 from typing import IO
 
+from django.db.models import Count, Q
+
 from analysis import columns
 from analysis.columns import PARTICIPANT_COLUMNS as PARTICIPANT_COLUMNS
 from analysis.columns import RESPONSE_COLUMNS as RESPONSE_COLUMNS
@@ -51,15 +53,18 @@ def participant_rows(study: Study, include_test: bool = False) -> Iterator[Row]:
     participants = Participant.objects.filter(study=study)
     if not include_test:
         participants = participants.filter(is_test=False)
+    counts = {pk: (trials, answered) for pk, trials, answered in participants.annotate(
+        n=Count("trials"), answered=Count("trials", filter=Q(trials__answered_at__isnull=False))).values_list(
+        "pk", "n", "answered")}  # everyone's in one query, not two per participant
     for p in participants.order_by("created_at"):
-        trials = p.trials.all()
+        trials, answered = counts[p.pk]
         end = p.completed_at
         yield columns.row(columns.PARTICIPANT, {
             "study": study.slug, "participant": p.pseudonym, "platform": p.platform, "status": p.status,
             "created_at": _time(p.created_at), "started_at": _time(p.started_at),
             "completed_at": _time(p.completed_at), "submitted_at": _time(p.submitted_at),
             "duration_s": round((end - p.created_at).total_seconds(), 1) if end else "",
-            "trials": trials.count(), "answered": trials.filter(answered_at__isnull=False).count(),
+            "trials": trials, "answered": answered,
             "attention_failures": p.attention_failures, "user_agent": p.user_agent,
             "sound_check": {True: "passed", False: "failed", None: ""}[p.sound_check_passed],
             "sound_check_attempts": p.sound_check_attempts, "test_run": _flag(p.is_test),

@@ -8,7 +8,7 @@ from django.test import Client
 from django.utils import timezone
 
 from analysis import columns
-from studyapp.export import PARTICIPANT_COLUMNS, RESPONSE_COLUMNS
+from studyapp.export import PARTICIPANT_COLUMNS, RESPONSE_COLUMNS, participant_rows
 from studyapp.models import Trial
 from tests.studyapp.conftest import Walker, attentive
 
@@ -34,6 +34,25 @@ def test_it_exports_one_row_per_answered_trial_with_pseudonymous_ids(study, tmp_
     people = list(csv.DictReader((tmp_path / "participants.csv").read_text().splitlines()))
     assert list(people[0]) == PARTICIPANT_COLUMNS and {p["status"] for p in people} == {"completed"}
     assert "WORKER-SECRET" not in (tmp_path / "participants.csv").read_text()
+
+
+def test_the_participants_rows_count_everyones_trials_in_two_queries(study, django_assert_num_queries):
+    Walker(study, worker="W1").run(attentive)
+    partway = Walker(study, worker="W2", assignment="A2")
+    partway.enter()
+    partway.consent()
+    partway.start()
+    for index in range(2):
+        partway.watch(index)
+        assert partway.answer(index, "A").status_code == 200
+    declined = Walker(study, worker="W3", assignment="A3")
+    declined.enter()
+    declined.consent(agree=False)
+    with django_assert_num_queries(2):  # the participants, and their trials counted
+        rows = list(participant_rows(study))
+    total = partway.participant.trials_total
+    assert [(r["status"], r["trials"], r["answered"]) for r in rows] == [
+        ("completed", total, total), ("started", total, 2), ("declined", 0, 0)]
 
 
 def test_a_declared_column_the_export_does_not_write_is_one_clear_error(study, tmp_path, monkeypatch):
