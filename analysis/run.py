@@ -60,13 +60,18 @@ def run(export: str | Path, out: str | Path, margin: float | None = None, alpha:
     return results
 
 
-def summary(results: Results, out: str | Path) -> list[str]:
-    """The lines a command prints: each hypothesis's decision, and where the report is."""
+def decision_lines(results: Results) -> list[str]:
+    """Each hypothesis's decision in a sentence, the comparisons', and what was left out: what the console lists."""
     lines = [f"{key}: {d.outcome} ({named(task(d.task))}). {d.sentences[0]}" for key, d in results.decisions.items()]
-    lines += results.comparison_sentences + results.left_out
-    return lines + [f"{results.participants_analysed} participants' {results.trials_analysed} test trials analysed "
-                    f"at {results.analysed_at}",
-                    f"report: {Path(out) / 'report.html'} (and report.md, results.json, {', '.join(FIGURES)})"]
+    return [*lines, *results.comparison_sentences, *results.left_out]
+
+
+def summary(results: Results, out: str | Path) -> list[str]:
+    """The lines a command prints: the decisions, what was analysed, and where the report is."""
+    return decision_lines(results) + [
+        f"{results.participants_analysed} participants' {results.trials_analysed} test trials analysed "
+        f"at {results.analysed_at}",
+        f"report: {Path(out) / 'report.html'} (and report.md, results.json, {', '.join(FIGURES)})"]
 
 
 def add_exclusion_options(parser: argparse.ArgumentParser) -> None:

@@ -43,7 +43,7 @@ def analyse(study, by: str, now) -> Verdict:
     """Exports the study (real participants only) and analyses it with the analysis's defaults; NothingToAnalyse
     with the analysis's own reason when it refuses."""
     from analysis.data import AnalysisError
-    from analysis.run import run, summary
+    from analysis.run import decision_lines, run
 
     folder = _root(study) / now.strftime("%Y%m%dT%H%M%S%fZ")
     folder.mkdir(parents=True)
@@ -60,7 +60,7 @@ def analyse(study, by: str, now) -> Verdict:
         raise NothingToAnalyse(str(error)) from None
     e = results.exclusions
     verdict = Verdict(now.isoformat(), by, e.participants, e.participants_kept, e.responses, e.kept,
-                      tuple(summary(results, folder)[:-1]), str(folder))
+                      tuple(decision_lines(results)), str(folder))
     (folder / SUMMARY).write_text(json.dumps(asdict(verdict), indent=1) + "\n", encoding="utf-8")
     return verdict
 

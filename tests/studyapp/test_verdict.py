@@ -35,6 +35,7 @@ def test_analyse_shows_the_verdict_the_analysis_command_gives_on_the_same_export
     assert response.status_code == 302 and response.url == "/dashboard/demo/verdict/"
     page = experimenter.get("/dashboard/demo/verdict/").content.decode()
     assert "4</strong> of 4 participants" in page
+    assert "test trials analysed at" not in page  # said once, by the summary above the decisions
     folder = next((tmp_path / "analyses" / "demo").iterdir())
     ours = json.loads((folder / "results.json").read_text(encoding="utf-8"))
     assert analysis_main([str(folder / "responses.csv"), "--out", str(tmp_path / "by-hand")]) == 0
