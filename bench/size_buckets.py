@@ -5,9 +5,9 @@ as given and after ``pad_set`` on a copy, and what padding added. Give it a set 
 (e.g. by an earlier renderer) to see both sides; the goal is at most 20 % after.
 Run: .venv/bin/python bench/size_buckets.py OUT_DIR   (a folder with manifest.json and media/)
 """
+import argparse
 import json
 import shutil
-import sys
 import tempfile
 from pathlib import Path
 
@@ -40,4 +40,10 @@ def main(out_dir):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else "var/demo-stimuli")
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("out_dir", nargs="?", default="var/demo-stimuli",
+                        help="a rendered set: a folder with manifest.json and media/ (default: the demo's)")
+    arguments = parser.parse_args()
+    if not (Path(arguments.out_dir) / "manifest.json").is_file():
+        parser.error(f"{arguments.out_dir} has no manifest.json: give the folder a set was rendered into")
+    main(arguments.out_dir)
