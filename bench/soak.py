@@ -11,6 +11,7 @@ latencies are printed as ratios to it. Goal: p99 < 250 ms.
 - restart: the server is killed with SIGKILL mid-study and restarted; participants carry on,
   and every answer the server acknowledged must be stored.
 Run: .venv/bin/python bench/soak.py [--n 500] [--runs burst,paced,restart] [--logs var/soak] [--through-nginx]
+[--sets var/soak-sets]
 (DATABASE_URL picks PostgreSQL; --through-nginx serves with the production recipe, bin/serve: nginx in front of the
 same gunicorn, and every request goes through nginx). gunicorn's output goes to LOGS/NAME.log, the simulator's
 report to LOGS/NAME.json.
@@ -173,6 +174,9 @@ def main():
     parser.add_argument("--runs", default="burst,paced,restart", help="which of burst, paced, restart")
     parser.add_argument("--logs", type=Path, default=ROOT / "var" / "soak", help="gunicorn's logs and the reports")
     parser.add_argument("--through-nginx", action="store_true", help="serve with bin/serve: nginx in front")
+    parser.add_argument("--sets", type=Path, default=None,
+                        help="where the runs' stimulus sets are rendered (default: a temporary folder); a folder kept "
+                             "between runs is rendered again only where the renderer changed, as render-set reruns")
     args = parser.parse_args()
     args.logs.mkdir(parents=True, exist_ok=True)
     runs = set(args.runs.split(","))
@@ -184,6 +188,7 @@ def main():
                "STATIC_ROOT": str(tmp / "static"), "DB_CONN_MAX_AGE": "60",
                "ENROLMENTS_PER_ADDRESS": "0"}  # every simulated participant arrives from loopback
         manage(env, "migrate", "--noinput")
+        sets = args.sets or tmp
         source = tmp / "source.csv"
         data = ROOT / "demo" / "gestures-from-speech" / "gruber"
         source.write_text("speaker,fragment,condition,poses,audio\n" + "".join(
@@ -192,11 +197,11 @@ def main():
         for seconds, stride, studies in ((2, 7, ("burst", "restart")), (12, 2, ("paced",))):
             if not runs & set(studies):
                 continue
-            manage(env, "render_stimuli", str(source), str(tmp / f"set{seconds}"), "--seconds", str(seconds),
+            manage(env, "render_stimuli", str(source), str(sets / f"set{seconds}"), "--seconds", str(seconds),
                    "--stride", str(stride), "--width", "320", "--height", "116", "--training", "2", "--attention", "1",
                    "--no-webm")
             for name in studies:
-                manage(env, "create_study", name, str(tmp / f"set{seconds}" / "manifest.json"), "--training-turing",
+                manage(env, "create_study", name, str(sets / f"set{seconds}" / "manifest.json"), "--training-turing",
                        "1", "--training-match", "1", "--turing", "2", "--match", "2", "--attention", "1",
                        "--platform", "mturk", "--link")
         failed = 0
