@@ -34,7 +34,7 @@ def main():
     parser.add_argument("--send-files", action="store_true", help="the cluster's workers get the files sent")
     options = parser.parse_args()
     settings = RenderSettings(seconds=options.seconds, width=500, height=180)
-    stride, training_windows, attention_pairs = 8.0, 1, 1
+    stride, training_windows, attention_pairs = 8.0, 2, 1  # the fewest practice windows the design accepts here
     rates: dict[str, list[float]] = {"local --workers 2": [], "LocalCluster, 2 worker processes": []}
     with tempfile.TemporaryDirectory() as folder:
         scratch = Path(folder)
