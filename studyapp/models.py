@@ -196,14 +196,16 @@ class Study(models.Model):
         # The renderer's per-side figures are the largest field and the design never reads them.
         return [design.Candidate.of(s) for s in Stimulus.objects.filter(study=self).defer("sides")]
 
-    def pair_counts(self, now, exclude=None):
-        """{pair: how many participants still active were given it}, leaving out ``exclude``."""
+    def pair_counts(self, now, exclude=None, candidates=None):
+        """{pair: how many participants still active were given it}, leaving out ``exclude``. ``candidates``: the
+        study's (Study.candidates()), when already read: their pairs then need no query of their own."""
         active = Participant.objects.active(now).filter(study=self, is_test=False)
         if exclude is not None:
             active = active.exclude(pk=exclude.pk)
         # Counted per stimulus and summed per pair here: grouping the trials by their stimulus's pair in the database
         # joins every active trial to its stimulus, under the study's lock.
-        pair_of = dict(self.stimuli.values_list("id", "pair"))
+        pair_of = ({c.stimulus.pk: c.pair for c in candidates} if candidates is not None
+                   else dict(self.stimuli.values_list("id", "pair")))
         counts: Counter[str] = Counter()
         for stimulus, n in (Trial.objects.filter(participant__in=active).order_by().values_list("stimulus_id")
                             .annotate(n=Count("id")).values_list("stimulus_id", "n")):
@@ -460,7 +462,7 @@ class Participant(models.Model):
         """Creates this participant's trials: the study's counts of the least-shown pairs (studyapp.design).
         ``candidates``: the study's (Study.candidates()), when read before the study's lock was taken."""
         candidates = self.study.candidates() if candidates is None else candidates
-        plan = design.design(candidates, self.study.counts(), self.study.pair_counts(now, exclude=self), self.seed)
+        plan = design.design(candidates, self.study.counts(), self.study.pair_counts(now, self, candidates), self.seed)
         seen = set()
         trials = []
         repeats = design.motion_seen([design.Candidate.of(stimulus) for _, stimulus in plan])

@@ -12,7 +12,7 @@ from functools import wraps
 from django.conf import settings
 from django.db import OperationalError
 from django.http import Http404, HttpResponse, JsonResponse
-from django.shortcuts import get_object_or_404, redirect, render
+from django.shortcuts import redirect, render
 from django.templatetags.static import static
 from django.urls import reverse
 from django.utils import timezone
@@ -70,10 +70,16 @@ def _message(request, study, page, title, message, status=200):
                                                       "message": message}, status=status)
 
 
+# The study a link names, without its manifest (which can be large).
+STUDY_BY_SLUG = Lookup(lambda slug: Study.objects.defer("manifest").filter(slug=slug)[:1], "\x00slug")
+
+
 @participant_page
 @require_http_methods(["GET", "POST"])
 def entry(request, slug):
-    study = get_object_or_404(Study.objects.defer("manifest"), slug=slug)  # the manifest can be large
+    study = STUDY_BY_SLUG.first(slug)
+    if study is None:
+        raise Http404("no such study")
     data = request.POST if request.method == "POST" else request.GET
     if data.get("assignmentId") == PREVIEW or (data.get("assignmentId") and not data.get("workerId")):
         return render(request, "studyapp/preview.html", {"study": study})

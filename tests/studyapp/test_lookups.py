@@ -8,7 +8,7 @@ from studyapp.importing import import_study
 from studyapp.lookups import Lookup
 from studyapp.models import CURRENT_TRIAL, PARTICIPANT_BY_PUBLIC_ID, Participant, Study, Trial
 from studyapp.trials import LOCKED_ANSWER, LOCKED_EVENTS
-from studyapp.views import TRIAL_BY_MEDIA_TOKEN, TRIAL_BY_TOKEN
+from studyapp.views import STUDY_BY_SLUG, TRIAL_BY_MEDIA_TOKEN, TRIAL_BY_TOKEN
 from tests.studyapp.conftest import COUNTS, Walker
 
 
@@ -38,6 +38,7 @@ def walked(study):
 
 
 def cases(participants):
+    yield STUDY_BY_SLUG, (participants[0].study.slug,)
     for participant in participants:
         yield PARTICIPANT_BY_PUBLIC_ID, (participant.public_id,)
         for trial in Trial.objects.filter(participant=participant):
@@ -60,12 +61,13 @@ def test_every_lookup_gives_what_its_queryset_gives(walked, django_assert_num_qu
         assert {a: getattr(found, a) for a in annotations} == {a: getattr(expected, a) for a in annotations}
         assert found.get_deferred_fields() == expected.get_deferred_fields()
         checked += 1
-    assert checked == 2 + 5 * Trial.objects.count()
+    assert checked == 1 + 2 + 5 * Trial.objects.count()
     assert loaded(PARTICIPANT_BY_PUBLIC_ID.first(walked[0].public_id))["study"]["title"] == Study.objects.get().title
 
 
 def test_values_no_row_has_give_none(walked):
     participant = walked[0]
+    assert STUDY_BY_SLUG.first("no-such-study") is None
     assert PARTICIPANT_BY_PUBLIC_ID.first("no-such-participant") is None
     assert CURRENT_TRIAL.first(participant.pk, participant.trials_total) is None
     assert TRIAL_BY_TOKEN.first(walked[1].public_id, participant.trials_total) is None
