@@ -462,7 +462,8 @@ class Participant(models.Model):
         """Creates this participant's trials: the study's counts of the least-shown pairs (studyapp.design).
         ``candidates``: the study's (Study.candidates()), when read before the study's lock was taken."""
         candidates = self.study.candidates() if candidates is None else candidates
-        plan = design.design(candidates, self.study.counts(), self.study.pair_counts(now, self, candidates), self.seed)
+        shown = self.study.pair_counts(now, exclude=self, candidates=candidates)
+        plan = design.design(candidates, self.study.counts(), shown, self.seed)
         seen = set()
         trials = []
         repeats = design.motion_seen([design.Candidate.of(stimulus) for _, stimulus in plan])

@@ -27,7 +27,7 @@ def test_abandoned_sessions_are_released_after_the_timeout(study, settings):
     counted = study.pair_counts(now)
     assert sum(counted.values()) == here.trials.count() == 7
     here_pairs = Counter(here.trials.values_list("stimulus__pair", flat=True))
-    assert counted == dict(here_pairs)
+    assert counted == dict(here_pairs) == study.pair_counts(now, candidates=study.candidates())  # as the allocation
     gone.seen(now)  # back within the timeout: counted again
     assert sum(study.pair_counts(now).values()) == 14
 
