@@ -127,6 +127,15 @@ class Walker:
     def answer(self, index, choice):
         return self.post_json(f"/p/{self.token}/trial/{index}/answer", {"token": self.token, "choice": choice})
 
+    def answer_first(self, n, choice="A"):
+        """Enters, consents, reads the pages before the first trial, and watches and answers the first n trials."""
+        self.enter()
+        self.consent()
+        self.start()
+        for index in range(n):
+            self.watch(index)
+            assert self.answer(index, choice).status_code == 200
+
     def run(self, choose=lambda trial: "A"):
         self.enter()
         self.consent()

@@ -39,12 +39,7 @@ def test_it_exports_one_row_per_answered_trial_with_pseudonymous_ids(study, tmp_
 def test_the_participants_rows_count_everyones_trials_in_two_queries(study, django_assert_num_queries):
     Walker(study, worker="W1").run(attentive)
     partway = Walker(study, worker="W2", assignment="A2")
-    partway.enter()
-    partway.consent()
-    partway.start()
-    for index in range(2):
-        partway.watch(index)
-        assert partway.answer(index, "A").status_code == 200
+    partway.answer_first(2)
     declined = Walker(study, worker="W3", assignment="A3")
     declined.enter()
     declined.consent(agree=False)

@@ -25,12 +25,7 @@ def loaded(instance):
 def walked(study):
     """Two participants: one part-way (two trials answered), one who only consented."""
     walker = Walker(study)
-    walker.enter()
-    walker.consent()
-    walker.start()
-    for index in range(2):
-        walker.watch(index)
-        assert walker.answer(index, "A").status_code == 200
+    walker.answer_first(2)
     other = Walker(study, worker="W2", assignment="A2")
     other.enter()
     other.consent()
